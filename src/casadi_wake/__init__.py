@@ -1,0 +1,12 @@
+"""casadi_wake: robust, constrained wind-farm yaw set-points.
+
+A lifting-line yawed-wake model built as a symbolic CasADi graph (exact gradients, IPOPT),
+expected power over wind-condition and wake-parameter uncertainty, and the set-point studies of
+Howland (2021).
+"""
+
+from .farm import WindFarm
+from .model import LiftingLineModel
+
+__version__ = "0.1.0"
+__all__ = ["WindFarm", "LiftingLineModel", "__version__"]

@@ -1,0 +1,161 @@
+"""Everything of the wake model that does not depend on yaw (numpy only).
+
+For each scenario (a wind direction and a set of wake parameters) this module computes, once:
+the wind-aligned frame, the upstream-first turbine order, and per upstream/downstream pair the
+wake diameter, the near-rotor ramp, the deflection integral and the footprint mask. The
+yaw-dependent CasADi graph (:mod:`casadi_wake.graph.wake`) then only sees four packed pair
+arrays, so evaluation and gradients never redo this work.
+
+Units: lengths in rotor diameters, angles in radians. Arrays carry their shape in their suffix:
+``_s`` scenarios, ``_n`` turbines, ``_p`` packed pairs.
+
+Pair packing: turbines are sorted upstream-first; pair ``(i, j)`` with sorted indices ``i < j``
+is stored at ``j (j - 1) / 2 + i``, so the pairs of downstream turbine ``j`` are contiguous.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.special import erf
+
+SQRT2 = np.sqrt(2.0)
+SQRT2PI = np.sqrt(2.0 * np.pi)
+DW_FLOOR = 0.05  # smallest wake diameter (D) used when negative k_w are allowed
+
+
+def n_pairs(n: int) -> int:
+    return n * (n - 1) // 2
+
+
+@lru_cache(maxsize=64)
+def pair_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted indices ``(i_p, j_p)`` (upstream, downstream) of every packed pair."""
+    i_p = np.concatenate([np.arange(j) for j in range(n)]).astype(int) if n > 1 else np.zeros(0, int)
+    j_p = np.concatenate([np.full(j, j) for j in range(n)]).astype(int) if n > 1 else np.zeros(0, int)
+    return i_p, j_p
+
+
+def wind_frame(x_m, y_m, wind_direction_rad_s, diameter_m):
+    """Downstream ``x'`` and cross-stream ``y'`` (left looking downstream) in D, shape (S, N)."""
+    a = wind_direction_rad_s[:, None]
+    e = np.asarray(x_m)[None, :] / diameter_m
+    n = np.asarray(y_m)[None, :] / diameter_m
+    xp = -e * np.sin(a) - n * np.cos(a)
+    yp = e * np.cos(a) - n * np.sin(a)
+    return xp, yp
+
+
+def softplus(z):
+    return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
+
+
+def wake_diameter(x, kw):
+    """Normalised wake diameter ``d_w(x) = 1 + k_w ln(1 + exp(2(x - 1)))``."""
+    return 1.0 + kw * softplus(2.0 * (x - 1.0))
+
+
+def ramp(x):
+    """Near-rotor ramp ``r(x) = (1 + erf(sqrt(2) x)) / 2``."""
+    return 0.5 * (1.0 + erf(SQRT2 * x))
+
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(12)
+RAMP_END = 4.0  # beyond 4 D the ramp equals 1 to machine precision (1 - r(4) < 1e-15)
+_RAMP_PANELS = 2
+_TAIL_PANELS = 5
+_TAIL_RATIO = 3.0  # geometric panel growth over [4, x]: the integrand decays fast near 4 D
+
+
+def _gauss_sum(lo, hi, kw, dw_floor, with_ramp):
+    width = hi - lo
+    s = lo[..., None] + 0.5 * width[..., None] * (_GL_X + 1.0)
+    dw = wake_diameter(s, kw[..., None])
+    if dw_floor is not None:
+        dw = np.maximum(dw, dw_floor)
+    f = (ramp(s) if with_ramp else 1.0) / dw**2
+    return 0.5 * width * (f * _GL_W).sum(axis=-1)
+
+
+def deflection_integral(x, kw, quadrature="accurate", dw_floor=None):
+    """``I(x) = int_0^x r(s) / d_w(s)^2 ds`` for arrays ``x`` (D, > 0) and ``k_w`` of one shape.
+
+    ``accurate``: composite 12-point Gauss-Legendre, two panels over the ramp ``[0, min(x, 4)]``
+    and five geometrically growing panels over ``[4, x]`` (relative error below 1e-10 against
+    adaptive quadrature for x up to 1000 D and k_w in [-0.03, 0.3]).
+    ``paper``: the authors' rule ``h * sum f(s_k)`` over 500 equally spaced points on ``[0, x]``
+    (``h`` the point spacing), which over-counts the end points and is kept for reproduction.
+    """
+    x = np.asarray(x, float)
+    kw = np.broadcast_to(np.asarray(kw, float), x.shape)
+    if quadrature == "paper":
+        s = x[..., None] * np.linspace(0.0, 1.0, 500)
+        dw = wake_diameter(s, kw[..., None])
+        if dw_floor is not None:
+            dw = np.maximum(dw, dw_floor)
+        return x / 499.0 * (ramp(s) / dw**2).sum(axis=-1)
+    a = np.minimum(x, RAMP_END)
+    total = np.zeros_like(x)
+    for k in range(_RAMP_PANELS):
+        total += _gauss_sum(a * k / _RAMP_PANELS, a * (k + 1) / _RAMP_PANELS, kw, dw_floor, True)
+    tail = x > RAMP_END
+    if tail.any():
+        at, xt, kt = a[tail], x[tail], kw[tail]
+        q = _TAIL_RATIO ** np.arange(_TAIL_PANELS + 1)
+        edges = (q - 1.0) / (q[-1] - 1.0)
+        for k in range(_TAIL_PANELS):
+            lo = at + (xt - at) * edges[k]
+            hi = at + (xt - at) * edges[k + 1]
+            total[tail] += _gauss_sum(lo, hi, kt, dw_floor, False)
+    return total
+
+
+@dataclass(frozen=True)
+class PairTerms:
+    """Yaw-independent inputs of the wake graph for S scenarios, in upstream-first order.
+
+    ``order_sn[s]`` lists original turbine indices upstream-first; ``amp_sp`` folds the footprint
+    mask, the ramp/decay ``r/d_w^2`` and the Gaussian line-average prefactor
+    ``sqrt(2 pi) d_w / (16 sigma0)``; ``inv_width_sp = 1 / (sqrt(2) sigma0 d_w)``;
+    ``integral_sp`` is the deflection integral; ``y_sp`` the lateral offset (D).
+    """
+
+    order_sn: np.ndarray
+    amp_sp: np.ndarray
+    inv_width_sp: np.ndarray
+    integral_sp: np.ndarray
+    y_sp: np.ndarray
+
+
+def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
+               footprint=True, quadrature="accurate", dw_floor=None) -> PairTerms:
+    """Compute :class:`PairTerms` for S scenarios (``kw_sn``/``sigma0_sn`` in original order)."""
+    xp_sn, yp_sn = wind_frame(x_m, y_m, wind_direction_rad_s, diameter_m)
+    order_sn = np.argsort(xp_sn, axis=1, kind="stable")
+    xs = np.take_along_axis(xp_sn, order_sn, 1)
+    ys = np.take_along_axis(yp_sn, order_sn, 1)
+    kws = np.take_along_axis(kw_sn, order_sn, 1)
+    sig = np.take_along_axis(sigma0_sn, order_sn, 1)
+    n = xs.shape[1]
+    i_p, j_p = pair_index(n)
+    dx = xs[:, j_p] - xs[:, i_p]
+    dy = ys[:, j_p] - ys[:, i_p]
+    kw_p = kws[:, i_p]
+    sig_p = sig[:, i_p]
+    downstream = dx > 1e-9
+    dx_pos = np.where(downstream, dx, 1.0)  # placeholder where no interaction
+    dw = wake_diameter(dx_pos, kw_p)
+    if dw_floor is not None:
+        dw = np.maximum(dw, dw_floor)
+    mask = downstream
+    if footprint:
+        half = 0.5 * dw
+        mask = mask & ((np.abs(dy + 0.5) <= half) | (np.abs(dy - 0.5) <= half))
+    integral = np.zeros_like(dx)
+    if mask.any():
+        integral[mask] = deflection_integral(dx_pos[mask], kw_p[mask], quadrature, dw_floor)
+    amp = np.where(mask, ramp(dx_pos) / dw**2 * SQRT2PI * dw / (16.0 * sig_p), 0.0)
+    inv_width = 1.0 / (SQRT2 * sig_p * dw)
+    return PairTerms(order_sn, amp, inv_width, integral, dy)

@@ -1,0 +1,187 @@
+"""The yaw-dependent lifting-line farm graph (spec sections 2-3) as a CasADi function.
+
+One scenario, turbines in upstream-first order (see :mod:`casadi_wake.geometry` for the pair
+packing). Inputs, all in normalised units (lengths in D, speeds in U, angles in rad):
+
+``gamma``    (N,)  yaw misalignment of each turbine (set-point plus yaw error)
+``amp``      (P,)  footprint mask x decay r/d_w^2 x line-average prefactor
+``inv_width``(P,)  1 / (sqrt(2) sigma0 d_w)
+``integral`` (P,)  deflection integral int_0^x r/d_w^2
+``y``        (P,)  lateral offset of the downstream turbine
+
+Outputs (N,) each: ``power`` normalised by the free-stream zero-yaw power, ``ue`` rotor-averaged
+speed / U, ``du0`` initial wake deficit / U, ``tilt`` = total initial lateral velocity / the speed
+scaling the wake (the deflection is ``y_c(x) = -tilt * integral(x)``). The same :class:`casadi.Function` is evaluated numerically (mapped over thousands of
+scenarios), differentiated, and embedded in the IPOPT problems.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..geometry import n_pairs
+
+UE_FLOOR = 1e-6  # smallest rotor speed (in U) used to scale a wake; guards 0/0 in deep arrays
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    ct: float
+    ct_prime: float | None
+    power_exponent: float
+    superposition: str
+    secondary_steering: bool
+
+
+def _thrust(opts: GraphOptions, cos2):
+    if opts.ct_prime is None:
+        return opts.ct
+    return 16.0 * opts.ct_prime / (4.0 + opts.ct_prime * cos2) ** 2
+
+
+def build_farm_function(n: int, opts: GraphOptions) -> ca.Function:
+    """Build the single-scenario farm function for ``n`` turbines (upstream-first order)."""
+    p = n_pairs(n)
+    gamma = ca.SX.sym("gamma", n)
+    amp = ca.SX.sym("amp", p)
+    inv_width = ca.SX.sym("inv_width", p)
+    integral = ca.SX.sym("integral", p)
+    y = ca.SX.sym("y", p)
+    modified = opts.superposition == "modified-linear"
+
+    du0, dv0, tilt, ue_all = [], [], [], []
+    for j in range(n):
+        if j == 0:
+            ue_j, v_j = ca.SX(1.0), ca.SX(0.0)
+        else:
+            sl = slice(j * (j - 1) // 2, j * (j - 1) // 2 + j)
+            yc = -ca.vertcat(*tilt) * integral[sl]
+            arg = inv_width[sl] * (y[sl] - yc)
+            w = amp[sl] * (ca.erf(arg + 0.5 * inv_width[sl]) - ca.erf(arg - 0.5 * inv_width[sl]))
+            ue_j = ca.fmax(1.0 - ca.dot(ca.vertcat(*du0), w), 0.0)
+            v_j = ca.dot(ca.vertcat(*dv0), w) if opts.secondary_steering else ca.SX(0.0)
+        g = gamma[j]
+        cos_g = ca.cos(g)
+        cos2 = cos_g**2
+        ct = _thrust(opts, cos2)
+        a = 0.5 * (1.0 - ca.sqrt(1.0 - ct * cos2))
+        scale = ca.fmax(ue_j, UE_FLOOR) if modified else ca.SX(1.0)
+        du0.append(2.0 * a * scale)
+        dv_prim = 0.25 * ct * scale * cos2 * ca.sin(g)
+        dv0.append(dv_prim)
+        tilt.append((dv_prim + v_j) / scale)
+        ue_all.append(ue_j)
+    ue = ca.vertcat(*ue_all)
+    power = ca.cos(gamma) ** opts.power_exponent * ue**3
+    return ca.Function("farm", [gamma, amp, inv_width, integral, y],
+                       [power, ue, ca.vertcat(*du0), ca.vertcat(*tilt)],
+                       ["gamma", "amp", "inv_width", "integral", "y"],
+                       ["power", "ue", "du0", "tilt"])
+
+
+class WakeGraph:
+    """A farm function for ``n`` turbines plus cached mapped/derived functions.
+
+    ``evaluate`` maps the single-scenario function over S scenarios (threads over the machine's
+    cores); ``objective_gradient`` returns the weighted total power and its exact gradient with
+    respect to every scenario's yaw vector. Mapped functions are cached per S.
+    """
+
+    def __init__(self, n: int, opts: GraphOptions):
+        self.n = n
+        self.n_pairs = n_pairs(n)
+        self.opts = opts
+        self.function = build_farm_function(n, opts)
+        self._maps: dict[int, ca.Function] = {}
+        self._grad_maps: dict[int, ca.Function] = {}
+        self._scen_grad: ca.Function | None = None
+        self._buffers: dict[tuple[str, int], BufferedCall] = {}
+        self.n_threads = max(1, min(os.cpu_count() or 1, 8))
+
+    def mapped(self, s: int) -> ca.Function:
+        if s not in self._maps:
+            if s == 1:
+                self._maps[s] = self.function
+            else:
+                self._maps[s] = self.function.map(s, "thread", self.n_threads)
+        return self._maps[s]
+
+    def scenario_gradient(self) -> ca.Function:
+        """Single-scenario ``(gamma, amp, inv_width, integral, y) -> (sum_j power_j, gradient)``.
+
+        Built in SX from the farm function, so that mapping it over S scenarios evaluates one
+        compact reverse sweep per scenario (much faster than differentiating the mapped MX call).
+        """
+        if self._scen_grad is None:
+            ins = self.function.sx_in()
+            power = self.function.call(ins)[0]
+            total = ca.sum1(power)
+            self._scen_grad = ca.Function("farm_grad", ins, [total, ca.gradient(total, ins[0])],
+                                          self.function.name_in(), ["total", "grad"])
+        return self._scen_grad
+
+    def mapped_gradient(self, s: int) -> ca.Function:
+        if s not in self._grad_maps:
+            f = self.scenario_gradient()
+            self._grad_maps[s] = f if s == 1 else f.map(s, "thread", self.n_threads)
+        return self._grad_maps[s]
+
+    def evaluate(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp):
+        """Numeric evaluation for S scenarios (numpy in, numpy out; upstream-first order).
+
+        ``gamma_sn`` (S, N) rad; pair arrays (S, P). Returns a dict of (S, N) arrays ``power``,
+        ``ue``, ``du0``, ``tilt`` (see the module docstring).
+        """
+        s = gamma_sn.shape[0]
+        outs = self._buffered("eval", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp)
+        return {name: o.reshape(s, self.n) for name, o in zip(self.function.name_out(), outs)}
+
+    def objective_gradient(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, weight_s):
+        """Weighted total power ``sum_s w_s sum_j P_sj`` and its gradient (S, N) with respect to
+        each scenario's yaw vector (upstream-first order, per radian)."""
+        s = gamma_sn.shape[0]
+        total_s, grad = self._buffered("grad", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp,
+                                                  y_sp)
+        return float(total_s @ weight_s), grad.reshape(s, self.n) * weight_s[:, None]
+
+    def _buffered(self, kind: str, s: int) -> "BufferedCall":
+        key = (kind, s)
+        if key not in self._buffers:
+            fn = self.mapped(s) if kind == "eval" else self.mapped_gradient(s)
+            self._buffers[key] = BufferedCall(fn)
+        return self._buffers[key]
+
+
+class BufferedCall:
+    """Zero-copy numeric calls of a CasADi function on numpy arrays.
+
+    CasADi stores matrices column-major, so a C-ordered numpy array of shape (S, K) is exactly
+    the memory of a CasADi (K, S) input: arguments and results are handed over as memoryviews,
+    avoiding the slow element-wise numpy <-> DM conversion (about 70 ns per number).
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self.buf, self.run = fn.buffer()
+        self.nnz_in = [fn.nnz_in(i) for i in range(fn.n_in())]
+        self.nnz_out = [fn.nnz_out(i) for i in range(fn.n_out())]
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        keep = []
+        for i, a in enumerate(args):
+            a = np.ascontiguousarray(a, dtype=float).reshape(-1)
+            if a.size != self.nnz_in[i]:
+                raise ValueError(f"{self.fn.name_in(i)}: expected {self.nnz_in[i]} numbers, "
+                                 f"got {a.size}")
+            keep.append(a)
+            self.buf.set_arg(i, memoryview(a))
+        outs = [np.empty(k) for k in self.nnz_out]
+        for i, o in enumerate(outs):
+            self.buf.set_res(i, memoryview(o))
+        self.run()
+        return outs

@@ -1,0 +1,54 @@
+"""Run metadata written beside every result: config, package versions, seeds, git revision."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import subprocess
+from importlib import metadata as _md
+from pathlib import Path
+
+_PACKAGES = ("casadi-wake", "casadi", "numpy", "scipy", "pandas", "matplotlib", "floris",
+             "dask", "distributed")
+
+
+def git_revision(path: Path | None = None) -> str:
+    """The git revision of the working tree (with ``-dirty`` if modified), or ``unknown``."""
+    cwd = Path(path or Path(__file__).resolve().parent)
+    try:
+        rev = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+                             cwd=cwd, capture_output=True, text=True, timeout=10)
+        return rev.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = _md.version(name)
+        except _md.PackageNotFoundError:
+            continue
+    return out
+
+
+def run_metadata(config: dict | None = None, seeds: dict | None = None) -> dict:
+    return {
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "git_revision": git_revision(),
+        "machine": {"platform": platform.platform(), "processor": platform.machine()},
+        "versions": versions(),
+        "config": config or {},
+        "seeds": seeds or {},
+    }
+
+
+def write_metadata(folder: Path, config: dict | None = None, seeds: dict | None = None,
+                   name: str = "metadata.json") -> Path:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(json.dumps(run_metadata(config, seeds), indent=2, default=str) + "\n")
+    return path

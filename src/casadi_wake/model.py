@@ -1,0 +1,225 @@
+"""User-facing lifting-line wake model: options, validation and numpy in/out.
+
+The class is thin: validation and the yaw-independent preprocessing live in numpy
+(:mod:`casadi_wake.geometry`), the yaw-dependent computation is a CasADi graph
+(:mod:`casadi_wake.graph.wake`), built once per turbine count and cached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _validate as v
+from .farm import WindFarm
+from .geometry import DW_FLOOR, PairTerms, pair_terms
+from .graph.wake import GraphOptions, WakeGraph
+
+SUPERPOSITIONS = ("modified-linear", "linear")
+YAW_MODES = ("ct", "ct-prime")
+QUADRATURES = ("accurate", "paper")
+NEGATIVE_KW = ("error", "clip", "allow")
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """Validated, broadcast inputs of S scenarios (original turbine order).
+
+    ``wind_direction_deg_s``, ``wind_speed_ms_s`` (S,); ``yaw_rad_sn``, ``kw_sn``,
+    ``sigma0_sn`` (S, N).
+    """
+
+    wind_direction_deg_s: np.ndarray
+    wind_speed_ms_s: np.ndarray
+    yaw_rad_sn: np.ndarray
+    kw_sn: np.ndarray
+    sigma0_sn: np.ndarray
+    single: bool
+
+
+class LiftingLineModel:
+    """Lifting-line yawed-wake model (Shapiro et al. 2018) with the options of the paper's code.
+
+    Parameters
+    ----------
+    ct : float
+        Thrust coefficient, held constant in yaw (``yaw_mode="ct"``), 0 < ct < 1. Default 0.75.
+    power_exponent : float
+        ``Pp`` in ``P(gamma) = P(0) cos^Pp(gamma)``. Default 2.5 (paper's LES); 2 for utility.
+    superposition : {"modified-linear", "linear"}
+        Deficits scale with the wake-generating turbine's own incident speed (modified) or with U.
+    secondary_steering : bool
+        Accumulate upstream lateral velocity into each wake's deflection (Howland & Dabiri 2021).
+    footprint : bool
+        Count a wake at a turbine only if a rotor edge lies inside the undeflected wake diameter
+        (the authors' code; needed for the paper's numbers). Off: every downstream pair interacts.
+    yaw_mode : {"ct", "ct-prime"}
+        ``ct``: Ct constant in yaw. ``ct-prime``: the local thrust coefficient ``ct_prime`` is
+        constant and ``Ct(gamma) = 16 Ct' / (4 + Ct' cos^2 gamma)^2``.
+    ct_prime : float, optional
+        Local thrust coefficient for ``yaw_mode="ct-prime"`` (0 < ct_prime < 4); default is the
+        value matching ``ct`` at zero yaw.
+    quadrature : {"accurate", "paper"}
+        Deflection-integral rule: composite Gauss-Legendre, or the authors' 500-point sum.
+    negative_kw : {"error", "clip", "allow"}
+        What to do with ``kw < 0`` (an EnKF can produce it): raise; clip to 0 (a wake that does
+        not grow, ``d_w = 1``); or allow it (the wake contracts, ``d_w < 1``; where ``d_w`` would
+        fall below 0.05 D it is floored there, so the model stays finite).
+    """
+
+    def __init__(self, ct: float = 0.75, power_exponent: float = 2.5,
+                 superposition: str = "modified-linear", secondary_steering: bool = True,
+                 footprint: bool = True, yaw_mode: str = "ct", ct_prime: float | None = None,
+                 quadrature: str = "accurate", negative_kw: str = "error"):
+        ct = float(v.finite_array("ct", ct, ndim=(0,)))
+        if not 0.0 < ct < 1.0:
+            raise ValueError(f"ct must lie in (0, 1), got {ct!r}")
+        pp = float(v.finite_array("power_exponent", power_exponent, ndim=(0,)))
+        if pp < 0:
+            raise ValueError(f"power_exponent must be >= 0, got {pp!r}")
+        v.choice("superposition", superposition, SUPERPOSITIONS)
+        v.choice("yaw_mode", yaw_mode, YAW_MODES)
+        v.choice("quadrature", quadrature, QUADRATURES)
+        v.choice("negative_kw", negative_kw, NEGATIVE_KW)
+        for name, flag in (("secondary_steering", secondary_steering), ("footprint", footprint)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False, got {flag!r}")
+        if yaw_mode == "ct-prime":
+            if ct_prime is None:
+                a = 0.5 * (1.0 - np.sqrt(1.0 - ct))
+                ct_prime = ct / (1.0 - a) ** 2
+            ct_prime = float(v.finite_array("ct_prime", ct_prime, ndim=(0,)))
+            if not 0.0 < ct_prime < 4.0:
+                raise ValueError(f"ct_prime must lie in (0, 4), got {ct_prime!r}")
+        elif ct_prime is not None:
+            raise ValueError(f"ct_prime={ct_prime!r} needs yaw_mode='ct-prime', got "
+                             f"yaw_mode={yaw_mode!r}")
+        self.ct = ct
+        self.ct_prime = ct_prime
+        self.power_exponent = pp
+        self.superposition = superposition
+        self.secondary_steering = bool(secondary_steering)
+        self.footprint = bool(footprint)
+        self.yaw_mode = yaw_mode
+        self.quadrature = quadrature
+        self.negative_kw = negative_kw
+        self._graphs: dict[int, WakeGraph] = {}
+
+    # ------------------------------------------------------------------ configuration
+    def options(self) -> dict:
+        """The model's options as a plain dict (``LiftingLineModel(**d)`` rebuilds it)."""
+        return dict(ct=self.ct, power_exponent=self.power_exponent,
+                    superposition=self.superposition, secondary_steering=self.secondary_steering,
+                    footprint=self.footprint, yaw_mode=self.yaw_mode, ct_prime=self.ct_prime,
+                    quadrature=self.quadrature, negative_kw=self.negative_kw)
+
+    def __repr__(self) -> str:
+        return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
+
+    def graph(self, n_turbines: int) -> WakeGraph:
+        """The (cached) CasADi graph for ``n_turbines`` turbines."""
+        if n_turbines not in self._graphs:
+            opts = GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
+                                self.power_exponent, self.superposition, self.secondary_steering)
+            self._graphs[n_turbines] = WakeGraph(n_turbines, opts)
+        return self._graphs[n_turbines]
+
+    # ------------------------------------------------------------------ inputs
+    def conditions(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw,
+                   sigma0) -> Conditions:
+        """Validate and broadcast inputs (see :meth:`turbine_powers` for shapes and units)."""
+        if not isinstance(farm, WindFarm):
+            raise ValueError(f"farm must be a WindFarm, got {type(farm).__name__}")
+        n = farm.n_turbines
+        s = v.scenario_count(n, wind_direction_deg=wind_direction_deg,
+                             wind_speed_ms=wind_speed_ms, yaw_deg=yaw_deg, kw=kw, sigma0=sigma0)
+        single = all(np.ndim(a) < 2 for a in (yaw_deg, kw, sigma0)) and all(
+            np.ndim(a) == 0 for a in (wind_direction_deg, wind_speed_ms))
+        wd = v.per_scenario("wind_direction_deg", wind_direction_deg, s)
+        ws = v.positive("wind_speed_ms", v.per_scenario("wind_speed_ms", wind_speed_ms, s))
+        yaw = v.per_turbine("yaw_deg", yaw_deg, s, n)
+        if np.any(np.abs(yaw) >= 90.0):
+            bad = yaw[np.abs(yaw) >= 90.0][0]
+            raise ValueError(f"yaw_deg must satisfy |yaw| < 90, got {bad!r}")
+        kw_sn = v.per_turbine("kw", kw, s, n)
+        if np.any(kw_sn < 0):
+            if self.negative_kw == "error":
+                raise ValueError(f"kw must be >= 0 (or set negative_kw='clip'/'allow'), got "
+                                 f"{kw_sn[kw_sn < 0][0]!r}")
+            if self.negative_kw == "clip":
+                kw_sn = np.maximum(kw_sn, 0.0)
+        sig = v.positive("sigma0", v.per_turbine("sigma0", sigma0, s, n))
+        return Conditions(wd, ws, np.deg2rad(yaw), kw_sn, sig, single)
+
+    def pair_terms(self, farm: WindFarm, cond: Conditions) -> PairTerms:
+        """The yaw-independent part of the model for validated conditions."""
+        floor = DW_FLOOR if self.negative_kw == "allow" else None
+        return pair_terms(farm.x_m, farm.y_m, farm.diameter_m,
+                          np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn, cond.sigma0_sn,
+                          footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor)
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw=0.1,
+                 sigma0=0.25) -> dict:
+        """Per-turbine outputs, each (S, N) in original order: ``power`` (as
+        :meth:`turbine_powers`), ``ue`` rotor-averaged speed / U, ``du0`` initial wake deficit / U,
+        ``tilt`` initial lateral velocity / wake speed scale; plus ``single`` (bool). Inputs as in
+        :meth:`turbine_powers`; the arrays keep the scenario axis even for one condition.
+        """
+        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
+        terms = self.pair_terms(farm, cond)
+        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+        out = self.graph(farm.n_turbines).evaluate(
+            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
+        res = {name: _unsort(a, terms.order_sn) for name, a in out.items()}
+        res["single"] = cond.single
+        return res
+
+    def turbine_powers(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
+                       kw=0.1, sigma0=0.25) -> np.ndarray:
+        """Turbine powers normalised by a free-stream turbine's zero-yaw power.
+
+        Parameters
+        ----------
+        farm : WindFarm
+        wind_direction_deg : float or array (S,), degrees
+            Meteorological direction the wind comes from (270 = westerly).
+        wind_speed_ms : float or array (S,), m/s
+            Free-stream speed (> 0). With constant ``ct`` the normalised powers do not depend on
+            it; it is validated and kept for speed-dependent scenario weighting.
+        yaw_deg : array (N,) or (S, N), degrees
+            Yaw misalignment of each turbine, positive counter-clockwise seen from above
+            (|yaw| < 90).
+        kw, sigma0 : float, array (N,) or (S, N)
+            Wake growth rate and Gaussian width (in D) of each turbine's wake.
+
+        Returns
+        -------
+        array (N,) for a single condition, else (S, N).
+        """
+        out = self.evaluate(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
+        return out["power"][0] if out["single"] else out["power"]
+
+    def farm_power_gradient(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
+                            kw=0.1, sigma0=0.25, weights=None):
+        """Total (weighted) farm power and its exact gradient with respect to yaw.
+
+        Returns ``(value, grad)`` with ``value = sum_s w_s sum_j P_sj`` and ``grad`` of shape
+        (N,) or (S, N), in power per degree of yaw. ``weights`` (S,) default to one each.
+        """
+        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
+        terms = self.pair_terms(farm, cond)
+        s = cond.yaw_rad_sn.shape[0]
+        w = np.ones(s) if weights is None else v.per_scenario("weights", weights, s)
+        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+        val, grad = self.graph(farm.n_turbines).objective_gradient(
+            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp, w)
+        grad = _unsort(grad, terms.order_sn) * (np.pi / 180.0)
+        return val, (grad[0] if cond.single else grad)
+
+
+def _unsort(a_sn: np.ndarray, order_sn: np.ndarray) -> np.ndarray:
+    out = np.empty_like(a_sn)
+    np.put_along_axis(out, order_sn, a_sn, 1)
+    return out
