@@ -1,0 +1,158 @@
+"""Benchmark of the core wake graph, side by side with FLORIS 4.x in the same run.
+
+    python benchmarks/bench_model.py [--repeats 30] [--out results/benchmarks]
+
+Targets (issue 2, this 2-core machine):
+  A. 3x3 farm at 5 D, S = 2,500 scenarios: one objective evaluation + full gradient <= 10 ms
+  B. 10x10 farm at 7 D, S = 1: objective + gradient <= 5 ms
+  C. building the graph for 100 turbines <= 2 s
+
+FLORIS (its default GCH/Gauss model, NREL 5 MW, D = 125.88 m) evaluates the same layouts in
+metres for the same conditions; it computes no gradient, so the ratio compares our
+evaluation-plus-gradient with its evaluation alone. Writes ``model.json`` and ``model.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from casadi_wake import LiftingLineModel, WindFarm
+from casadi_wake.metadata import run_metadata
+
+
+def median_time(fn, repeats):
+    fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
+
+def problem(farm, s, seed=0):
+    rng = np.random.default_rng(seed)
+    wd = 270.0 + (rng.uniform(-5, 5, s) if s > 1 else np.zeros(1))
+    yaw = rng.uniform(-25, 25, (s, farm.n_turbines))
+    return wd, yaw
+
+
+def ours(farm, s, repeats):
+    model = LiftingLineModel()
+    wd, yaw = problem(farm, s)
+    cond = model.conditions(farm, wd, 8.0, yaw, 0.05, 0.25)
+    t_pre = median_time(lambda: model.pair_terms(farm, cond), max(3, repeats // 5))
+    terms = model.pair_terms(farm, cond)
+    graph = model.graph(farm.n_turbines)
+    gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+    w = np.full(s, 1.0 / s)
+    args = (gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
+    t_grad = median_time(lambda: graph.objective_gradient(*args, w), repeats)
+    t_eval = median_time(lambda: graph.evaluate(*args), repeats)
+    t_api = median_time(lambda: model.turbine_powers(farm, wd, 8.0, yaw, 0.05, 0.25),
+                        max(3, repeats // 5))
+    return dict(objective_gradient_s=t_grad, evaluation_s=t_eval, yaw_independent_setup_s=t_pre,
+                turbine_powers_api_s=t_api)
+
+
+def floris_time(farm, s, repeats):
+    try:
+        from floris import FlorisModel
+    except ImportError:
+        return None
+    wd, yaw = problem(farm, s)
+    fm = FlorisModel("defaults")
+    fm.set(layout_x=farm.x_m, layout_y=farm.y_m, wind_directions=wd,
+           wind_speeds=np.full(s, 8.0), turbulence_intensities=np.full(s, 0.06), yaw_angles=yaw)
+    return dict(evaluation_s=median_time(fm.run, max(3, repeats // 3)))
+
+
+def build_time(n):
+    side = int(round(np.sqrt(n)))
+    farm = WindFarm.grid(side, side, 7.0)
+    model = LiftingLineModel()
+    t = time.perf_counter()
+    graph = model.graph(farm.n_turbines)
+    t_build = time.perf_counter() - t
+    t = time.perf_counter()
+    graph.scenario_gradient()
+    t_grad = time.perf_counter() - t
+    return dict(graph_build_s=t_build, gradient_function_build_s=t_grad,
+                n_instructions=int(graph.function.n_instructions()))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=30)
+    ap.add_argument("--out", default="results/benchmarks")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    cases = {
+        "A_3x3_5D_S2500": (WindFarm.grid(3, 3, 5.0), 2500, 10e-3),
+        "B_10x10_7D_S1": (WindFarm.grid(10, 10, 7.0), 1, 5e-3),
+    }
+    results = {}
+    for name, (farm, s, target) in cases.items():
+        mine = ours(farm, s, args.repeats)
+        peer = floris_time(farm, s, args.repeats)
+        row = dict(n_turbines=farm.n_turbines, n_scenarios=s, target_s=target, ours=mine,
+                   floris=peer, target_met=mine["objective_gradient_s"] <= target)
+        if peer:
+            row["floris_eval_over_ours_eval_plus_grad"] = (peer["evaluation_s"]
+                                                           / mine["objective_gradient_s"])
+            row["floris_eval_over_ours_eval"] = peer["evaluation_s"] / mine["evaluation_s"]
+        results[name] = row
+        print(name, json.dumps(row, indent=1), flush=True)
+    build = build_time(100)
+    build.update(target_s=2.0, target_met=build["graph_build_s"] <= 2.0)
+    results["C_build_100"] = build
+    print("C_build_100", json.dumps(build, indent=1))
+
+    meta = run_metadata(config=vars(args))
+    (out / "model.json").write_text(json.dumps({"results": results, "metadata": meta},
+                                               indent=2) + "\n")
+    lines = ["# Core model benchmark", "",
+             f"`python benchmarks/bench_model.py` on {meta['machine']['platform']} "
+             f"(git {meta['git_revision']}), medians of {args.repeats} repeats. FLORIS "
+             f"{meta['versions'].get('floris', 'not installed')} (defaults: GCH/Gauss, "
+             "NREL 5 MW) evaluates the same layouts and conditions; it has no gradient.", "",
+             "| case | ours: objective + gradient | target | met | ours: evaluation only | "
+             "yaw-independent set-up (once per condition set) | FLORIS evaluation | "
+             "FLORIS eval / ours eval+grad |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        if name.startswith("C_"):
+            continue
+        o, p = r["ours"], r["floris"]
+        lines.append(
+            f"| {name} | {o['objective_gradient_s'] * 1e3:.2f} ms | {r['target_s'] * 1e3:g} ms "
+            f"| {'yes' if r['target_met'] else 'NO'} | {o['evaluation_s'] * 1e3:.2f} ms | "
+            f"{o['yaw_independent_setup_s'] * 1e3:.1f} ms | "
+            + (f"{p['evaluation_s'] * 1e3:.1f} ms | {r['floris_eval_over_ours_eval_plus_grad']:.1f}x |"
+               if p else "n/a | n/a |"))
+    b = results["C_build_100"]
+    lines += ["", f"Graph build for 100 turbines: {b['graph_build_s']:.3f} s (target 2 s, "
+              f"{'met' if b['target_met'] else 'MISSED'}); its SX gradient function "
+              f"{b['gradient_function_build_s']:.3f} s more; {b['n_instructions']} instructions.",
+              "", "Notes: the yaw-independent set-up (wind frame, ordering, footprint mask and "
+              "deflection integral) runs once per set of conditions and parameters and is reused "
+              "by every objective/gradient call of an optimisation; it is reported separately.",
+              "`ours: objective + gradient` uses the SX reverse sweep of one scenario mapped "
+              "over S scenarios on 2 threads, with zero-copy numpy buffers."]
+    missed = [n for n, r in results.items() if not r["target_met"]]
+    if missed:
+        lines += ["", f"**Targets missed:** {', '.join(missed)}."]
+    (out / "model.md").write_text("\n".join(lines) + "\n")
+    return 0 if not missed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
