@@ -5,8 +5,11 @@ expected power over wind-condition and wake-parameter uncertainty, and the set-p
 Howland (2021).
 """
 
+from .control import SetpointOptimizer, SetpointResult, gradient_ascent, solve_setpoints
 from .farm import WindFarm
 from .model import LiftingLineModel
+from .scenarios import ScenarioSet
 
 __version__ = "0.1.0"
-__all__ = ["WindFarm", "LiftingLineModel", "__version__"]
+__all__ = ["WindFarm", "LiftingLineModel", "ScenarioSet", "solve_setpoints", "gradient_ascent",
+           "SetpointOptimizer", "SetpointResult", "__version__"]

@@ -101,6 +101,8 @@ class WakeGraph:
         self._grad_maps: dict[int, ca.Function] = {}
         self._scen_grad: ca.Function | None = None
         self._buffers: dict[tuple[str, int], BufferedCall] = {}
+        self._total: ca.Function | None = None
+        self._total_maps: dict[int, ca.Function] = {}
         self.n_threads = max(1, min(os.cpu_count() or 1, 8))
 
     def mapped(self, s: int) -> ca.Function:
@@ -124,6 +126,24 @@ class WakeGraph:
             self._scen_grad = ca.Function("farm_grad", ins, [total, ca.gradient(total, ins[0])],
                                           self.function.name_in(), ["total", "grad"])
         return self._scen_grad
+
+    def farm_total(self) -> ca.Function:
+        """Single-scenario ``(gamma, amp, inv_width, integral, y) -> sum_j power_j`` (SX).
+
+        The lean scalar function the NLP maps over scenarios: with one output, CasADi's reverse
+        and forward-over-reverse sweeps carry nothing unused."""
+        if self._total is None:
+            ins = self.function.sx_in()
+            total = ca.sum1(self.function.call(ins)[0])
+            self._total = ca.Function("farm_total", ins, [total], self.function.name_in(),
+                                      ["total"])
+        return self._total
+
+    def mapped_total(self, s: int) -> ca.Function:
+        if s not in self._total_maps:
+            f = self.farm_total()
+            self._total_maps[s] = f if s == 1 else f.map(s, "thread", self.n_threads)
+        return self._total_maps[s]
 
     def mapped_gradient(self, s: int) -> ca.Function:
         if s not in self._grad_maps:

@@ -1,0 +1,279 @@
+"""Set-point optimisation: the problem description, IPOPT solves and their result.
+
+Describe the problem (farm, nominal conditions, scenario sets, bounds, rate limit), then solve:
+:class:`SetpointOptimizer` builds the NLP once per farm, scenario-set size and horizon and
+re-solves it with new numbers; :func:`solve_setpoints` is the one-call form (it keeps the
+optimizers it built on the model, so repeated calls do not rebuild either).
+
+Sign convention (fixed here, tested): yaw misalignment ``gamma`` is positive counter-clockwise
+seen from above, and the nacelle's compass position is ``phi = alpha - gamma`` (alpha the
+meteorological wind direction). A nacelle that stays put while the wind veers clockwise (alpha
+grows) therefore sees its misalignment grow; a SCADA vane reading ``alpha - phi`` equals gamma.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _validate as v
+from ..farm import WindFarm
+from ..graph.expectation import StepNumbers
+from ..graph.nlp import SetpointNLP
+from ..model import LiftingLineModel
+from ..scenarios import ScenarioSet
+from .result import SetpointResult
+
+DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
+DEFAULT_RATE_DEG_S = 0.5
+TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
+
+
+def wrap_deg(a):
+    """Angles wrapped to (-180, 180]."""
+    return 180.0 - np.mod(180.0 - np.asarray(a, float), 360.0)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Concrete numbers of a (horizon) set-point problem, ready for any solver."""
+
+    steps: list
+    step_weight_k: np.ndarray      # time weights, sum to one
+    wind_direction_deg_k: np.ndarray
+    resolved: list                  # per step: the ScenarioSet.resolve dict
+    n_turbines: int
+
+    @property
+    def horizon(self) -> int:
+        return len(self.steps)
+
+
+def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, wind_speed_ms,
+                  kw, sigma0, scenarios, dt_s=None) -> Problem:
+    """Resolve nominal conditions and scenario sets into per-step numbers.
+
+    ``wind_direction_deg``: float or (K,) deg; ``scenarios``: a ScenarioSet, a list of K sets of
+    one shape, or None (deterministic); ``dt_s``: step lengths (s), also the time weights.
+    """
+    wd_k = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(0, 1)).reshape(-1)
+    k = wd_k.size
+    if scenarios is None:
+        scenarios = ScenarioSet.deterministic()
+    sets = list(scenarios) if isinstance(scenarios, (list, tuple)) else [scenarios] * k
+    if len(sets) != k:
+        raise ValueError(f"scenarios: got {len(sets)} sets for a horizon of {k} steps")
+    for sc in sets:
+        if not isinstance(sc, ScenarioSet):
+            raise ValueError(f"scenarios must be ScenarioSet objects, got {type(sc).__name__}")
+        if sc.shape_key != sets[0].shape_key:
+            raise ValueError(f"scenario sets of a horizon must share one shape, got "
+                             f"{sc.shape_key} and {sets[0].shape_key}")
+    if dt_s is None:
+        tw = np.full(k, 1.0 / k)
+    else:
+        dt = v.positive("dt_s", v.per_scenario("dt_s", dt_s, k))
+        tw = dt / dt.sum()
+    n = farm.n_turbines
+    steps, resolved = [], []
+    for i in range(k):
+        r = sets[i].resolve(n, wd_k[i], wind_speed_ms, kw, sigma0)
+        cond = model.conditions(farm, r["wind_direction_deg"], r["wind_speed_ms"],
+                                np.zeros((sets[i].n, n)), r["kw"], r["sigma0"])
+        terms = model.pair_terms(farm, cond)
+        s = sets[i].n
+        perm = np.zeros((s, n, n))
+        perm[np.arange(s)[:, None], np.arange(n)[None, :], terms.order_sn] = 1.0
+        err = np.deg2rad(np.take_along_axis(r["yaw_error_deg"], terms.order_sn, 1))
+        weight = r["weights"] * r["speed_weight"] * tw[i] / n
+        steps.append(StepNumbers(perm, err, terms.amp_sp, terms.inv_width_sp,
+                                 terms.integral_sp, terms.y_sp, weight))
+        resolved.append(r)
+    return Problem(steps, tw, wd_k, resolved, n)
+
+
+def _bounds(yaw_bounds_deg, n, k, resolved):
+    b = v.finite_array("yaw_bounds_deg", yaw_bounds_deg, ndim=(1, 2, 3))
+    if b.ndim == 1:
+        if b.shape != (2,):
+            raise ValueError(f"yaw_bounds_deg must be (min, max), got {b.tolist()}")
+        lo, hi = np.full((k, n), b[0]), np.full((k, n), b[1])
+    else:
+        b = np.broadcast_to(b, (k, n, 2)) if b.ndim == 3 else np.broadcast_to(b, (n, 2))
+        lo, hi = np.broadcast_to(b[..., 0], (k, n)), np.broadcast_to(b[..., 1], (k, n))
+    if np.any(lo > hi):
+        raise ValueError(f"yaw_bounds_deg: min > max ({lo[lo > hi][0]!r} > {hi[lo > hi][0]!r})")
+    if np.any(np.abs(lo) >= 89.0) or np.any(np.abs(hi) >= 89.0):
+        raise ValueError(f"yaw_bounds_deg must lie inside (-89, 89), got {b.tolist()}")
+    worst_err = max(np.abs(r["yaw_error_deg"]).max() for r in resolved)
+    if max(np.abs(lo).max(), np.abs(hi).max()) + worst_err >= 90.0:
+        raise ValueError(f"yaw_bounds_deg {b.tolist()} plus the largest scenario yaw error "
+                         f"{worst_err:.3g} deg reach 90 deg")
+    return np.array(lo, float), np.array(hi, float)
+
+
+class SetpointOptimizer:
+    """IPOPT set-point solver for one farm, scenario-set size and horizon; built once.
+
+    Parameters
+    ----------
+    model, farm
+    n_scenarios : int, scenarios per step (S)
+    horizon : int, decisions (K)
+    rate_limited : bool, include yaw-rate rows (nacelle position limits between steps)
+    soft_bounds : bool, with rate limits: penalised (reported) bound violations instead of
+        infeasibility when the wind turns faster than the yaw drive
+    hessian : {"exact", "limited-memory"}
+    """
+
+    def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,
+                 horizon: int = 1, rate_limited: bool = False, soft_bounds: bool = True,
+                 hessian: str = "limited-memory", ipopt_options: dict | None = None):
+        v.choice("hessian", hessian, ("exact", "limited-memory"))
+        self.model, self.farm = model, farm
+        self.nlp = SetpointNLP(model.graph(farm.n_turbines), n_scenarios, horizon, rate_limited,
+                               soft_bounds, hessian, ipopt_options)
+        self.n_solves = 0
+
+    def solve(self, wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios=None,
+              yaw_bounds_deg=DEFAULT_BOUNDS_DEG, dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S,
+              nacelle_deg=None, yaw_init_deg=None, yaw_prev_deg=None,
+              travel_penalty=0.0) -> SetpointResult:
+        """Solve with new numbers; see :func:`solve_setpoints` for the arguments."""
+        nlp = self.nlp
+        n, k = nlp.n, nlp.k
+        prob = build_problem(self.model, self.farm, wind_direction_deg, wind_speed_ms, kw,
+                             sigma0, scenarios, dt_s)
+        if prob.horizon != k or prob.steps[0].weight_s.size != nlp.s:
+            raise ValueError(f"problem has K={prob.horizon}, S={prob.steps[0].weight_s.size}; "
+                             f"this optimizer was built for K={k}, S={nlp.s}")
+        lo, hi = _bounds(yaw_bounds_deg, n, k, prob.resolved)
+        wd = prob.wind_direction_deg_k
+        if nlp.rate_limited:
+            if dt_s is None:
+                raise ValueError("dt_s (step lengths, s) is required with rate limits")
+            rate = float(v.finite_array("rate_limit_deg_s", rate_limit_deg_s, ndim=(0,)))
+            if rate <= 0:
+                raise ValueError(f"rate_limit_deg_s must be positive, got {rate!r}")
+            dt = v.per_scenario("dt_s", dt_s, k)
+            phi0 = (np.full(n, wd[0]) if nacelle_deg is None
+                    else v.per_turbine("nacelle_deg", nacelle_deg, 1, n)[0])
+            c = np.vstack([wrap_deg(wd[0] - phi0)[None, :],
+                           np.repeat(wrap_deg(np.diff(wd))[:, None], n, 1)])
+            allowed = np.repeat((rate * dt)[:, None], n, 1)
+        else:
+            c = allowed = np.zeros((k, n))
+            phi0 = None
+        x0 = self._initial(yaw_init_deg, yaw_prev_deg, k, n)
+        raw = nlp.solve(prob.steps, np.deg2rad(c), np.deg2rad(allowed), np.deg2rad(lo),
+                        np.deg2rad(hi), np.deg2rad(x0),
+                        float(travel_penalty) * 180.0 / np.pi / n)
+        self.n_solves += 1
+        return self._result(raw, prob, lo, hi, c, allowed, phi0, yaw_prev_deg)
+
+    @staticmethod
+    def _initial(yaw_init_deg, yaw_prev_deg, k, n):
+        for name, val in (("yaw_init_deg", yaw_init_deg), ("yaw_prev_deg", yaw_prev_deg)):
+            if val is not None:
+                arr = v.finite_array(name, val, ndim=(0, 1, 2))
+                return np.broadcast_to(arr if arr.ndim < 2 else arr, (k, n)).copy()
+        return np.full((k, n), TIE_BREAK_DEG)
+
+    def _result(self, raw, prob, lo, hi, c, allowed, phi0, yaw_prev_deg) -> SetpointResult:
+        stats = raw["stats"]
+        status = str(stats.get("return_status", "unknown"))
+        success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        gamma = np.rad2deg(raw["gamma_kn"])
+        n, k = self.nlp.n, self.nlp.k
+        if not success:
+            fallback = (np.zeros((k, n)) if yaw_prev_deg is None else
+                        np.broadcast_to(v.finite_array("yaw_prev_deg", yaw_prev_deg), (k, n)))
+            gamma = np.array(fallback, float)
+            values, farms = self.nlp.diagnostics(
+                np.concatenate([np.deg2rad(gamma).ravel(), np.zeros(self.nlp.n_x - n * k)]),
+                raw["p"])
+            raw["step_values"] = np.asarray(values).ravel()
+            raw["farm_ks"] = np.asarray(farms).T.reshape(k, self.nlp.s)
+        step_power = raw["step_values"] * n / prob.step_weight_k
+        expected = float(np.dot(step_power, prob.step_weight_k))
+        bound_viol = float(max(np.max(lo - gamma), np.max(gamma - hi), 0.0))
+        nacelle = prob.wind_direction_deg_k[:, None] - gamma
+        rate_viol = 0.0
+        if self.nlp.rate_limited:
+            prev = np.vstack([np.zeros((1, n)), gamma[:-1]])
+            dphi = c - gamma + prev
+            rate_viol = float(max(np.max(np.abs(dphi) - allowed), 0.0))
+        # per-scenario farm power in nominal-speed units: (U_s / U)^3 sum_j P_sj
+        scen = raw["farm_ks"] * np.array([r["speed_weight"] for r in prob.resolved])
+        if success and bound_viol > 1e-6:
+            status += f" (soft yaw bounds exceeded by {bound_viol:.3g} deg: rate limit)"
+        return SetpointResult(
+            yaw_deg=gamma[0] if k == 1 else gamma, expected_power=expected,
+            scenario_power=scen[0] if k == 1 else scen, success=success, status=status,
+            method="ipopt", iterations=int(stats.get("iter_count", 0)),
+            n_evals_f=int(stats.get("n_call_nlp_f", 0)),
+            n_evals_grad=int(stats.get("n_call_nlp_grad_f", 0)), wall_time_s=raw["wall_s"],
+            bound_violation_deg=bound_viol, rate_violation_deg=rate_viol,
+            nacelle_deg=wrap360(nacelle), step_expected_power=step_power,
+            info={"build_time_s": self.nlp.build_time_s})
+
+
+def wrap360(a):
+    return np.mod(np.asarray(a, float), 360.0)
+
+
+def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):
+    cache = model.__dict__.setdefault("_optimizers", {})
+    key = (farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m, n_scenarios, horizon,
+           rate_limited, soft_bounds, hessian)
+    if key not in cache:
+        if len(cache) >= 32:
+            cache.pop(next(iter(cache)))
+        cache[key] = SetpointOptimizer(model, farm, n_scenarios, horizon, rate_limited,
+                                       soft_bounds, hessian)
+    return cache[key]
+
+
+def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, wind_speed_ms,
+                    kw=0.1, sigma0=0.25, scenarios=None, yaw_bounds_deg=DEFAULT_BOUNDS_DEG,
+                    dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S, nacelle_deg=None,
+                    yaw_init_deg=None, yaw_prev_deg=None, travel_penalty=0.0,
+                    soft_bounds=True, hessian="limited-memory") -> SetpointResult:
+    """Maximise expected farm power over yaw set-points with IPOPT.
+
+    Parameters
+    ----------
+    model, farm
+    wind_direction_deg : float, or (K,) for a horizon of K decisions (deg)
+    wind_speed_ms : float, nominal free-stream speed (m/s)
+    kw, sigma0 : float or (N,), nominal wake parameters (scenario sets may replace them)
+    scenarios : ScenarioSet, list of K ScenarioSets of one shape, or None (deterministic)
+    yaw_bounds_deg : (min, max), or (N, 2) / (K, N, 2) per turbine (deg); default +-30
+    dt_s : float or (K,), step lengths (s). Given, the yaw-rate limit applies: the nacelle
+        position ``phi = alpha - gamma`` may change by at most ``rate_limit_deg_s * dt_s[k]``
+        per step, the first step measured from ``nacelle_deg`` (default: aligned with the
+        first direction). Omitted: a static set-point problem without rate limits.
+    rate_limit_deg_s : float, default 0.5 deg/s
+    nacelle_deg : float or (N,), currently applied compass nacelle positions (deg)
+    yaw_init_deg : (N,) or (K, N), initial guess (default +1 deg everywhere, which breaks the
+        tie of a symmetric aligned layout towards positive yaw)
+    yaw_prev_deg : previous set-points: warm start, and the fallback if the solve fails
+    travel_penalty : float, cost per degree of nacelle travel (farm-power units)
+    soft_bounds : bool, with rate limits, bound violations are penalised and reported rather
+        than making the problem infeasible
+    hessian : {"exact", "limited-memory"}
+
+    Returns
+    -------
+    SetpointResult (never raises for a failed solve: ``success`` is False and ``yaw_deg`` the
+    fallback). Invalid input raises ``ValueError`` before any work.
+    """
+    k = int(np.size(wind_direction_deg))
+    s = (scenarios[0] if isinstance(scenarios, (list, tuple)) else
+         scenarios or ScenarioSet.deterministic()).n
+    rate_limited = dt_s is not None
+    opt = _optimizer_for(model, farm, s, k, rate_limited, soft_bounds, hessian)
+    return opt.solve(wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios, yaw_bounds_deg,
+                     dt_s, rate_limit_deg_s, nacelle_deg, yaw_init_deg, yaw_prev_deg,
+                     travel_penalty)

@@ -1,0 +1,89 @@
+"""Expected farm power over S scenarios as one CasADi expression (spec section 5).
+
+    E(gamma) = sum_s w_s sum_j P_j(c_s, psi_s, P_s gamma + e_s)
+
+``gamma`` (N,) are the yaw set-points in the farm's original order (rad). Each scenario s carries
+its own upstream-first order as a permutation matrix ``P_s`` (a parameter, so one graph serves
+every wind direction), its sorted yaw error ``e_s``, its four packed pair arrays and its weight
+(probability mass x speed factor x normalisation). Everything but ``gamma`` is an NLP parameter:
+the graph is built once per (N, S) and re-used with new numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .wake import WakeGraph
+
+PAIR_INPUTS = ("amp", "inv_width", "integral", "y")
+
+
+@dataclass(frozen=True)
+class StepNumbers:
+    """Numbers of one horizon step, original-order inputs already sorted per scenario.
+
+    ``perm_s_nn`` (S, N, N): ``perm[s, j, i] = 1`` if sorted position j holds turbine i;
+    ``yaw_error_sn`` (S, N) rad, sorted; pair arrays (S, P); ``weight_s`` (S,).
+    """
+
+    perm_snn: np.ndarray
+    yaw_error_sn: np.ndarray
+    amp_sp: np.ndarray
+    inv_width_sp: np.ndarray
+    integral_sp: np.ndarray
+    y_sp: np.ndarray
+    weight_s: np.ndarray
+
+
+class ExpectedPower:
+    """Symbolic expected power for N turbines and S scenarios.
+
+    Attributes ``p`` (the parameter vector symbol) and :meth:`expression` build the objective;
+    :meth:`pack` turns :class:`StepNumbers` into the matching numeric parameter vector.
+    """
+
+    def __init__(self, graph: WakeGraph, n_scenarios: int):
+        self.graph = graph
+        self.n = graph.n
+        self.s = n_scenarios
+        n, s, p = self.n, self.s, graph.n_pairs
+        self._shapes = [("perm", (n * s, n)), ("yaw_error", (n, s))] + [
+            (name, (p, s)) for name in PAIR_INPUTS] + [("weight", (s, 1))]
+        self.size = sum(a * b for _, (a, b) in self._shapes)
+
+    def split(self, p: ca.MX) -> dict:
+        out, k = {}, 0
+        for name, (a, b) in self._shapes:
+            out[name] = ca.reshape(p[k:k + a * b], a, b)
+            k += a * b
+        return out
+
+    def expression(self, gamma: ca.MX, p: ca.MX):
+        """``(expected power, per-scenario farm power (S,))``."""
+        q = self.split(p)
+        gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), self.n, self.s) + q["yaw_error"]
+        farm_s = self.graph.mapped_total(self.s)(gamma_sorted, *(q[k] for k in PAIR_INPUTS)).T
+        return ca.dot(farm_s, q["weight"]), farm_s
+
+    def pack(self, step: StepNumbers) -> np.ndarray:
+        """Numeric parameter vector (column-major, as CasADi stores matrices)."""
+        s, n = self.s, self.n
+        if step.weight_s.shape != (s,):
+            raise ValueError(f"scenario set has {step.weight_s.shape[0]} scenarios but the "
+                             f"problem was built for {s}")
+        perm = step.perm_snn.reshape(s * n, n)
+        parts = [perm, step.yaw_error_sn.T, step.amp_sp.T, step.inv_width_sp.T,
+                 step.integral_sp.T, step.y_sp.T, step.weight_s[:, None]]
+        return np.concatenate([np.asarray(a, float).ravel(order="F") for a in parts])
+
+    def function(self) -> ca.Function:
+        """``(gamma, p) -> (value, gradient, farm_s)``: used by the gradient-ascent baseline."""
+        gamma = ca.MX.sym("gamma", self.n)
+        p = ca.MX.sym("p", self.size)
+        value, farm_s = self.expression(gamma, p)
+        return ca.Function("expected_power", [gamma, p],
+                           [value, ca.gradient(value, gamma), farm_s],
+                           ["gamma", "p"], ["value", "grad", "farm_s"])

@@ -1,0 +1,134 @@
+"""The set-point NLP: IPOPT on the expected power under yaw bounds and yaw-rate limits.
+
+Decisions: ``gamma_k`` (N,) for k = 1..K horizon steps (rad, original turbine order), plus, with
+soft bounds, one slack per turbine and step. Maximised (as a minimisation of the negative):
+
+    sum_k E_k(gamma_k) - rho * sum slack - lam * sum_k sum_i |dphi_ki|_smooth
+
+Nacelle positions (compass, clockwise from north) are ``phi_k = alpha_k - gamma_k``; the rate
+rows are ``dphi_k = c_k - gamma_k + gamma_{k-1}`` with the parameters ``c_1 = wrap(alpha_1 -
+phi_0)`` and ``c_k = wrap(alpha_k - alpha_{k-1})`` (rad), bounded by ``+-omega dt_k`` through
+``lbg/ubg``. Soft bounds: ``lo - s <= gamma <= hi + s``, ``s >= 0``, an exact L1 penalty.
+
+Everything that changes between solves (scenario numbers, bounds, rates, the applied nacelle
+position, the warm start) is a parameter or a bound, so the solver is built once.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from .expectation import ExpectedPower, StepNumbers
+from .wake import WakeGraph
+
+SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
+TRAVEL_SMOOTHING = np.deg2rad(0.1)
+CASADI_KEYS = {"jit", "compiler", "jit_options", "jit_cleanup", "jit_temp_suffix", "print_time",
+               "expand", "error_on_fail"}
+
+
+class SetpointNLP:
+    """IPOPT problem for N turbines, S scenarios per step, K steps.
+
+    Parameters
+    ----------
+    graph : WakeGraph
+    n_scenarios : int
+    horizon : int
+    rate_limited : bool
+        Add the yaw-rate rows (and, with ``soft_bounds``, slack variables).
+    soft_bounds : bool
+        Misalignment bounds as penalised soft constraints (only with ``rate_limited``), so a
+        wind that turns faster than the drive can follow yields a solution with a reported
+        violation instead of an infeasible problem.
+    hessian : {"exact", "limited-memory"}
+    ipopt_options : dict, extra IPOPT options
+    """
+
+    def __init__(self, graph: WakeGraph, n_scenarios: int, horizon: int = 1,
+                 rate_limited: bool = False, soft_bounds: bool = True, hessian: str = "exact",
+                 ipopt_options: dict | None = None):
+        t0 = time.perf_counter()
+        self.n, self.s, self.k = graph.n, n_scenarios, horizon
+        self.rate_limited = rate_limited
+        self.soft = bool(soft_bounds and rate_limited)
+        self.expect = ExpectedPower(graph, n_scenarios)
+        n, k = self.n, self.k
+        gamma = ca.MX.sym("gamma", n * k)
+        slack = ca.MX.sym("slack", n * k) if self.soft else ca.MX(0, 1)
+        p_steps = ca.MX.sym("p_steps", self.expect.size * k)
+        p_c = ca.MX.sym("p_c", n * k)          # c_k per turbine (rad)
+        p_travel = ca.MX.sym("p_travel")      # travel penalty weight per rad
+        values, farms = [], []
+        for i in range(k):
+            val, farm_s = self.expect.expression(
+                gamma[i * n:(i + 1) * n], p_steps[i * self.expect.size:(i + 1) * self.expect.size])
+            values.append(val)
+            farms.append(farm_s)
+        total = ca.sum1(ca.vertcat(*values))
+        g_rows = []
+        f = -total
+        if rate_limited:
+            prev = ca.vertcat(ca.MX.zeros(n), gamma[:-n]) if k > 1 else ca.MX.zeros(n)
+            dphi = p_c - gamma + prev
+            g_rows.append(dphi)
+            f = f + p_travel * ca.sum1(ca.sqrt(dphi**2 + TRAVEL_SMOOTHING**2) - TRAVEL_SMOOTHING)
+        if self.soft:
+            g_rows += [gamma + slack, gamma - slack]
+            f = f + SLACK_PENALTY * ca.sum1(slack)
+        x = ca.vertcat(gamma, slack)
+        p = ca.vertcat(p_steps, p_c, p_travel)
+        g = ca.vertcat(*g_rows) if g_rows else ca.MX(0, 1)
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 300,
+                "ipopt.constr_viol_tol": 1e-9, "ipopt.honor_original_bounds": "yes",
+                "ipopt.hessian_approximation": hessian}
+        for key, val in (ipopt_options or {}).items():
+            opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
+        self.solver = ca.nlpsol("setpoints", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
+        self.diagnostics = ca.Function("diag", [x, p], [ca.vertcat(*values), ca.horzcat(*farms)])
+        self.n_x, self.n_g = x.shape[0], g.shape[0]
+        self.build_time_s = time.perf_counter() - t0
+
+    def solve(self, steps: list[StepNumbers], c_rad_kn: np.ndarray, rate_rad_kn: np.ndarray,
+              lo_rad_kn: np.ndarray, hi_rad_kn: np.ndarray, x0_rad_kn: np.ndarray,
+              travel_weight: float = 0.0) -> dict:
+        """Solve with new numbers. Arrays ``(K, N)`` in rad; ``rate_rad_kn`` the allowed nacelle
+        change per step (omega dt). Returns raw results and IPOPT statistics."""
+        n, k = self.n, self.k
+        p = np.concatenate([self.expect.pack(st) for st in steps]
+                           + [np.ravel(c_rad_kn), [travel_weight]])
+        big = np.deg2rad(89.0)
+        if self.soft:
+            lbx = np.concatenate([np.full(n * k, -big), np.zeros(n * k)])
+            ubx = np.concatenate([np.full(n * k, big), np.full(n * k, np.inf)])
+            x0 = np.concatenate([np.clip(np.ravel(x0_rad_kn), -big, big), np.zeros(n * k)])
+        else:
+            lbx, ubx = np.ravel(lo_rad_kn), np.ravel(hi_rad_kn)
+            x0 = np.clip(np.ravel(x0_rad_kn), lbx, ubx)
+        lbg, ubg = [], []
+        if self.rate_limited:
+            lbg.append(-np.ravel(rate_rad_kn))
+            ubg.append(np.ravel(rate_rad_kn))
+        if self.soft:
+            lbg += [np.ravel(lo_rad_kn), np.full(n * k, -np.inf)]
+            ubg += [np.full(n * k, np.inf), np.ravel(hi_rad_kn)]
+        args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx)
+        if lbg:
+            args.update(lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+        t0 = time.perf_counter()
+        try:
+            sol = self.solver(**args)
+            stats = self.solver.stats()
+            x = np.asarray(sol["x"]).ravel()
+        except RuntimeError as exc:  # IPOPT/CasADi evaluation failure: reported, never raised
+            stats = {"return_status": f"error: {exc}".splitlines()[0], "success": False}
+            x = x0
+        wall = time.perf_counter() - t0
+        values, farms = self.diagnostics(x, p)
+        return dict(gamma_kn=x[:n * k].reshape(k, n), x=x, p=p,
+                    step_values=np.asarray(values).ravel(),
+                    farm_ks=np.asarray(farms).T.reshape(k, self.s), stats=stats, wall_s=wall)

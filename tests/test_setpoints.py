@@ -1,0 +1,203 @@
+"""IPOPT set-point solves: bounds, rate limits, sign convention, expectation, brute force."""
+
+import numpy as np
+import pytest
+
+from casadi_wake import (LiftingLineModel, ScenarioSet, SetpointOptimizer, WindFarm,
+                         gradient_ascent, solve_setpoints)
+
+D = 126.0
+PAIR = WindFarm([0.0, 7 * D], [0.0, 0.3 * D], D)
+ROW3 = WindFarm([0.0, 5 * D, 10 * D], [0.0, 0.0, 0.0], D)
+
+
+@pytest.fixture(scope="module")
+def m():
+    return LiftingLineModel()
+
+
+def robust_set():
+    return (ScenarioSet.uniform_direction(5.0, 5)
+            * ScenarioSet.parameters([0.03, 0.05, 0.08], [0.22, 0.25, 0.28], [0.25, 0.5, 0.25])
+            * ScenarioSet.gaussian_yaw_error(0.4, 5.6, 3))
+
+
+def weighted_sum(m, farm, res, wd, ws, kw, sigma0, sc):
+    r = sc.resolve(farm.n_turbines, wd, ws, kw, sigma0)
+    yaw = np.asarray(res.yaw_deg)[None, :] + r["yaw_error_deg"]
+    p = m.turbine_powers(farm, r["wind_direction_deg"], r["wind_speed_ms"], yaw, r["kw"],
+                         r["sigma0"]).sum(1) * r["speed_weight"]
+    return p, float(np.dot(r["weights"], p))
+
+
+@pytest.mark.parametrize("bounds", [(-30.0, 30.0), (-10.0, 5.0), (0.0, 12.0)])
+def test_bounds_respected(m, bounds):
+    farm = WindFarm.grid(2, 3, 5.0, D)
+    res = solve_setpoints(m, farm, 272.0, 8.0, 0.05, 0.25, scenarios=robust_set(),
+                          yaw_bounds_deg=bounds)
+    assert res.success
+    assert np.all(res.yaw_deg >= bounds[0] - 1e-7) and np.all(res.yaw_deg <= bounds[1] + 1e-7)
+    assert res.bound_violation_deg < 1e-6
+    # with tight bounds at least one bound is active
+    if bounds != (-30.0, 30.0):
+        assert np.min(np.abs(np.subtract.outer(res.yaw_deg, bounds))) < 1e-6
+
+
+def test_expected_power_is_weighted_sum_of_scenarios(m):
+    sc = robust_set() * ScenarioSet.weibull_speed(3.8, 7.0, 7.0, 9.0, 3)
+    res = solve_setpoints(m, ROW3, 268.0, 8.0, 0.05, 0.25, scenarios=sc)
+    per, total = weighted_sum(m, ROW3, res, 268.0, 8.0, 0.05, 0.25, sc)
+    np.testing.assert_allclose(res.scenario_power, per, rtol=1e-10)
+    assert res.expected_power == pytest.approx(total, rel=1e-10)
+
+
+@pytest.mark.parametrize("one", [ScenarioSet.uniform_direction(5.0, 1),
+                                 ScenarioSet.gaussian_yaw_error(0.0, 0.0, 1),
+                                 ScenarioSet.uniform_direction(0.0, 7) *
+                                 ScenarioSet.parameters([0.05], [0.25])])
+def test_one_node_set_is_deterministic(m, one):
+    det = solve_setpoints(m, ROW3, 273.0, 8.0, 0.05, 0.25)
+    res = solve_setpoints(m, ROW3, 273.0, 8.0, 0.05, 0.25, scenarios=one)
+    np.testing.assert_allclose(res.yaw_deg, det.yaw_deg, atol=1e-9)
+    assert res.expected_power == pytest.approx(det.expected_power, rel=1e-12)
+
+
+@pytest.mark.parametrize("scen", [None, "robust"])
+def test_matches_brute_force_grid(m, scen):
+    sc = robust_set() if scen else None
+    res = solve_setpoints(m, PAIR, 270.0, 8.0, 0.05, 0.25, scenarios=sc)
+    step = 0.25
+    g1, g2 = np.meshgrid(np.arange(-30, 30 + step, step), np.arange(-30, 30 + step, step))
+    yaw = np.column_stack([g1.ravel(), g2.ravel()])
+    sc = sc or ScenarioSet.deterministic()
+    r = sc.resolve(2, 270.0, 8.0, 0.05, 0.25)
+    best = -np.inf
+    for s in range(sc.n):  # grid over yaw for each scenario, accumulated
+        p = m.turbine_powers(PAIR, np.full(len(yaw), r["wind_direction_deg"][s]), 8.0,
+                             yaw + r["yaw_error_deg"][s], r["kw"][s], r["sigma0"][s]).sum(1)
+        best = p * r["weights"][s] if s == 0 else best + p * r["weights"][s]
+    i = int(np.argmax(best))
+    assert res.expected_power >= best[i] - 1e-9
+    np.testing.assert_allclose(res.yaw_deg, yaw[i], atol=step)
+
+
+def test_rate_limit_active_and_met(m):
+    """The wind holds at 275 deg where the optimum is ~18 deg of yaw; the nacelle starts aligned
+    and may turn only 6 deg per step: the first steps ride the limit exactly."""
+    farm = WindFarm([0.0, 5 * D], [0.0, 0.0], D)
+    free = solve_setpoints(m, farm, 275.0, 8.0, 0.05, 0.25)
+    assert free.yaw_deg[0] > 12.0
+    res = solve_setpoints(m, farm, [275.0] * 4, 8.0, 0.05, 0.25, dt_s=60.0,
+                          rate_limit_deg_s=0.1, nacelle_deg=275.0)
+    assert res.success
+    phi = np.vstack([[275.0, 275.0], res.nacelle_deg])
+    dphi = np.abs(np.diff(phi, axis=0))
+    assert dphi.max() <= 6.0 + 1e-6
+    assert dphi.max() == pytest.approx(6.0, abs=1e-6)          # active
+    assert dphi[0, 0] == pytest.approx(6.0, abs=1e-6)
+    assert res.rate_violation_deg < 1e-6
+    np.testing.assert_allclose(res.yaw_deg[-1], free.yaw_deg, atol=1e-3)  # reached later
+
+
+def test_sign_convention_nacelle_is_alpha_minus_gamma(m):
+    """A nacelle that cannot move while the wind veers clockwise sees gamma = alpha - phi > 0."""
+    farm = WindFarm([0.0], [0.0], D)
+    res = solve_setpoints(m, farm, [280.0], 8.0, 0.05, 0.25, dt_s=1.0, rate_limit_deg_s=1e-9,
+                          nacelle_deg=270.0)
+    assert res.yaw_deg[0] == pytest.approx(10.0, abs=1e-5)
+    assert res.nacelle_deg[0, 0] == pytest.approx(270.0, abs=1e-5)
+    # across north: nacelle 355, wind from 5 deg -> misalignment +10 deg
+    res = solve_setpoints(m, farm, [5.0], 8.0, 0.05, 0.25, dt_s=1.0, rate_limit_deg_s=1e-9,
+                          nacelle_deg=355.0)
+    assert res.yaw_deg[0] == pytest.approx(10.0, abs=1e-5)
+
+
+def test_infeasible_bounds_become_reported_violation(m):
+    farm = WindFarm([0.0, 5 * D], [0.0, 0.0], D)
+    res = solve_setpoints(m, farm, [330.0], 8.0, 0.05, 0.25, dt_s=10.0, rate_limit_deg_s=0.5,
+                          nacelle_deg=270.0)
+    assert res.success
+    assert res.bound_violation_deg == pytest.approx(60.0 - 5.0 - 30.0, abs=1e-4)
+    assert res.rate_violation_deg < 1e-6
+    assert "exceeded" in res.status
+    hard = solve_setpoints(m, farm, [330.0], 8.0, 0.05, 0.25, dt_s=10.0, rate_limit_deg_s=0.5,
+                           nacelle_deg=270.0, soft_bounds=False)
+    assert not hard.success and "nfeasible" in hard.status
+    np.testing.assert_allclose(hard.yaw_deg, 0.0)  # documented fallback without previous yaw
+
+
+def test_travel_penalty_reduces_travel(m):
+    farm = WindFarm([0.0, 5 * D], [0.0, 0.0], D)
+    wd = [275.0, 265.0, 275.0, 265.0]
+    free = solve_setpoints(m, farm, wd, 8.0, 0.05, 0.25, dt_s=60.0, nacelle_deg=275.0)
+    pen = solve_setpoints(m, farm, wd, 8.0, 0.05, 0.25, dt_s=60.0, nacelle_deg=275.0,
+                          travel_penalty=0.05)
+
+    def travel(r):
+        return np.abs(np.diff(np.vstack([[275.0, 275.0], r.nacelle_deg]), axis=0)).sum()
+
+    assert travel(pen) < travel(free) - 1.0
+    assert pen.expected_power <= free.expected_power + 1e-9
+
+
+def test_failed_solve_falls_back_to_previous(m):
+    opt = SetpointOptimizer(m, ROW3, 1, ipopt_options={"max_iter": 1})
+    res = opt.solve(273.0, 8.0, 0.05, 0.25, yaw_prev_deg=[3.0, 2.0, 1.0])
+    assert not res.success and res.status == "Maximum_Iterations_Exceeded"
+    np.testing.assert_allclose(res.yaw_deg, [3.0, 2.0, 1.0])
+    base = m.turbine_powers(ROW3, 273.0, 8.0, [3.0, 2.0, 1.0], 0.05, 0.25).sum()
+    assert res.expected_power == pytest.approx(base, rel=1e-10)
+
+
+def test_built_once_and_resolved(m):
+    model = LiftingLineModel()
+    sc = ScenarioSet.uniform_direction(4.0, 5)
+    results = [solve_setpoints(model, ROW3, wd, 8.0, kw, 0.25, scenarios=sc)
+               for wd, kw in [(268.0, 0.04), (272.0, 0.06), (275.0, 0.05)]]
+    assert len(model._optimizers) == 1
+    assert next(iter(model._optimizers.values())).n_solves == 3
+    assert len({tuple(np.round(r.yaw_deg, 6)) for r in results}) == 3
+
+
+def test_gradient_ascent_baseline(m):
+    sc = ScenarioSet.uniform_direction(half_width_deg=5.0, n=9)
+    ip = solve_setpoints(m, PAIR, 270.0, 8.0, 0.03, 0.25, scenarios=sc)
+    ga = gradient_ascent(m, PAIR, 270.0, 8.0, 0.03, 0.25, scenarios=sc)
+    assert ga.method == "adam" and ga.n_evals_grad == ga.n_evals_f
+    assert ga.expected_power <= ip.expected_power + 1e-9
+    assert ga.expected_power == pytest.approx(ip.expected_power, rel=1e-4)
+
+
+def test_gradient_ascent_tie_break_and_clip(m):
+    farm = WindFarm([0.0, 7 * D], [0.0, 0.0], D)  # aligned: zero gradient at zero yaw
+    ga = gradient_ascent(m, farm, 270.0, 8.0, 0.03, 0.25)
+    assert ga.info["tie_break"] and ga.yaw_deg[0] == pytest.approx(18.5, abs=0.5)
+    ip = solve_setpoints(m, farm, 270.0, 8.0, 0.03, 0.25)
+    assert ip.yaw_deg[0] == pytest.approx(ga.yaw_deg[0], abs=0.2)  # same branch, same tie-break
+    clipped = gradient_ascent(m, farm, 270.0, 8.0, 0.1, 0.25, clip_to_bounds=True,
+                              yaw_bounds_deg=(-5.0, 5.0))
+    assert clipped.yaw_deg.max() <= 5.0 + 1e-12 and clipped.bound_violation_deg == 0.0
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(yaw_bounds_deg=(10.0, -10.0)), ["yaw_bounds_deg", "min > max"]),
+    (dict(yaw_bounds_deg=(-95.0, 10.0)), ["yaw_bounds_deg"]),
+    (dict(dt_s=60.0, rate_limit_deg_s=0.0), ["rate_limit_deg_s", "0.0"]),
+    (dict(dt_s=-5.0), ["dt_s", "-5"]),
+    (dict(dt_s=0.0), ["dt_s", "0"]),
+    (dict(scenarios=ScenarioSet.parameters(np.full((2, 4), 0.05), np.full((2, 4), 0.25))),
+     ["kw", "4", "3"]),
+    (dict(scenarios=ScenarioSet.gaussian_yaw_error(0.0, 30.0, 7)), ["yaw error", "90"]),
+])
+def test_bad_solver_input(m, kwargs, words):
+    with pytest.raises(ValueError) as err:
+        solve_setpoints(m, ROW3, 270.0, 8.0, 0.05, 0.25, **kwargs)
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_horizon_sets_must_share_shape(m):
+    with pytest.raises(ValueError, match="share one shape"):
+        solve_setpoints(m, ROW3, [270.0, 271.0], 8.0, 0.05, 0.25, dt_s=30.0,
+                        scenarios=[ScenarioSet.uniform_direction(3.0, 3),
+                                   ScenarioSet.uniform_direction(3.0, 5)])
