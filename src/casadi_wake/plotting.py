@@ -43,3 +43,48 @@ def plot_flow_field(model, farm, wind_direction_deg, yaw_deg, path, kw=0.1, sigm
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0,
+                   max_spacing_d: float = 10.5) -> list[Path]:
+    """Paper Fig. 5 analogue per aligned pair: binned SCADA ``P_down / P_ref`` (mean +- std)
+    against direction, the deterministic EnKF fit, and the band of the parameter scenarios."""
+    from .data.northing import aligned_pairs, wrap180
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    b = cal.bins[cal.bins.wind_speed_ms == speed_ms]
+    sc = cal.scenarios[cal.scenarios.wind_speed_ms == speed_ms] if len(cal.scenarios) else None
+    for pr in aligned_pairs(cal.farm, max_spacing_d).itertuples():
+        sel = b[(b.turbine == pr.down)
+                & (np.abs(wrap180(b.wind_direction_deg - pr.bearing_deg)) <= window_deg)]
+        if sel.empty:
+            continue
+        x = pr.bearing_deg + wrap180(sel.wind_direction_deg.to_numpy() - pr.bearing_deg)
+        order = np.argsort(x)
+        fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
+        ax.errorbar(x[order], sel.power_ratio_mean.to_numpy()[order],
+                    yerr=sel.power_ratio_std.to_numpy()[order], fmt="ko", ms=4, capsize=2,
+                    label="SCADA mean ± std")
+        ax.plot(x[order], sel.model_power_ratio.to_numpy()[order], "C0-", lw=2,
+                label="EnKF deterministic fit")
+        if sc is not None and len(sc):
+            s = sc[sc.turbine == pr.down]
+            band = s.groupby("wind_direction_deg").predicted.agg(["min", "max"]).reset_index()
+            band = band[np.abs(wrap180(band.wind_direction_deg - pr.bearing_deg)) <= window_deg]
+            bx = pr.bearing_deg + wrap180(band.wind_direction_deg.to_numpy() - pr.bearing_deg)
+            o = np.argsort(bx)
+            ax.fill_between(bx[o], band["min"].to_numpy()[o], band["max"].to_numpy()[o],
+                            color="C0", alpha=0.25, label="9 parameter scenarios")
+        ax.axvline(pr.bearing_deg, color="0.6", ls=":", lw=1)
+        ax.set_xlabel("wind direction, northing-corrected (deg)")
+        ax.set_ylabel(f"P({pr.down}) / P(ref)")
+        ax.set_title(f"{pr.up} → {pr.down}, {pr.spacing_d:.2f} D, {speed_ms:g} ± 1 m/s",
+                     fontsize=9)
+        ax.legend(fontsize=7, loc="lower left")
+        path = out_dir / f"pair_{pr.up}_{pr.down}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths

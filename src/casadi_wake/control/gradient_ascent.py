@@ -20,6 +20,7 @@ import numpy as np
 
 from ..farm import WindFarm
 from ..graph.expectation import ExpectedPower
+from ..graph.wake import BufferedCall
 from ..model import LiftingLineModel
 from .result import SetpointResult
 from .setpoints import DEFAULT_BOUNDS_DEG, TIE_BREAK_DEG, _bounds, build_problem
@@ -29,7 +30,7 @@ def _expected_function(model: LiftingLineModel, n: int, s: int):
     cache = model.__dict__.setdefault("_expected_functions", {})
     if (n, s) not in cache:
         expect = ExpectedPower(model.graph(n), s)
-        cache[(n, s)] = (expect, expect.function())
+        cache[(n, s)] = (expect, BufferedCall(expect.function()))
     return cache[(n, s)]
 
 
@@ -58,7 +59,7 @@ def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg:
 
     def evaluate(g):
         val, grad, farm_s = fn(g, p)
-        return float(val), np.asarray(grad).ravel(), np.asarray(farm_s).ravel()
+        return float(val[0]), grad, farm_s
 
     gamma = np.zeros(n)
     f, grad, farm_s = evaluate(gamma)

@@ -1,0 +1,207 @@
+"""SCADA -> QC -> northing -> bins -> EnKF parameter scenarios (the calibration pipeline).
+
+:func:`calibrate` runs every stage on a SCADA file (the shipped La Haute Borne copy by
+default) and returns tidy tables; :func:`write_calibration` writes them (``bins.csv``,
+``scenarios.csv``, ``conditions.csv``, ``northing.csv``, ``qc.csv``, ``skipped.csv``,
+``metadata.json``). A bin that cannot be fitted is reported in ``skipped`` with its reason and
+the run goes on.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .data.binning import BinSpec, Bins, bin_scada
+from .data.northing import apply_northing, calibrate_northing
+from .data.scada import quality_filter, read_layout, read_scada, shipped_path
+from .estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
+from .metadata import write_metadata
+from .model import LiftingLineModel
+
+
+def utility_model() -> LiftingLineModel:
+    """The paper's utility-scale model settings (``Pp = 2``)."""
+    return LiftingLineModel(ct=0.75, power_exponent=2.0)
+
+
+@dataclass
+class Calibration:
+    bins: pd.DataFrame          # per bin and turbine: statistics, deterministic fit
+    scenarios: pd.DataFrame     # per bin, scenario and turbine: kw, sigma0, weight, predicted
+    conditions: pd.DataFrame    # per bin: condition distributions and fit status
+    northing: pd.DataFrame
+    spells: pd.DataFrame
+    qc: pd.DataFrame
+    skipped: pd.DataFrame
+    binned: Bins
+    farm: object
+    timings: dict = field(default_factory=dict)
+    config: dict = field(default_factory=dict)
+
+
+def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
+              spec: BinSpec | None = None, n_scenarios: int = 9, seed: int = 0,
+              northing: bool = True, level_correction: bool = True,
+              settings: EnKFSettings | None = None, columns: dict | None = None,
+              rated_power_kw: float | None = None, period: str = "MS",
+              time_range=None, progress=None) -> Calibration:
+    """Run the pipeline. ``scada``: path or DataFrame (default: shipped 2014 file);
+    ``layout``: turbine table path (default: shipped); ``time_range``: optional
+    ``(start, end)`` UTC strings selecting a period (e.g. a training period)."""
+    t0 = time.perf_counter()
+    timings = {}
+    table, farm = read_layout(layout)
+    model = model or utility_model()
+    spec = spec or BinSpec(speed_centres_ms=(5.0, 7.0, 9.0))
+    rated = rated_power_kw or float(table["rated_power_kw"].iloc[0]
+                                    if "rated_power_kw" in table else 0.0)
+    if rated <= 0:
+        raise ValueError("rated_power_kw is needed (no rated_power_kw column in the layout)")
+    raw = read_scada(shipped_path() if scada is None else scada, columns=columns,
+                     turbines=farm.names)
+    if time_range is not None:
+        a, b = (pd.Timestamp(x, tz="UTC") for x in time_range)
+        raw = raw[(raw.time >= a) & (raw.time < b)].reset_index(drop=True)
+        if raw.empty:
+            raise ValueError(f"time_range {time_range} selects no SCADA rows")
+    timings["read_s"] = time.perf_counter() - t0
+    clean, report = quality_filter(raw, rated)
+    timings["qc_s"] = time.perf_counter() - t0 - timings["read_s"]
+    t1 = time.perf_counter()
+    if northing:
+        offsets, spells = calibrate_northing(clean, farm, period=period)
+        clean, removed = apply_northing(clean, offsets, spells)
+        report.add(removed)
+        direction_column = "wind_direction_cal_deg"
+    else:
+        offsets = pd.DataFrame(columns=["turbine", "period_start", "period_end", "offset_deg"])
+        spells = pd.DataFrame(columns=["turbine", "start", "end", "days"])
+        direction_column = "wind_direction_deg"
+    timings["northing_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    binned = bin_scada(clean, farm, spec, direction_column=direction_column,
+                       level_correction=level_correction)
+    report.add(binned.removed)
+    timings["binning_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    bins, scen, cond, skipped = fit_bins(model, farm, binned, n_scenarios, seed, settings,
+                                         progress)
+    timings["enkf_s"] = time.perf_counter() - t1
+    timings["total_s"] = time.perf_counter() - t0
+    qc = report.table.copy()
+    qc.attrs["n_input"] = report.n_input
+    config = dict(model=model.options(), spec=spec.__dict__, n_scenarios=n_scenarios,
+                  seed=seed, northing=northing, level_correction=level_correction,
+                  settings=(settings or EnKFSettings()).__dict__, period=period,
+                  time_range=time_range, rated_power_kw=rated)
+    return Calibration(bins, scen, cond, offsets, spells, qc, skipped, binned, farm, timings,
+                       config)
+
+
+def fit_bins(model, farm, binned: Bins, n_scenarios=9, seed=0, settings=None, progress=None):
+    """EnKF every bin. Bins without any wake interaction keep the prior (``fit_status``
+    ``no wake``); bins that fail are reported in ``skipped``."""
+    names = list(farm.names)
+    st = settings or EnKFSettings()
+    rows, scen_rows, cond_rows = [], [], []
+    skipped = [binned.skipped.assign(stage="binning")] if len(binned.skipped) else []
+    groups = binned.power.groupby(["wind_speed_ms", "wind_direction_deg"], sort=True)
+    cond_idx = binned.conditions.set_index(["wind_speed_ms", "wind_direction_deg"])
+    for k, ((ws, wd), g) in enumerate(groups):
+        g = g.set_index("turbine").loc[names]
+        c = cond_idx.loc[(ws, wd)]
+        label = f"bin {ws:g} m/s, {wd:g} deg"
+        status, est = "fitted", None
+        try:
+            est = estimate_parameters(model, farm, float(c.direction_mean_deg),
+                                      float(c.speed_mean_ms), g.yaw_mean_deg.to_numpy(),
+                                      g.power_ratio_mean.to_numpy(),
+                                      g.power_ratio_std.to_numpy(), n_scenarios=n_scenarios,
+                                      seed=seed + k, settings=st, bin_label=label)
+        except EstimationError as exc:
+            status = "no wake" if "no turbine's wake" in str(exc) else "failed"
+            if status == "failed":
+                skipped.append(pd.DataFrame([dict(wind_speed_ms=ws, wind_direction_deg=wd,
+                                                  n=int(c.n), reason=str(exc),
+                                                  stage="enkf")]))
+        if est is None:
+            prior = model.turbine_powers(farm, float(c.direction_mean_deg), float(ws),
+                                         g.yaw_mean_deg.to_numpy(), st.prior_kw,
+                                         st.prior_sigma0)
+            kw_m, sg_m, pred = np.full(len(names), st.prior_kw), np.full(
+                len(names), st.prior_sigma0), prior
+        else:
+            kw_m, sg_m, pred = est.kw_mean, est.sigma0_mean, est.predicted_mean
+            for p in range(est.z.size):
+                for j, t in enumerate(names):
+                    scen_rows.append(dict(wind_speed_ms=ws, wind_direction_deg=wd, scenario=p,
+                                          z=est.z[p], weight=est.weights[p], turbine=t,
+                                          kw=est.kw[p, j], sigma0=est.sigma0[p, j],
+                                          target=est.targets[p, j],
+                                          predicted=est.predicted[p, j]))
+        for j, t in enumerate(names):
+            rows.append(dict(wind_speed_ms=ws, wind_direction_deg=wd, turbine=t,
+                             reference=g.reference.iloc[0], n=int(g.n.iloc[j]),
+                             power_ratio_mean=g.power_ratio_mean.iloc[j],
+                             power_ratio_std=g.power_ratio_std.iloc[j],
+                             yaw_mean_deg=g.yaw_mean_deg.iloc[j], model_power_ratio=pred[j],
+                             kw=kw_m[j], sigma0=sg_m[j],
+                             estimated=bool(est.estimated[j]) if est is not None else False,
+                             fit_status=status))
+        cond_rows.append(dict(c.to_dict(), wind_speed_ms=ws, wind_direction_deg=wd,
+                              fit_status=status,
+                              fit_error=np.nan if est is None else est.error_mean))
+        if progress is not None:
+            progress(k + 1, groups.ngroups)
+    skip = (pd.concat(skipped, ignore_index=True) if skipped else
+            pd.DataFrame(columns=["wind_speed_ms", "wind_direction_deg", "n", "reason", "stage"]))
+    return pd.DataFrame(rows), pd.DataFrame(scen_rows), pd.DataFrame(cond_rows), skip
+
+
+def write_calibration(cal: Calibration, out: Path) -> dict:
+    """Write the calibration tables and metadata to ``out``; returns the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for name, df in (("bins", cal.bins), ("scenarios", cal.scenarios),
+                     ("conditions", cal.conditions), ("northing", cal.northing),
+                     ("spells", cal.spells), ("qc", cal.qc), ("skipped", cal.skipped)):
+        paths[name] = out / f"{name}.csv"
+        df.to_csv(paths[name], index=False)
+    paths["metadata"] = write_metadata(out, config={**cal.config, "timings": cal.timings},
+                                       seeds={"enkf": cal.config["seed"]})
+    return paths
+
+
+def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,
+                   max_spacing_d=10.5) -> pd.DataFrame:
+    """RMSE of the calibrated model vs the binned mean power ratio, per aligned pair, over
+    bins within ``window_deg`` of the pair's alignment (downstream turbine, 6-8 m/s); the last
+    row (``up == "all"``) pools every pair."""
+    from .data.northing import aligned_pairs, wrap180
+
+    pairs = aligned_pairs(cal.farm, max_spacing_d=max_spacing_d)
+    b = cal.bins[(cal.bins.wind_speed_ms >= speed_range[0])
+                 & (cal.bins.wind_speed_ms <= speed_range[1])]
+    rows = []
+    for pr in pairs.itertuples():
+        sel = b[(b.turbine == pr.down)
+                & (np.abs(wrap180(b.wind_direction_deg - pr.bearing_deg)) <= window_deg)]
+        if sel.empty:
+            continue
+        err = sel.model_power_ratio - sel.power_ratio_mean
+        rows.append(dict(up=pr.up, down=pr.down, bearing_deg=pr.bearing_deg,
+                         spacing_d=pr.spacing_d, n_bins=len(sel),
+                         rmse=float(np.sqrt(np.mean(err**2))), sq_sum=float(np.sum(err**2))))
+    out = pd.DataFrame(rows)
+    if len(out):
+        out.loc[len(out)] = dict(up="all", down="all", bearing_deg=np.nan, spacing_d=np.nan,
+                                 n_bins=int(out.n_bins.sum()),
+                                 rmse=float(np.sqrt(out.sq_sum.sum() / out.n_bins.sum())),
+                                 sq_sum=float(out.sq_sum.sum()))
+    return out.drop(columns="sq_sum")

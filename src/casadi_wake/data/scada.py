@@ -1,0 +1,202 @@
+"""SCADA ingestion and quality control (pandas; no casadi).
+
+:func:`read_scada` turns a long or wide table into the package's standard long table,
+:func:`quality_filter` removes unusable rows and reports every removed row with its reason.
+
+Standard columns: ``time`` (UTC, tz-aware), ``turbine``, ``power_kw``, ``wind_speed_ms``,
+``wind_direction_deg`` (absolute, as logged), ``nacelle_deg``, ``vane_deg`` (wind relative to
+the nacelle, = the yaw misalignment gamma), ``pitch_deg``; optionally ``speed_std_ms``,
+``status`` and ``curtailment``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+STANDARD = ("time", "turbine", "power_kw", "wind_speed_ms", "wind_direction_deg", "nacelle_deg",
+            "vane_deg", "pitch_deg")
+OPTIONAL = ("speed_std_ms", "status", "curtailment")
+VALUES = ("power_kw", "wind_speed_ms", "wind_direction_deg", "nacelle_deg", "vane_deg",
+          "pitch_deg")
+
+#: Column names of the shipped La Haute Borne files (standard name -> file column).
+LA_HAUTE_BORNE_COLUMNS = {"time": "time_utc", "turbine": "turbine", "power_kw": "power_kw",
+                          "wind_speed_ms": "wind_speed_ms",
+                          "wind_direction_deg": "wind_direction_deg",
+                          "nacelle_deg": "nacelle_position_deg",
+                          "vane_deg": "yaw_misalignment_deg", "pitch_deg": "pitch_deg"}
+
+
+def shipped_path(name: str = "scada_10min_2014.csv.gz") -> Path:
+    """Path of a file of the shipped La Haute Borne copy (see its README for the licence)."""
+    path = Path(str(resources.files("casadi_wake.data") / "la_haute_borne" / name))
+    if not path.exists():
+        raise FileNotFoundError(f"shipped data file {name!r} not found at {path}")
+    return path
+
+
+def read_layout(source=None):
+    """Turbine table (``turbine``, ``x_m`` east, ``y_m`` north, ``rotor_diameter_m`` ...) and
+    the matching :class:`~casadi_wake.WindFarm` (default: the shipped La Haute Borne table)."""
+    from ..farm import WindFarm
+
+    table = pd.read_csv(shipped_path("turbines.csv") if source is None else source)
+    missing = [c for c in ("turbine", "x_m", "y_m") if c not in table.columns]
+    if missing:
+        raise ValueError(f"layout table is missing column(s) {missing}; has {list(table.columns)}")
+    if table["turbine"].duplicated().any():
+        raise ValueError(f"layout lists turbine(s) twice: "
+                         f"{table.loc[table.turbine.duplicated(), 'turbine'].tolist()}")
+    d = table["rotor_diameter_m"].iloc[0] if "rotor_diameter_m" in table else None
+    if d is None:
+        raise ValueError("layout table needs a rotor_diameter_m column")
+    farm = WindFarm(table["x_m"].to_numpy(float), table["y_m"].to_numpy(float), float(d),
+                    tuple(table["turbine"].astype(str)))
+    return table, farm
+
+
+def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = False,
+               timezone: str = "UTC") -> pd.DataFrame:
+    """Read SCADA into the standard long table.
+
+    Parameters
+    ----------
+    source : path or DataFrame
+    columns : dict, standard name -> source column. Long tables: defaults to the La Haute Borne
+        names. Wide tables (``wide=True``): values are patterns with ``{turbine}``, e.g.
+        ``{"power_kw": "P_{turbine}"}``, and ``time`` a plain column name.
+    turbines : sequence of str, the layout's turbine names; rows of other turbines and layout
+        turbines absent from the data are errors.
+    timezone : the zone of naive time stamps (converted to UTC).
+    """
+    raw = source.copy() if isinstance(source, pd.DataFrame) else pd.read_csv(source)
+    cols = dict(LA_HAUTE_BORNE_COLUMNS if columns is None else columns)
+    for name in cols:
+        if name not in STANDARD + OPTIONAL:
+            raise ValueError(f"unknown standard column {name!r}; allowed {STANDARD + OPTIONAL}")
+    if wide:
+        raw = _wide_to_long(raw, cols, turbines)
+        cols = {k: k for k in cols}
+    missing = [f"{std} (column {src!r})" for std, src in cols.items() if src not in raw.columns]
+    missing += [f"{std} (no mapping)" for std in STANDARD if std not in cols]
+    if missing:
+        raise ValueError(f"SCADA table is missing column(s): {', '.join(missing)}; it has "
+                         f"{list(raw.columns)}")
+    df = pd.DataFrame({std: raw[src].to_numpy() for std, src in cols.items()})
+    df["time"] = _parse_times(df["time"], timezone)
+    df["turbine"] = df["turbine"].astype(str)
+    for c in VALUES + ("speed_std_ms",):
+        if c in df:
+            df[c] = pd.to_numeric(df[c], errors="coerce")
+    dup = df.duplicated(["turbine", "time"], keep=False)
+    if dup.any():
+        first = df.loc[dup].iloc[0]
+        raise ValueError(f"duplicate time stamps: {int(dup.sum())} rows share a (turbine, time), "
+                         f"first {first.turbine} at {first.time}")
+    if turbines is not None:
+        names = set(map(str, turbines))
+        extra = sorted(set(df["turbine"]) - names)
+        absent = sorted(names - set(df["turbine"]))
+        if extra:
+            raise ValueError(f"turbines in the data but not in the layout: {extra}")
+        if absent:
+            raise ValueError(f"turbines in the layout but not in the data: {absent}")
+    return df.sort_values(["time", "turbine"], ignore_index=True)
+
+
+def _parse_times(values: pd.Series, timezone: str) -> pd.Series:
+    t = pd.to_datetime(values, errors="coerce", utc=False, format="mixed")
+    bad = t.isna() & pd.Series(values).notna()
+    if bad.any() or t.isna().any():
+        idx = int(np.flatnonzero(bad | t.isna())[0])
+        raise ValueError(f"unparseable time stamp {values.iloc[idx]!r} at row {idx} "
+                         f"({int((bad | t.isna()).sum())} rows)")
+    if getattr(t.dt, "tz", None) is None:
+        t = t.dt.tz_localize(timezone)
+    return t.dt.tz_convert("UTC")
+
+
+def _wide_to_long(raw: pd.DataFrame, cols: dict, turbines) -> pd.DataFrame:
+    if turbines is None:
+        raise ValueError("a wide SCADA table needs turbines=... to expand its column patterns")
+    if "time" not in cols or cols["time"] not in raw.columns:
+        raise ValueError(f"wide SCADA table needs its time column, mapping {cols.get('time')!r}")
+    parts = []
+    for t in map(str, turbines):
+        part = {"time": raw[cols["time"]].to_numpy(), "turbine": t}
+        for std, pattern in cols.items():
+            if std in ("time", "turbine"):
+                continue
+            src = pattern.format(turbine=t)
+            if src not in raw.columns:
+                raise ValueError(f"wide SCADA table is missing column {src!r} ({std} of {t})")
+            part[std] = raw[src].to_numpy()
+        parts.append(pd.DataFrame(part))
+    return pd.concat(parts, ignore_index=True)
+
+
+@dataclass
+class QualityReport:
+    """Every removed row with its reason: ``table`` has ``reason, turbine, n_removed``."""
+
+    table: pd.DataFrame
+    n_input: int
+    n_kept: int
+
+    def add(self, other: pd.DataFrame):
+        self.table = pd.concat([self.table, other], ignore_index=True)
+
+    def counts(self) -> pd.Series:
+        return self.table.groupby("reason", sort=False)["n_removed"].sum()
+
+
+def quality_filter(df: pd.DataFrame, rated_power_kw: float, pitch_max_deg: float = 5.0,
+                   rated_fraction: float = 0.9, stuck_records: int = 6,
+                   normal_status=None) -> tuple[pd.DataFrame, QualityReport]:
+    """Remove rows unusable for wake analysis; each removed row is counted under its first
+    reason, in this order: ``nan``, ``power<=0``, ``pitched/stopped`` (pitch above
+    ``pitch_max_deg`` while below ``rated_fraction`` of rated power, or feathered above 90 deg),
+    ``stuck <column>`` (the same value ``stuck_records`` or more times in a row, per turbine),
+    ``status`` (if a status column exists and ``normal_status`` is given), ``curtailment`` (a
+    truthy curtailment column)."""
+    if rated_power_kw <= 0:
+        raise ValueError(f"rated_power_kw must be positive, got {rated_power_kw!r}")
+    if stuck_records < 2:
+        raise ValueError(f"stuck_records must be >= 2, got {stuck_records!r}")
+    df = df.sort_values(["turbine", "time"], ignore_index=True)
+    reason = pd.Series(pd.NA, index=df.index, dtype="object")
+
+    def flag(mask, name):
+        new = mask & reason.isna()
+        reason[new] = name
+
+    flag(df[list(VALUES)].isna().any(axis=1), "nan")
+    flag(df["power_kw"] <= 0, "power<=0")
+    flag(((df["pitch_deg"] > pitch_max_deg) & (df["power_kw"] < rated_fraction * rated_power_kw))
+         | (df["pitch_deg"] > 90), "pitched/stopped")
+    for col in ("wind_direction_deg", "vane_deg", "wind_speed_ms"):
+        flag(_stuck(df, col, stuck_records), f"stuck {col}")
+    if "status" in df and normal_status is not None:
+        flag(~df["status"].isin(np.atleast_1d(normal_status)), "status")
+    if "curtailment" in df:
+        flag(df["curtailment"].fillna(False).astype(bool), "curtailment")
+    removed = reason.notna()
+    table = (pd.DataFrame({"reason": reason[removed], "turbine": df.loc[removed, "turbine"]})
+             .groupby(["reason", "turbine"], sort=False).size().rename("n_removed").reset_index())
+    report = QualityReport(table, len(df), int((~removed).sum()))
+    clean = df.loc[~removed].sort_values(["time", "turbine"], ignore_index=True)
+    return clean, report
+
+
+def _stuck(df: pd.DataFrame, col: str, n: int) -> pd.Series:
+    """Rows inside runs of >= n identical consecutive values of ``col`` per turbine."""
+    val = df[col]
+    new_run = (val != val.shift()) | (df["turbine"] != df["turbine"].shift())
+    run_id = new_run.cumsum()
+    size = run_id.map(run_id.value_counts())
+    return (size >= n) & val.notna()

@@ -1,0 +1,298 @@
+"""Wake-parameter scenarios from binned SCADA power: the ensemble Kalman filter (spec section 6).
+
+numpy beside the graph: every iteration evaluates all members of all runs in **one** batched
+model call. For each ``z_p`` in ``linspace(-z_max, z_max, n_p)`` a run targets
+``P_mean + z_p * P_std`` (all turbines shifted together) and returns ``psi_p``; its mass is the
+standard-normal probability of the cell around ``z_p`` (edges midway between nodes, outer edges
+``+-(z_max + h/2)``, renormalised), or equal masses. A run at ``z = 0`` is the deterministic fit.
+
+One run, per iteration: members ``psi_mean + chi``, ``chi ~ N(0, param_var I)``; model powers of
+every member; targets perturbed by ``eps ~ N(0, obs_var I)``; the analysis
+
+    Psi_p = Psi_+ + Psi'_+ Pi'_+^T (Pi'_+ Pi'_+^T + Sigma Sigma^T)^-1 (Xi - Pi_+)
+
+whose ensemble mean becomes the next iterate; the iterate with the smallest mean absolute power
+error is kept. The authors used 10 iterations with ``param_var = obs_var = 9e-4``, which leaves
+errors of 0.02-0.07: with a fixed perturbation the analysed mean settles where the *ensemble
+mean* of the predictions meets the target, which differs from the prediction *at* the mean by
+the model's curvature over a 0.03-wide ensemble. The defaults here keep the authors' member and
+iteration counts and variances but anneal both variances geometrically to ``anneal = 1e-3`` of
+their start over the iterations, so the last steps are nearly linear; on the synthetic tests the
+deterministic fit then matches to about 1e-4 (``authors_settings()`` gives the original).
+
+Which parameters are estimated: ``kw`` and ``sigma0`` of every turbine whose wake reaches at
+least one other turbine at this direction (the footprint at the prior parameters); the others
+(at least the most downstream turbine) cannot affect any power and stay at the prior.
+Non-physical members are handled explicitly: ``kw < 0`` is evaluated as a contracting wake
+(the model's ``negative_kw="allow"``, ``d_w`` floored at 0.05 D) unless the model clips it;
+``sigma0`` is clipped to at least ``SIGMA0_MIN``. A bin with identical powers for every member
+or any NaN prediction raises :class:`EstimationError` naming the bin.
+
+Identifiability: in one bin, at one spacing, the depth and width of a wake dip both depend on
+``sigma0 * d_w(x)``, so ``kw`` and ``sigma0`` trade off and are not separately determined; the
+EnKF returns one of the many pairs that reproduce the powers. :func:`fit_sector` fits them
+jointly over the direction bins of a sector, which separates them when wakes are seen at two
+or more distances.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
+
+from .. import _validate as v
+from ..model import LiftingLineModel
+from ..scenarios import ScenarioSet
+
+SIGMA0_MIN = 0.02
+
+
+class EstimationError(ValueError):
+    """A bin that cannot be fitted (reported and skipped by batch runs)."""
+
+
+@dataclass(frozen=True)
+class EnKFSettings:
+    n_members: int = 100
+    n_iterations: int = 10
+    param_var: float = 9e-4
+    obs_var: float = 9e-4
+    prior_kw: float = 0.1
+    prior_sigma0: float = 0.25
+    z_max: float = 1.0
+    anneal: float = 1e-3
+
+    def __post_init__(self):
+        for name in ("n_members", "n_iterations"):
+            val = getattr(self, name)
+            if not isinstance(val, (int, np.integer)) or val < 2:
+                raise ValueError(f"{name} must be an integer >= 2, got {val!r}")
+        for name in ("param_var", "obs_var", "prior_sigma0", "z_max", "anneal"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+
+    def variance_scale(self, it: int) -> float:
+        """Factor on both variances at iteration ``it``: geometric from 1 to ``anneal``."""
+        if self.n_iterations < 2:
+            return 1.0
+        return float(self.anneal ** (it / (self.n_iterations - 1)))
+
+
+def authors_settings() -> EnKFSettings:
+    """The authors' EnKF settings: 100 members, 10 iterations, both variances 9e-4."""
+    return EnKFSettings(n_members=100, n_iterations=10, param_var=9e-4, obs_var=9e-4, anneal=1.0)
+
+
+
+@dataclass
+class ParameterEstimate:
+    """Parameter scenarios of one bin. Arrays: ``kw``, ``sigma0`` (n_scenarios, N);
+    ``weights``, ``z`` (n_scenarios,); ``targets``, ``predicted`` (n_scenarios, N);
+    ``kw_mean``, ``sigma0_mean``, ``predicted_mean`` (N,) the deterministic fit; ``error``
+    (n_scenarios,) mean absolute power error of each run; ``estimated`` (N,) bool."""
+
+    kw: np.ndarray
+    sigma0: np.ndarray
+    weights: np.ndarray
+    z: np.ndarray
+    targets: np.ndarray
+    predicted: np.ndarray
+    error: np.ndarray
+    kw_mean: np.ndarray
+    sigma0_mean: np.ndarray
+    predicted_mean: np.ndarray
+    error_mean: float
+    estimated: np.ndarray
+    info: dict = field(default_factory=dict)
+
+    def scenario_set(self) -> ScenarioSet:
+        """The scenarios as a :class:`ScenarioSet` of wake parameters with their masses."""
+        return ScenarioSet.parameters(self.kw, self.sigma0, self.weights)
+
+
+def scenario_masses(z: np.ndarray, equal: bool = False, z_max: float = 1.0) -> np.ndarray:
+    if equal or z.size == 1:
+        return np.full(z.size, 1.0 / z.size)
+    h = z[1] - z[0]
+    edges = np.concatenate([[-(z_max + h / 2)], 0.5 * (z[1:] + z[:-1]), [z_max + h / 2]])
+    mass = np.diff(stats.norm.cdf(edges))
+    return mass / mass.sum()
+
+
+def _estimator_model(model: LiftingLineModel) -> LiftingLineModel:
+    if model.negative_kw != "error":
+        return model
+    cache = model.__dict__.setdefault("_estimator_model", {})
+    if "m" not in cache:
+        cache["m"] = LiftingLineModel(**{**model.options(), "negative_kw": "allow"})
+    return cache["m"]
+
+
+def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float,
+                        wind_speed_ms: float, yaw_deg, power_mean, power_std,
+                        n_scenarios: int = 9, seed: int = 0, equal_weights: bool = False,
+                        settings: EnKFSettings | None = None, bin_label: str = "") \
+        -> ParameterEstimate:
+    """EnKF parameter scenarios for one bin.
+
+    Parameters
+    ----------
+    model, farm
+    wind_direction_deg : float, deg (northing-corrected bin direction)
+    wind_speed_ms : float, m/s
+    yaw_deg : (N,), deg, the yaw misalignments applied while the data was recorded
+    power_mean, power_std : (N,), normalised power ``P_j / P_ref`` of the bin and its standard
+        deviation (the reference turbine has std 0)
+    n_scenarios : int, ``n_p`` (default 9)
+    seed : int, seeds every random draw
+    equal_weights : bool, equal masses instead of Gaussian cell masses
+    settings : EnKFSettings (default: this package's; ``authors_settings()`` for the paper's)
+    """
+    st = settings or EnKFSettings()
+    n = farm.n_turbines
+    pm = v.finite_array("power_mean", power_mean, ndim=(1,))
+    ps = v.finite_array("power_std", power_std, ndim=(1,))
+    yaw = v.finite_array("yaw_deg", yaw_deg, ndim=(1,))
+    for name, arr in (("power_mean", pm), ("power_std", ps), ("yaw_deg", yaw)):
+        if arr.shape != (n,):
+            raise ValueError(f"{name} has {arr.shape[0]} entries, the farm has {n} turbines")
+    if np.any(ps < 0):
+        raise ValueError(f"power_std must be >= 0, got {ps[ps < 0][0]!r}")
+    if not isinstance(n_scenarios, (int, np.integer)) or n_scenarios < 1:
+        raise ValueError(f"n_scenarios must be a positive integer, got {n_scenarios!r}")
+    m_eval = _estimator_model(model)
+    est = _estimated_turbines(m_eval, farm, wind_direction_deg, wind_speed_ms, yaw, st)
+    z = np.linspace(-st.z_max, st.z_max, n_scenarios) if n_scenarios > 1 else np.zeros(1)
+    runs_z = z if np.any(np.isclose(z, 0.0)) else np.append(z, 0.0)
+    targets = pm[None, :] + runs_z[:, None] * ps[None, :]
+    label = bin_label or f"bin at {wind_direction_deg:g} deg, {wind_speed_ms:g} m/s"
+    if not est.any():
+        raise EstimationError(f"{label}: no turbine's wake reaches another turbine; the powers "
+                              f"carry no information on the wake parameters")
+    psi, pred, err = _run(m_eval, farm, wind_direction_deg, wind_speed_ms, yaw, targets, est,
+                          st, np.random.default_rng(seed), label)
+    kw, sig = _unpack(psi, est, n, st)
+    i0 = int(np.flatnonzero(np.isclose(runs_z, 0.0))[0])
+    k = z.size
+    return ParameterEstimate(
+        kw=kw[:k], sigma0=sig[:k], weights=scenario_masses(z, equal_weights, st.z_max), z=z,
+        targets=targets[:k], predicted=pred[:k], error=err[:k], kw_mean=kw[i0],
+        sigma0_mean=sig[i0], predicted_mean=pred[i0], error_mean=float(err[i0]), estimated=est,
+        info={"seed": seed, "settings": st, "bin": label})
+
+
+def _estimated_turbines(model, farm, wd, ws, yaw, st) -> np.ndarray:
+    cond = model.conditions(farm, wd, ws, yaw, st.prior_kw, st.prior_sigma0)
+    terms = model.pair_terms(farm, cond)
+    from ..geometry import pair_index
+
+    i_p, _ = pair_index(farm.n_turbines)
+    reaches = np.zeros(farm.n_turbines, bool)
+    sorted_up = i_p[terms.amp_sp[0] > 0]
+    reaches[terms.order_sn[0, sorted_up]] = True
+    return reaches
+
+
+def _unpack(psi, est, n, st):
+    """``psi`` (..., 2m) -> kw, sigma0 (..., N) with the fixed turbines at the prior."""
+    m = int(est.sum())
+    shape = psi.shape[:-1] + (n,)
+    kw = np.full(shape, st.prior_kw)
+    sig = np.full(shape, st.prior_sigma0)
+    kw[..., est] = psi[..., :m]
+    sig[..., est] = np.maximum(psi[..., m:], SIGMA0_MIN)
+    return kw, sig
+
+
+def _predict(model, farm, wd, ws, yaw, psi, est, st, label):
+    """Model powers for parameter vectors ``psi`` (R, M, 2m) in one batched call."""
+    r, mem, _ = psi.shape
+    kw, sig = _unpack(psi.reshape(r * mem, -1), est, farm.n_turbines, st)
+    p = model.turbine_powers(farm, np.full(r * mem, wd), ws,
+                             np.broadcast_to(yaw, (r * mem, farm.n_turbines)), kw, sig)
+    if not np.all(np.isfinite(p)):
+        raise EstimationError(f"{label}: the model gave NaN/inf for some ensemble members")
+    return p.reshape(r, mem, -1)
+
+
+def _run(model, farm, wd, ws, yaw, targets, est, st, rng, label):
+    """All runs in lockstep. Returns best ``psi`` (R, 2m), predictions (R, N), errors (R,)."""
+    r_runs, n_obs = targets.shape
+    m = int(est.sum())
+    mean = np.tile(np.concatenate([np.full(m, st.prior_kw), np.full(m, st.prior_sigma0)]),
+                   (r_runs, 1))
+    best_err = np.full(r_runs, np.inf)
+    best_psi = mean.copy()
+    best_pred = np.zeros((r_runs, n_obs))
+    ne = st.n_members
+    for it in range(st.n_iterations):
+        scale = st.variance_scale(it)
+        chi = rng.normal(0.0, np.sqrt(st.param_var * scale), (r_runs, ne, 2 * m))
+        members = mean[:, None, :] + chi                                 # (R, Ne, 2m)
+        members[..., m:] = np.maximum(members[..., m:], SIGMA0_MIN)
+        pred = _predict(model, farm, wd, ws, yaw, members, est, st, label)  # (R, Ne, N)
+        eps = rng.normal(0.0, np.sqrt(st.obs_var * scale), (r_runs, ne, n_obs))
+        xi = targets[:, None, :] + eps
+        dpsi = members - members.mean(axis=1, keepdims=True)
+        dpred = pred - pred.mean(axis=1, keepdims=True)
+        c_pp = np.einsum("rei,rej->rij", dpred, dpred) + np.einsum("rei,rej->rij", eps, eps)
+        c_xp = np.einsum("rei,rej->rij", dpsi, dpred)                    # (R, 2m, N)
+        innov = xi - pred                                                # (R, Ne, N)
+        try:
+            gain_innov = np.linalg.solve(c_pp, np.transpose(innov, (0, 2, 1)))  # (R, N, Ne)
+        except np.linalg.LinAlgError as exc:
+            raise EstimationError(f"{label}: singular ensemble covariance ({exc})") from exc
+        analysed = members + np.einsum("rij,rje->rei", c_xp, gain_innov)
+        mean = analysed.mean(axis=1)
+        mean[:, m:] = np.maximum(mean[:, m:], SIGMA0_MIN)
+        p_mean = _predict(model, farm, wd, ws, yaw, mean[:, None, :], est, st, label)[:, 0]
+        err = np.mean(np.abs(p_mean - targets), axis=1)
+        better = err < best_err
+        best_err[better] = err[better]
+        best_psi[better] = mean[better]
+        best_pred[better] = p_mean[better]
+    return best_psi, best_pred, best_err
+
+
+def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms, yaw_deg,
+               power_mean, power_std=None, kw0=0.1, sigma0_0=0.25, bounds=((0.0, 0.4),
+                                                                           (0.05, 1.0))):
+    """Joint least-squares fit of ``kw``, ``sigma0`` per turbine over the bins of a sector.
+
+    ``wind_direction_deg`` (B,), ``yaw_deg`` and ``power_mean`` (B, N), ``power_std`` (B, N)
+    optional weights (floored at 0.01). Parameters of turbines whose wakes reach nobody in
+    any bin stay at the start values. Returns ``(kw (N,), sigma0 (N,), result)``.
+    """
+    wd = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(1,))
+    b, n = wd.size, farm.n_turbines
+    pm = v.per_turbine("power_mean", power_mean, b, n)
+    yaw = v.per_turbine("yaw_deg", yaw_deg, b, n)
+    w = 1.0 / np.maximum(v.per_turbine("power_std", power_std, b, n), 0.01) if power_std is \
+        not None else np.ones((b, n))
+    est = np.zeros(n, bool)
+    st = EnKFSettings(prior_kw=kw0, prior_sigma0=sigma0_0)
+    for i in range(b):
+        est |= _estimated_turbines(model, farm, wd[i], wind_speed_ms, yaw[i], st)
+    m = int(est.sum())
+    if m == 0:
+        raise EstimationError("no wake reaches any turbine in this sector")
+
+    def residual(theta):
+        kw = np.full(n, kw0)
+        sig = np.full(n, sigma0_0)
+        kw[est], sig[est] = theta[:m], theta[m:]
+        p = model.turbine_powers(farm, wd, wind_speed_ms, yaw, kw, sig)
+        return ((p - pm) * w).ravel()
+
+    x0 = np.concatenate([np.full(m, kw0), np.full(m, sigma0_0)])
+    lo = np.concatenate([np.full(m, bounds[0][0]), np.full(m, bounds[1][0])])
+    hi = np.concatenate([np.full(m, bounds[0][1]), np.full(m, bounds[1][1])])
+    res = least_squares(residual, x0, bounds=(lo, hi), x_scale=np.concatenate(
+        [np.full(m, 0.05), np.full(m, 0.1)]), xtol=1e-12, ftol=1e-12)
+    kw = np.full(n, kw0)
+    sig = np.full(n, sigma0_0)
+    kw[est], sig[est] = res.x[:m], res.x[m:]
+    return kw, sig, res
