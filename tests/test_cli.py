@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -21,7 +22,7 @@ def test_demo_writes_outputs(tmp_path):
 
 
 def test_help_for_every_command():
-    for argv in (["--help"], ["demo", "--help"]):
+    for argv in (["--help"], ["demo", "--help"], ["calibrate", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "casadi_wake", *argv], capture_output=True,
                               text=True)
         assert proc.returncode == 0 and "usage" in proc.stdout
@@ -54,3 +55,39 @@ def test_compare_optimizers_quick(tmp_path):
         feasible = g[(g.bound_violation_deg == 0)]
         assert m.loc["ipopt", "expected_power"] >= feasible.expected_power.max() - 1e-6
         assert m.loc["ipopt rate-limited (15 deg step)", "rate_violation_deg"] < 1e-6
+
+
+@pytest.fixture(scope="module")
+def lhb_calibration(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lhb")
+    assert main(["calibrate", "--out", str(out)]) == 0
+    return out
+
+
+def test_calibrate_la_haute_borne(lhb_calibration):
+    out = lhb_calibration
+    bins = pd.read_csv(out / "bins.csv")
+    for col in ("wind_speed_ms", "wind_direction_deg", "turbine", "n", "power_ratio_mean",
+                "power_ratio_std", "model_power_ratio", "kw", "sigma0"):
+        assert col in bins.columns
+    north = pd.read_csv(out / "northing.csv")
+    assert set(north.turbine) == {"R80711", "R80721", "R80736", "R80790"}
+    # the README: dips appear roughly 20 deg anticlockwise of the bearings
+    assert 5.0 < north.offset_deg.median() < 40.0
+    qc = pd.read_csv(out / "qc.csv")
+    assert {"power<=0", "incomplete timestamp"} <= set(qc.reason)
+    rmse = pd.read_csv(out / "alignment_rmse.csv")
+    assert rmse.rmse.iloc[-1] <= 0.05
+    assert len(list(out.glob("pair_*.png"))) == 8
+    scen = pd.read_csv(out / "scenarios.csv")
+    w = scen.groupby(["wind_speed_ms", "wind_direction_deg", "turbine"]).weight.sum()
+    np.testing.assert_allclose(w, 1.0)
+
+
+def test_calibrate_bad_input_is_one_line(tmp_path):
+    bad = tmp_path / "bad.csv"
+    pd.DataFrame({"time_utc": ["2014-01-01 00:00:00"], "turbine": ["R80711"]}).to_csv(bad)
+    proc = subprocess.run([sys.executable, "-m", "casadi_wake", "calibrate", "--scada", str(bad),
+                           "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "power_kw" in proc.stderr

@@ -5,6 +5,7 @@ expected power over wind-condition and wake-parameter uncertainty, and the set-p
 Howland (2021).
 """
 
+from .estimation import estimate_parameters
 from .control import SetpointOptimizer, SetpointResult, gradient_ascent, solve_setpoints
 from .farm import WindFarm
 from .model import LiftingLineModel
@@ -12,4 +13,4 @@ from .scenarios import ScenarioSet
 
 __version__ = "0.1.0"
 __all__ = ["WindFarm", "LiftingLineModel", "ScenarioSet", "solve_setpoints", "gradient_ascent",
-           "SetpointOptimizer", "SetpointResult", "__version__"]
+           "SetpointOptimizer", "SetpointResult", "estimate_parameters", "__version__"]

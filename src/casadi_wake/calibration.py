@@ -175,7 +175,48 @@ def write_calibration(cal: Calibration, out: Path) -> dict:
         df.to_csv(paths[name], index=False)
     paths["metadata"] = write_metadata(out, config={**cal.config, "timings": cal.timings},
                                        seeds={"enkf": cal.config["seed"]})
+    paths["summary"] = out / "summary.md"
+    paths["summary"].write_text(summary_markdown(cal))
     return paths
+
+
+def _md_table(df: pd.DataFrame, floatfmt="{:.2f}") -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
+    for row in df.itertuples(index=False):
+        lines.append("| " + " | ".join(floatfmt.format(x) if isinstance(x, float) else str(x)
+                                       for x in row) + " |")
+    return "\n".join(lines)
+
+
+def summary_markdown(cal: Calibration) -> str:
+    """A readable report of one calibration run."""
+    qc = cal.qc.pivot_table(index="reason", columns="turbine", values="n_removed",
+                            aggfunc="sum", fill_value=0)
+    qc["total"] = qc.sum(axis=1)
+    off = cal.northing.pivot(index="period_start", columns="turbine", values="offset_deg")
+    off.index = [str(i)[:10] for i in off.index]
+    absd = cal.northing.drop_duplicates("period_start").set_index("period_start")
+    off["frame (abs) +- se"] = [f"{a:.1f} +- {e:.1f} ({src})" for a, e, src in zip(
+        absd.absolute_deg, absd.offset_se_deg, absd.source)]
+    rmse = alignment_rmse(cal)
+    status = cal.conditions.fit_status.value_counts()
+    lines = ["# Calibration summary", "",
+             f"Input rows: {cal.qc.attrs.get('n_input', 'n/a')}; removed: "
+             f"{int(cal.qc.n_removed.sum())}. Bins: {len(cal.conditions)} "
+             + ", ".join(f"{k}: {v}" for k, v in status.items())
+             + f"; skipped: {len(cal.skipped)}. Time: {cal.timings['total_s']:.1f} s.", "",
+             "## Rows removed by quality control (every removed row, by first reason)", "",
+             _md_table(qc.reset_index(), "{:.0f}"), "",
+             "## Northing offsets (deg, corrected = logged + offset)", "",
+             _md_table(off.reset_index().rename(columns={"index": "period"}), "{:.1f}"), "",
+             f"Spells excluded: {len(cal.spells)}"
+             + ("" if cal.spells.empty else "\n\n" + _md_table(cal.spells)), "",
+             "## Calibrated model vs binned mean power ratio", "",
+             "RMSE of the deterministic per-bin fit against the SCADA bin means, downstream "
+             "turbine of each aligned pair, bins within 15 deg of alignment at 6-8 m/s:", "",
+             _md_table(rmse, "{:.3f}"), ""]
+    return "\n".join(lines) + "\n"
 
 
 def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,

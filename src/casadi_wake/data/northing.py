@@ -4,7 +4,7 @@ Nacelle-based wind directions carry a northing error that differs between turbin
 Calibration in three steps, per period (calendar month by default):
 
 1. **Spells.** For every turbine and day, the median deviation of its direction from the
-   circular median of the other turbines; days deviating by more than ``spell_threshold_deg``
+   median direction of all turbines (robust to one turbine far off); days deviating by more than ``spell_threshold_deg``
    from the turbine's 15-day running median, for ``spell_min_days`` or more days in a row, are a
    spell: excluded (reason ``northing spell`` in the QC report).
 2. **Relative offsets** put every turbine into the reference turbine's frame: the median of the
@@ -48,22 +48,23 @@ def aligned_pairs(farm, max_spacing_d: float = 12.0) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _circ_median_others(w: pd.DataFrame) -> pd.DataFrame:
-    out = {}
-    for t in w.columns:
-        others = w.drop(columns=t)
-        ref = others.bfill(axis=1).iloc[:, 0]
-        dev = wrap180(others.sub(ref, axis=0))
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            out[t] = (ref + np.nanmedian(dev, axis=1)) % 360.0
-    return pd.DataFrame(out, index=w.index)
+def _circ_median(w: pd.DataFrame) -> pd.Series:
+    """Per-timestamp median direction of all turbines (robust to one turbine far off)."""
+    ref = w.bfill(axis=1).iloc[:, 0]
+    dev = wrap180(w.sub(ref, axis=0))
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return (ref + np.nanmedian(dev, axis=1)) % 360.0
 
 
 def find_spells(w: pd.DataFrame, threshold_deg: float, min_days: int) -> pd.DataFrame:
-    """Multi-day spells where one turbine's direction is far off the others'."""
-    others = _circ_median_others(w)
-    dev = pd.DataFrame(wrap180(w - others), index=w.index, columns=w.columns)
+    """Multi-day spells where one turbine's direction is far off the others' (needs three or
+    more turbines: with two, a deviation cannot be attributed)."""
+    if w.shape[1] < 3:
+        return pd.DataFrame(columns=["turbine", "start", "end", "days", "median_deviation_deg"])
+    med = _circ_median(w)
+    dev = pd.DataFrame(wrap180(w.to_numpy() - med.to_numpy()[:, None]), index=w.index,
+                       columns=w.columns)
     daily = dev.groupby(dev.index.floor("D")).median()
     rows = []
     for t in daily.columns:

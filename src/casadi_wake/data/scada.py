@@ -81,7 +81,7 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
             raise ValueError(f"unknown standard column {name!r}; allowed {STANDARD + OPTIONAL}")
     if wide:
         raw = _wide_to_long(raw, cols, turbines)
-        cols = {k: k for k in cols}
+        cols = {k: k for k in cols} | {"turbine": "turbine"}
     missing = [f"{std} (column {src!r})" for std, src in cols.items() if src not in raw.columns]
     missing += [f"{std} (no mapping)" for std in STANDARD if std not in cols]
     if missing:

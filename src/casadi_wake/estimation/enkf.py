@@ -258,13 +258,15 @@ def _run(model, farm, wd, ws, yaw, targets, est, st, rng, label):
 
 
 def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms, yaw_deg,
-               power_mean, power_std=None, kw0=0.1, sigma0_0=0.25, bounds=((0.0, 0.4),
-                                                                           (0.05, 1.0))):
-    """Joint least-squares fit of ``kw``, ``sigma0`` per turbine over the bins of a sector.
+               power_mean, power_std=None, kw0=0.1, sigma0_0=0.25, shared=False,
+               bounds=((0.0, 0.4), (0.05, 1.0))):
+    """Joint least-squares fit of ``kw``, ``sigma0`` over the bins (or samples) of a sector.
 
-    ``wind_direction_deg`` (B,), ``yaw_deg`` and ``power_mean`` (B, N), ``power_std`` (B, N)
-    optional weights (floored at 0.01). Parameters of turbines whose wakes reach nobody in
-    any bin stay at the start values. Returns ``(kw (N,), sigma0 (N,), result)``.
+    ``wind_direction_deg`` (B,) deg, ``yaw_deg`` and ``power_mean`` (B, N) normalised powers,
+    ``power_std`` (B, N) optional weights (floored at 0.01). One pair per turbine whose wake
+    reaches another turbine in some bin (the others stay at the start values), or, with
+    ``shared=True``, one pair for the whole farm. A turbine's pair is separable only if its
+    wake is seen at two or more distances. Returns ``(kw (N,), sigma0 (N,), result)``.
     """
     wd = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(1,))
     b, n = wd.size, farm.n_turbines
@@ -276,15 +278,21 @@ def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms,
     st = EnKFSettings(prior_kw=kw0, prior_sigma0=sigma0_0)
     for i in range(b):
         est |= _estimated_turbines(model, farm, wd[i], wind_speed_ms, yaw[i], st)
-    m = int(est.sum())
-    if m == 0:
+    if not est.any():
         raise EstimationError("no wake reaches any turbine in this sector")
+    m = 1 if shared else int(est.sum())
 
-    def residual(theta):
+    def expand(theta):
         kw = np.full(n, kw0)
         sig = np.full(n, sigma0_0)
-        kw[est], sig[est] = theta[:m], theta[m:]
-        p = model.turbine_powers(farm, wd, wind_speed_ms, yaw, kw, sig)
+        if shared:
+            kw[:], sig[:] = theta[0], theta[1]
+        else:
+            kw[est], sig[est] = theta[:m], theta[m:]
+        return kw, sig
+
+    def residual(theta):
+        p = model.turbine_powers(farm, wd, wind_speed_ms, yaw, *expand(theta))
         return ((p - pm) * w).ravel()
 
     x0 = np.concatenate([np.full(m, kw0), np.full(m, sigma0_0)])
@@ -292,7 +300,5 @@ def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms,
     hi = np.concatenate([np.full(m, bounds[0][1]), np.full(m, bounds[1][1])])
     res = least_squares(residual, x0, bounds=(lo, hi), x_scale=np.concatenate(
         [np.full(m, 0.05), np.full(m, 0.1)]), xtol=1e-12, ftol=1e-12)
-    kw = np.full(n, kw0)
-    sig = np.full(n, sigma0_0)
-    kw[est], sig[est] = res.x[:m], res.x[m:]
+    kw, sig = expand(res.x)
     return kw, sig, res
