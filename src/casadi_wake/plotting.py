@@ -88,3 +88,29 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
+    """Paper Figs. 6-7 analogue: set-point against direction for every strategy, for the
+    turbine with the largest set-points (or ``turbine``) at one speed."""
+    t = table[table.status != "empty bin"]
+    if t.empty:
+        return Path(path)
+    speed_ms = speed_ms if speed_ms is not None else float(np.median(t.wind_speed_ms.unique()))
+    t = t[t.wind_speed_ms == speed_ms]
+    turbine = turbine or t.groupby("turbine").yaw_deg.apply(lambda y: np.nanmax(np.abs(y))
+                                                            ).idxmax()
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    for i, (name, g) in enumerate(t[t.turbine == turbine].groupby("strategy")):
+        g = g.sort_values("wind_direction_deg")
+        ax.plot(g.wind_direction_deg, g.yaw_deg, "-o" if name.endswith("_rate") else "-",
+                ms=3, lw=1.5, label=name, color=f"C{i % 10}")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("wind direction (deg)")
+    ax.set_ylabel(f"yaw set-point of {turbine} (deg)")
+    ax.set_title(f"lookup table at {speed_ms:g} m/s", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

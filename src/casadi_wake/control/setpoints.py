@@ -139,8 +139,13 @@ class SetpointOptimizer:
     def solve(self, wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios=None,
               yaw_bounds_deg=DEFAULT_BOUNDS_DEG, dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S,
               nacelle_deg=None, yaw_init_deg=None, yaw_prev_deg=None,
-              travel_penalty=0.0) -> SetpointResult:
-        """Solve with new numbers; see :func:`solve_setpoints` for the arguments."""
+              travel_penalty=0.0, setpoint_step_limit_deg=None) -> SetpointResult:
+        """Solve with new numbers; see :func:`solve_setpoints` for the arguments.
+
+        ``setpoint_step_limit_deg`` (rate-limited optimizers only) bounds the change of the
+        set-point itself between consecutive steps, ``|gamma_k - gamma_{k-1}| <= limit``,
+        instead of the nacelle rate: the rate-aware lookup table uses it over neighbouring
+        direction bins (the first step is free)."""
         nlp = self.nlp
         n, k = nlp.n, nlp.k
         prob = build_problem(self.model, self.farm, wind_direction_deg, wind_speed_ms, kw,
@@ -150,7 +155,16 @@ class SetpointOptimizer:
                              f"this optimizer was built for K={k}, S={nlp.s}")
         lo, hi = _bounds(yaw_bounds_deg, n, k, prob.resolved)
         wd = prob.wind_direction_deg_k
-        if nlp.rate_limited:
+        if nlp.rate_limited and setpoint_step_limit_deg is not None:
+            lim = float(v.finite_array("setpoint_step_limit_deg", setpoint_step_limit_deg,
+                                       ndim=(0,)))
+            if lim <= 0:
+                raise ValueError(f"setpoint_step_limit_deg must be positive, got {lim!r}")
+            c = np.zeros((k, n))
+            allowed = np.full((k, n), lim)
+            allowed[0] = 1e6
+            phi0 = None
+        elif nlp.rate_limited:
             if dt_s is None:
                 raise ValueError("dt_s (step lengths, s) is required with rate limits")
             rate = float(v.finite_array("rate_limit_deg_s", rate_limit_deg_s, ndim=(0,)))
@@ -217,6 +231,18 @@ class SetpointOptimizer:
             bound_violation_deg=bound_viol, rate_violation_deg=rate_viol,
             nacelle_deg=wrap360(nacelle), step_expected_power=step_power,
             info={"build_time_s": self.nlp.build_time_s})
+
+
+def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direction_deg: float,
+                   wind_speed_ms: float, kw=0.1, sigma0=0.25, scenarios=None) -> float:
+    """Expected farm power of given set-points (deg) over a scenario set, in the units of
+    :attr:`SetpointResult.expected_power` (evaluated directly, no optimisation)."""
+    sc = scenarios or ScenarioSet.deterministic()
+    r = sc.resolve(farm.n_turbines, wind_direction_deg, wind_speed_ms, kw, sigma0)
+    yaw = np.asarray(yaw_deg, float)[None, :] + r["yaw_error_deg"]
+    p = model.turbine_powers(farm, r["wind_direction_deg"], r["wind_speed_ms"], yaw, r["kw"],
+                             r["sigma0"])
+    return float(np.dot(r["weights"] * r["speed_weight"], p.sum(1)))
 
 
 def wrap360(a):

@@ -1,0 +1,204 @@
+"""Lookup-table tasks: one robust IPOPT solve per (speed, direction, strategy) bin.
+
+:func:`build_tasks` turns a configuration (and a calibration, if the bins come from SCADA) into
+plain, picklable task dicts; :func:`solve_task` solves one on any worker, keeping one model and
+its built solvers per process so thousands of bins do not rebuild anything.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..control.setpoints import expected_power, solve_setpoints
+from ..data.scada import read_layout
+from ..farm import WindFarm
+from ..model import LiftingLineModel
+from ..scenarios import ScenarioSet
+from .config import strategy_list
+
+_CACHE: dict = {}
+
+
+def farm_from_config(cfg) -> WindFarm:
+    f = cfg["farm"]
+    if f.get("grid"):
+        g = f["grid"]
+        return WindFarm.grid(int(g["rows"]), int(g["cols"]), float(g["spacing_d"]),
+                             float(g.get("diameter_m", 126.0)))
+    if f["layout"] in (None, "la_haute_borne"):
+        return read_layout()[1]
+    if isinstance(f["layout"], dict):
+        lay = f["layout"]
+        return WindFarm(lay["x_m"], lay["y_m"], lay["diameter_m"],
+                        tuple(lay.get("names", ())))
+    return read_layout(f["layout"])[1]
+
+
+def bin_key(ws, wd, strategy) -> str:
+    return f"{strategy}|{ws:g}|{wd:g}"
+
+
+def directions(cfg) -> np.ndarray:
+    b = cfg["bins"]
+    if b.get("directions_deg") is not None:
+        return np.asarray(b["directions_deg"], float)
+    return np.arange(0.0, 360.0, b["direction_step_deg"])
+
+
+def build_tasks(cfg: dict, calibration=None) -> list[dict]:
+    """Task dicts for every (strategy, speed, direction) bin of the configuration."""
+    farm = farm_from_config(cfg)
+    names = list(farm.names)
+    n = farm.n_turbines
+    strategies = strategy_list(cfg)
+    speeds = [float(x) for x in cfg["bins"]["speeds_ms"]]
+    tasks = []
+    bins = scen = cond = None
+    if cfg["data"]["source"] == "calibration":
+        if calibration is None:
+            raise ValueError("data.source = 'calibration' needs a calibration")
+        bins = calibration.bins.set_index(["wind_speed_ms", "wind_direction_deg", "turbine"])
+        cond = calibration.conditions.set_index(["wind_speed_ms", "wind_direction_deg"])
+        scen = calibration.scenarios
+        scen_groups = {k: g for k, g in scen.groupby(["wind_speed_ms", "wind_direction_deg"])} \
+            if len(scen) else {}
+    common = dict(model=dict(cfg["model"]), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
+                  diameter_m=farm.diameter_m, names=names,
+                  yaw_bounds_deg=list(cfg["table"]["yaw_bounds_deg"]),
+                  yaw_error_nodes=int(cfg["table"]["yaw_error_nodes"]))
+    for st in strategies:
+        for ws in speeds:
+            for wd in directions(cfg):
+                t = dict(common, key=bin_key(ws, wd, st.name), strategy=st.name,
+                         half_width_deg=st.half_width_deg, n_direction=st.n_direction,
+                         use_parameters=st.parameters, wind_speed_ms=ws,
+                         wind_direction_deg=float(wd), status="ok")
+                if bins is None:
+                    t.update(kw=[float(cfg["data"]["kw"])] * n,
+                             sigma0=[float(cfg["data"]["sigma0"])] * n, n_samples=None,
+                             yaw_error=cfg["table"]["yaw_error"])
+                elif (ws, wd) not in cond.index:
+                    t.update(status="empty bin", n_samples=0)
+                else:
+                    c = cond.loc[(ws, wd)]
+                    b = bins.loc[(ws, wd)].loc[names]
+                    t.update(kw=b.kw.tolist(), sigma0=b.sigma0.tolist(), n_samples=int(c.n),
+                             fit_status=c.fit_status, wind_direction_mean_deg=float(
+                                 c.direction_mean_deg))
+                    ye = cfg["table"]["yaw_error"]
+                    t["yaw_error"] = (dict(mean_deg=float(c.yaw_error_mean_deg),
+                                           sd_deg=float(c.yaw_error_sd_deg))
+                                      if ye == "from_bins" else ye)
+                    if st.parameters:
+                        g = scen_groups.get((ws, wd))
+                        if g is not None:
+                            g = g.sort_values(["scenario", "turbine"])
+                            kw = g.pivot(index="scenario", columns="turbine", values="kw")[names]
+                            sg = g.pivot(index="scenario", columns="turbine",
+                                         values="sigma0")[names]
+                            w = g.drop_duplicates("scenario").sort_values("scenario").weight
+                            t.update(kw_scen=kw.to_numpy().tolist(),
+                                     sigma0_scen=sg.to_numpy().tolist(),
+                                     weights_scen=(w / w.sum()).tolist())
+                        else:
+                            # no wake in this bin: the scenarios would all equal the prior
+                            t.update(kw_scen=[t["kw"]] * int(cfg["data"]["n_scenarios"]),
+                                     sigma0_scen=[t["sigma0"]] * int(cfg["data"]["n_scenarios"]),
+                                     weights_scen=[1.0 / cfg["data"]["n_scenarios"]]
+                                     * int(cfg["data"]["n_scenarios"]))
+                tasks.append(t)
+    return tasks
+
+
+def task_scenarios(t: dict) -> ScenarioSet:
+    sc = ScenarioSet.uniform_direction(t["half_width_deg"], t["n_direction"])
+    if t.get("use_parameters"):
+        sc = sc * ScenarioSet.parameters(np.asarray(t["kw_scen"]), np.asarray(t["sigma0_scen"]),
+                                         np.asarray(t["weights_scen"]))
+    ye = t.get("yaw_error")
+    if ye and t["yaw_error_nodes"] > 1 and ye["sd_deg"] > 0:
+        sc = sc * ScenarioSet.gaussian_yaw_error(ye["mean_deg"], ye["sd_deg"],
+                                                 t["yaw_error_nodes"])
+    return sc
+
+
+def _model_farm(t):
+    key = (tuple(sorted(t["model"].items())), tuple(t["x_m"]), tuple(t["y_m"]), t["diameter_m"])
+    if key not in _CACHE:
+        _CACHE[key] = (LiftingLineModel(**t["model"]),
+                       WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"])))
+    return _CACHE[key]
+
+
+def solve_task(t: dict) -> list[dict]:
+    """Solve one bin; returns tidy rows (one per turbine). Never raises for a failed solve."""
+    names = t["names"]
+    base = dict(key=t["key"], strategy=t["strategy"], wind_speed_ms=t["wind_speed_ms"],
+                wind_direction_deg=t["wind_direction_deg"], n_samples=t.get("n_samples"))
+    if t["status"] != "ok":
+        return [dict(base, turbine=name, yaw_deg=np.nan, expected_power=np.nan,
+                     baseline_power=np.nan, expected_gain=np.nan, status=t["status"],
+                     success=False, iterations=0) for name in names]
+    model, farm = _model_farm(t)
+    sc = task_scenarios(t)
+    res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
+                          np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
+                          yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
+    base_p = expected_power(model, farm, np.zeros(farm.n_turbines), t["wind_direction_deg"],
+                            t["wind_speed_ms"], np.asarray(t["kw"]), np.asarray(t["sigma0"]), sc)
+    gain = res.expected_power / base_p - 1.0
+    return [dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
+                 expected_power=res.expected_power, baseline_power=base_p,
+                 expected_gain=gain, status=res.status, success=res.success,
+                 iterations=res.iterations, n_scenarios=sc.n)
+            for j, name in enumerate(names)]
+
+
+def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
+    """One joint NLP per (strategy, speed) over all its direction bins (in direction order),
+    bounding the set-point change between neighbouring bins by ``step_limit_deg``."""
+    from ..control.setpoints import SetpointOptimizer
+
+    rows = []
+    groups: dict = {}
+    for t in tasks:
+        if t["status"] == "ok":
+            groups.setdefault((t["strategy"], t["wind_speed_ms"]), []).append(t)
+    for (strategy, ws), ts in groups.items():
+        ts = sorted(ts, key=lambda t: t["wind_direction_deg"])
+        model, farm = _model_farm(ts[0])
+        sets = [task_scenarios(t) for t in ts]
+        shapes = {s.shape_key for s in sets}
+        if len(shapes) > 1:
+            raise ValueError(f"rate-aware table for {strategy} at {ws:g} m/s: bins have "
+                             f"different scenario shapes {shapes}")
+        # nominal kw/sigma0 per bin enter as a one-node parameter factor when none are set
+        if sets[0].kw is None:
+            sets = [s * ScenarioSet.parameters(np.asarray([t["kw"]]), np.asarray([t["sigma0"]]))
+                    for s, t in zip(sets, ts)]
+        opt = SetpointOptimizer(model, farm, sets[0].n, horizon=len(ts), rate_limited=True,
+                                soft_bounds=False)
+        wd = np.array([t["wind_direction_deg"] for t in ts])
+        res = opt.solve(wd, ws, 0.1, 0.25, sets, tuple(ts[0]["yaw_bounds_deg"]),
+                        dt_s=np.ones(len(ts)), setpoint_step_limit_deg=step_limit_deg)
+        for k, t in enumerate(ts):
+            base_p = expected_power(model, farm, np.zeros(farm.n_turbines), wd[k], ws, 0.1,
+                                    0.25, sets[k])
+            for j, name in enumerate(t["names"]):
+                rows.append(dict(key=t["key"] + "|rate", strategy=strategy + "_rate",
+                                 wind_speed_ms=ws, wind_direction_deg=wd[k],
+                                 n_samples=t.get("n_samples"), turbine=name,
+                                 yaw_deg=float(res.yaw_deg[k, j]),
+                                 expected_power=float(res.step_expected_power[k]),
+                                 baseline_power=base_p,
+                                 expected_gain=float(res.step_expected_power[k]) / base_p - 1,
+                                 status=res.status, success=res.success,
+                                 iterations=res.iterations, n_scenarios=sets[k].n))
+    return rows
+
+
+def to_frame(rows: list[dict]) -> pd.DataFrame:
+    df = pd.DataFrame(rows)
+    return df.sort_values(["strategy", "wind_speed_ms", "wind_direction_deg", "turbine"],
+                          ignore_index=True)
