@@ -10,19 +10,9 @@ import pytest
 from casadi_wake.cli import main
 
 
-def test_demo_writes_outputs(tmp_path):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
-    for name in ("summary.md", "flow_aligned.png", "flow_steered.png", "turbine_powers.csv",
-                 "metadata.json"):
-        assert (tmp_path / name).stat().st_size > 0
-    table = pd.read_csv(tmp_path / "turbine_powers.csv")
-    assert set(table["case"]) == {"aligned", "steered"}
-    aligned = table[table.case == "aligned"].set_index("turbine")["power"]
-    assert aligned["T1"] == pytest.approx(1.0) and aligned["T2"] < 0.6
-
-
 def test_help_for_every_command():
-    for argv in (["--help"], ["demo", "--help"], ["calibrate", "--help"]):
+    for argv in (["--help"], ["demo", "--help"], ["calibrate", "--help"], ["table", "--help"],
+                 ["case-study", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "casadi_wake", *argv], capture_output=True,
                               text=True)
         assert proc.returncode == 0 and "usage" in proc.stdout
@@ -91,3 +81,53 @@ def test_calibrate_bad_input_is_one_line(tmp_path):
                            "--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "power_kw" in proc.stderr
+
+
+def test_table_command(tmp_path):
+    cfg = tmp_path / "t.toml"
+    cfg.write_text('[farm]\ngrid = {rows = 1, cols = 2, spacing_d = 5.0}\n'
+                   '[data]\nsource = "prescribed"\n'
+                   '[bins]\nspeeds_ms = [8.0]\ndirections_deg = [265.0, 270.0, 275.0]\n'
+                   '[table]\nstrategies = ["a0_det", "a2.5_det"]\n')
+    out = tmp_path / "o"
+    assert main(["table", "--config", str(cfg), "--out", str(out), "--scheduler", "inprocess",
+                 "--no-progress"]) == 0
+    tab = pd.read_parquet(out / "table.parquet")
+    assert len(tab) == 2 * 3 * 2 and tab.success.all()
+    assert (out / "setpoints_vs_direction.png").exists()
+    # a second run without --resume refuses to mix, with --resume reuses every bin
+    assert main(["table", "--config", str(cfg), "--out", str(out), "--scheduler", "inprocess",
+                 "--no-progress"]) == 2
+    assert main(["table", "--config", str(cfg), "--out", str(out), "--scheduler", "inprocess",
+                 "--no-progress", "--resume"]) == 0
+    assert '"computed": 0' in (out / "run.json").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tabel]\n")
+    proc = subprocess.run([sys.executable, "-m", "casadi_wake", "table", "--config", str(bad),
+                           "--out", str(tmp_path / "b")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "tabel" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_case_study_command(tmp_path):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("model: {power_exponent: 2.0}\n"
+                   "bins: {speeds_ms: [7.0], directions_deg: [325.0, 330.0, 335.0, 340.0]}\n"
+                   "table: {strategies: [a0_det, a0_param]}\n"
+                   "case_study: {name: lhb, train: ['2014-01-01', '2014-06-01'], "
+                   "test: ['2014-06-01', '2014-09-01'], sector_deg: [325.0, 340.0], "
+                   "max_test_samples: 80}\n")
+    assert main(["case-study", "--config", str(cfg), "--out", str(tmp_path),
+                 "--scheduler", "inprocess"]) == 0
+    summ = pd.read_csv(tmp_path / "lhb" / "summary.csv")
+    assert list(summ.strategy) == ["a0_det", "a0_param"]
+    assert (tmp_path / "lhb" / "table1.md").exists()
+
+
+def test_demo_quick(tmp_path):
+    assert main(["demo", "--quick", "--out", str(tmp_path), "--scheduler", "inprocess"]) == 0
+    text = (tmp_path / "summary.md").read_text()
+    assert "Table 1 analogue" in text and "a0_param" in text
+    for name in ("flow_aligned.png", "flow_optimised.png", "metadata.json",
+                 "la_haute_borne/time_averaged_power.png",
+                 "la_haute_borne/table/table.parquet"):
+        assert (tmp_path / name).exists()

@@ -194,11 +194,15 @@ def summary_markdown(cal: Calibration) -> str:
     qc = cal.qc.pivot_table(index="reason", columns="turbine", values="n_removed",
                             aggfunc="sum", fill_value=0)
     qc["total"] = qc.sum(axis=1)
-    off = cal.northing.pivot(index="period_start", columns="turbine", values="offset_deg")
-    off.index = [str(i)[:10] for i in off.index]
-    absd = cal.northing.drop_duplicates("period_start").set_index("period_start")
-    off["frame (abs) +- se"] = [f"{a:.1f} +- {e:.1f} ({src})" for a, e, src in zip(
-        absd.absolute_deg, absd.offset_se_deg, absd.source)]
+    if len(cal.northing):
+        off = cal.northing.pivot(index="period_start", columns="turbine", values="offset_deg")
+        off.index = [str(i)[:10] for i in off.index]
+        absd = cal.northing.drop_duplicates("period_start").set_index("period_start")
+        off["frame (abs) +- se"] = [f"{a:.1f} +- {e:.1f} ({src})" for a, e, src in zip(
+            absd.absolute_deg, absd.offset_se_deg, absd.source)]
+        north = _md_table(off.reset_index().rename(columns={"index": "period"}), "{:.1f}")
+    else:
+        north = "Not calibrated (northing disabled)."
     rmse = alignment_rmse(cal)
     status = cal.conditions.fit_status.value_counts()
     lines = ["# Calibration summary", "",
@@ -209,7 +213,7 @@ def summary_markdown(cal: Calibration) -> str:
              "## Rows removed by quality control (every removed row, by first reason)", "",
              _md_table(qc.reset_index(), "{:.0f}"), "",
              "## Northing offsets (deg, corrected = logged + offset)", "",
-             _md_table(off.reset_index().rename(columns={"index": "period"}), "{:.1f}"), "",
+             north, "",
              f"Spells excluded: {len(cal.spells)}"
              + ("" if cal.spells.empty else "\n\n" + _md_table(cal.spells)), "",
              "## Calibrated model vs binned mean power ratio", "",

@@ -16,7 +16,7 @@ from . import __version__
 def _demo(args) -> int:
     from .demo import run_demo
 
-    summary = run_demo(Path(args.out))
+    summary = run_demo(Path(args.out), quick=args.quick, scheduler=args.scheduler)
     print(summary)
     return 0
 
@@ -40,15 +40,56 @@ def _calibrate(args) -> int:
     return 0
 
 
+def _table(args) -> int:
+    from .tables import load_config, synthesize_table
+    from .tables.run import table_summary
+
+    cfg = load_config(args.config)           # strict: fails before any work
+    table = synthesize_table(cfg, Path(args.out), scheduler=args.scheduler, resume=args.resume,
+                             progress=not args.no_progress)
+    print(table_summary(table).to_string())
+    print(f"wrote {Path(args.out) / 'table.csv'} and table.parquet ({len(table)} rows)")
+    return 0
+
+
+def _case_study(args) -> int:
+    import pandas as pd
+
+    from .data.scada import shipped_path
+    from .tables import load_config
+    from .tables.case_study import run_case, table1_markdown
+
+    cfg = load_config(args.config)
+    cs = cfg["case_study"]
+    src = cfg["data"]["scada"] or shipped_path()
+    scada = pd.read_csv(src)
+    t = pd.to_datetime(scada.iloc[:, 0], utc=True)
+
+    def period(p):
+        a, b = (pd.Timestamp(x, tz="UTC") for x in p)
+        return scada[(t >= a) & (t < b)]
+
+    res = run_case(cs["name"], cfg, period(cs["train"]), period(cs["test"]), Path(args.out),
+                   scheduler=args.scheduler, sector_deg=cs["sector_deg"],
+                   max_test_samples=cs["max_test_samples"])
+    text = table1_markdown([res])
+    (Path(args.out) / cs["name"] / "table1.md").write_text(text + "\n")
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="casadi-wake", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"casadi-wake {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="evaluate and plot an example farm (the main job)",
-                          description="Evaluate the lifting-line model on the paper's LES "
-                          "layout with and without wake steering; print per-turbine powers and "
-                          "write flow-field figures and a summary under --out.")
+    demo = sub.add_parser("demo", help="the main job on the embedded La Haute Borne data",
+                          description="QC -> northing -> bins -> EnKF scenarios (Jan-Aug 2014) "
+                          "-> robust lookup tables for the paper's 7 strategies -> open-loop "
+                          "case study (Sep-Dec) -> summary.md with figures under --out.")
     demo.add_argument("--out", default="results/demo", help="output folder (default %(default)s)")
+    demo.add_argument("--quick", action="store_true",
+                      help="3 strategies, directions near alignments, 300 test samples")
+    demo.add_argument("--scheduler", default="local", help="local, inprocess or an address")
     demo.set_defaults(func=_demo)
     cal = sub.add_parser("calibrate", help="SCADA -> QC -> northing -> bins -> EnKF scenarios",
                          description="Calibrate the wake model on SCADA: quality control, "
@@ -66,6 +107,26 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--no-northing", action="store_true", help="skip northing calibration")
     cal.add_argument("--no-figures", action="store_true", help="do not write figures")
     cal.set_defaults(func=_calibrate)
+    tab = sub.add_parser("table", help="synthesise robust yaw lookup tables",
+                         description="Synthesise lookup tables (one robust IPOPT solve per "
+                         "bin and strategy) from a TOML/YAML config; unknown keys are errors. "
+                         "Finished bins are stored as they complete; --resume continues an "
+                         "interrupted run.")
+    tab.add_argument("--config", required=True, help="TOML or YAML file")
+    tab.add_argument("--out", required=True, help="output folder")
+    tab.add_argument("--scheduler", default="local",
+                     help="local (Dask local cluster), inprocess, or a Dask scheduler address")
+    tab.add_argument("--resume", action="store_true", help="continue a run in --out")
+    tab.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tab.set_defaults(func=_table)
+    cs = sub.add_parser("case-study", help="open-loop case study (the paper's Table 1)",
+                        description="Train tables on one period, test every strategy on "
+                        "another: per-sample parameter fits, power change vs aligned, KS test "
+                        "and paired bootstrap against the deterministic strategy.")
+    cs.add_argument("--config", required=True, help="TOML or YAML file ([case_study] section)")
+    cs.add_argument("--out", required=True, help="output folder")
+    cs.add_argument("--scheduler", default="local", help="local, inprocess or an address")
+    cs.set_defaults(func=_case_study)
     return parser
 
 

@@ -1,60 +1,99 @@
-"""The demo job: evaluate and plot the paper's LES layout (the README's first command)."""
+"""The demo job (the README's first command): the whole main job on the embedded La Haute
+Borne 2014 data.
+
+QC -> northing -> bins -> EnKF parameter scenarios (training January-August) -> robust lookup
+tables for the paper's seven strategies -> open-loop case study on September-December ->
+``summary.md`` with figures, plus a flow-field picture of the paper's LES layout.
+"""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .data.northing import aligned_pairs, wrap180
+from .data.scada import read_layout, shipped_path
 from .farm import WindFarm
 from .metadata import write_metadata
 from .model import LiftingLineModel
 from .plotting import plot_flow_field
 
-DEMO_CONFIG = dict(wind_direction_deg=270.0, wind_speed_ms=8.0, kw=0.07, sigma0=0.25,
-                   steering_yaw_deg=[25.0, 20.0, 15.0, 0.0, 25.0, 20.0, 15.0, 0.0, 0.0])
+MODEL_OPTS = {"power_exponent": 2.0, "negative_kw": "allow"}
+TRAIN = ("2014-01-01", "2014-09-01")
+TEST = ("2014-09-01", "2015-01-01")
 
 
-def run_demo(out: Path) -> str:
-    """Evaluate yaw-aligned and steered operation; write figures, a CSV and ``summary.md``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def _flow_figures(out: Path) -> list[str]:
     farm = WindFarm.les_layout()
     model = LiftingLineModel()
-    cfg = DEMO_CONFIG
-    cases = {"aligned": np.zeros(farm.n_turbines), "steered": np.array(cfg["steering_yaw_deg"])}
-    rows = []
-    for case, yaw in cases.items():
-        power = model.turbine_powers(farm, cfg["wind_direction_deg"], cfg["wind_speed_ms"], yaw,
-                                     kw=cfg["kw"], sigma0=cfg["sigma0"])
-        plot_flow_field(model, farm, cfg["wind_direction_deg"], yaw, out / f"flow_{case}.png",
-                        kw=cfg["kw"], sigma0=cfg["sigma0"],
-                        title=f"LES layout, {case}: farm power {power.sum():.3f}")
-        rows += [dict(case=case, turbine=name, yaw_deg=g, power=p)
-                 for name, g, p in zip(farm.names, yaw, power)]
-    table = pd.DataFrame(rows)
-    table.to_csv(out / "turbine_powers.csv", index=False)
-    wide = table.pivot(index="turbine", columns="case", values="power").loc[list(farm.names)]
-    total = wide.sum()
+    from .control.setpoints import solve_setpoints
+
+    res = solve_setpoints(model, farm, 270.0, 8.0, 0.07, 0.25)
+    lines = []
+    for case, yaw in (("aligned", np.zeros(farm.n_turbines)), ("optimised", res.yaw_deg)):
+        p = model.turbine_powers(farm, 270.0, 8.0, yaw, 0.07, 0.25)
+        plot_flow_field(model, farm, 270.0, yaw, out / f"flow_{case}.png", 0.07, 0.25,
+                        title=f"LES layout, {case}: farm power {p.sum():.3f}")
+        lines.append(f"| {case} | " + " | ".join(f"{g:.1f}" for g in yaw) + f" | {p.sum():.4f} |")
+    head = ("| LES layout, 270 deg | " + " | ".join(farm.names) + " | farm power |\n|---|"
+            + "---|" * (farm.n_turbines + 1))
+    return [head] + lines
+
+
+def run_demo(out: Path, quick: bool = False, scheduler: str = "local") -> str:
+    """Run the demo; returns the summary text (also written to ``out/summary.md``)."""
+    from .tables.case_study import run_case, table1_markdown
+    from .tables.run import table_summary
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    flow = _flow_figures(out)
+    scada = pd.read_csv(shipped_path())
+    t = pd.to_datetime(scada.time_utc)
+    train = scada[(t >= TRAIN[0]) & (t < TRAIN[1])]
+    test = scada[(t >= TEST[0]) & (t < TEST[1])]
+    _, farm = read_layout()
+    bins = {"speeds_ms": [7.0]}
+    strategies = None
+    if quick:
+        bearings = aligned_pairs(farm, 10.5).bearing_deg.to_numpy()
+        dirs = np.arange(0.0, 360.0, 5.0)
+        near = np.min(np.abs(wrap180(dirs[:, None] - bearings[None, :])), axis=1) <= 15
+        bins["directions_deg"] = dirs[near].tolist()
+        strategies = ["a0_det", "a0_param", "a5_param"]
+    cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"}, "bins": bins, "seed": 0}
+    if strategies:
+        cfg["table"] = {"strategies": strategies}
+    res = run_case("la_haute_borne", cfg, train, test, out, scheduler=scheduler,
+                   max_test_samples=300 if quick else None)
+    case_dir = out / "la_haute_borne"
+    table = pd.read_csv(case_dir / "table" / "table.csv")
+    rmse = pd.read_csv(case_dir / "calibration" / "alignment_rmse.csv")
+    elapsed = time.perf_counter() - t0
     lines = [
-        "# casadi-wake demo",
-        "",
-        f"Paper LES layout ({farm.n_turbines} turbines, D = {farm.diameter_m:g} m), wind from "
-        f"{cfg['wind_direction_deg']:g} deg at {cfg['wind_speed_ms']:g} m/s, kw = {cfg['kw']}, "
-        f"sigma0 = {cfg['sigma0']}; powers normalised by a free-stream turbine's aligned power.",
-        "",
-        "| turbine | yaw steered (deg) | P aligned | P steered |",
-        "|---|---|---|---|",
-    ]
-    for name, yaw in zip(farm.names, cases["steered"]):
-        lines.append(f"| {name} | {yaw:g} | {wide.loc[name, 'aligned']:.4f} | "
-                     f"{wide.loc[name, 'steered']:.4f} |")
-    gain = 100.0 * (total["steered"] / total["aligned"] - 1.0)
-    lines += [f"| **farm** | | **{total['aligned']:.4f}** | **{total['steered']:.4f}** "
-              f"({gain:+.2f} %) |", "",
-              "Figures: `flow_aligned.png`, `flow_steered.png`."]
-    summary = "\n".join(lines) + "\n"
+        "# casadi-wake demo: La Haute Borne 2014", "",
+        f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
+        f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
+        "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
+        f"Pooled RMSE of the calibrated model against the binned mean power ratio within 15 "
+        f"deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f}. Details: "
+        "`la_haute_borne/calibration/summary.md`; Fig. 5-style pair fits: "
+        "`la_haute_borne/calibration/pair_*.png`.", "",
+        "## 2. Lookup tables (one robust IPOPT solve per bin and strategy)", "",
+        "```", table_summary(table).to_string(), "```", "",
+        "Figure: `la_haute_borne/table/setpoints_vs_direction.png`.", "",
+        "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
+        table1_markdown([res]), "",
+        "Figure: `la_haute_borne/time_averaged_power.png`.", "",
+        "## 4. Flow field of the paper's LES layout (deterministic optimum)", "", *flow, "",
+        "Figures: `flow_aligned.png`, `flow_optimised.png`.", ""]
+    summary = "\n".join(lines)
     (out / "summary.md").write_text(summary)
-    write_metadata(out, config={"model": model.options(), **cfg})
+    write_metadata(out, config={"model": MODEL_OPTS, "train": TRAIN, "test": TEST,
+                                "quick": quick, "scheduler": scheduler},
+                   seeds={"enkf": 0})
     return summary

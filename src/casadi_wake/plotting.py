@@ -114,3 +114,24 @@ def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_case_powers(res, path) -> Path:
+    """Paper Fig. 9 analogue: time-averaged farm power per strategy (mean +- std of the test
+    samples), normalised by the yaw-aligned mean."""
+    cols = [c for c in res.samples.columns if c.startswith("P_")]
+    base = res.samples["P_aligned"].mean()
+    means = [res.samples[c].mean() / base for c in cols]
+    sds = [res.samples[c].std() / base for c in cols]
+    fig, ax = plt.subplots(figsize=(7, 3.6), constrained_layout=True)
+    ax.bar(range(len(cols)), means, yerr=sds, color=["0.6"] + [f"C{i}" for i in
+                                                               range(len(cols) - 1)], capsize=3)
+    ax.set_xticks(range(len(cols)), [c[2:] for c in cols], rotation=30, fontsize=7)
+    lo = min(m - s for m, s in zip(means, sds))
+    ax.set_ylim(max(0.0, lo - 0.05), max(m + s for m, s in zip(means, sds)) + 0.02)
+    ax.set_ylabel("farm power / aligned mean")
+    ax.set_title(f"{res.name}: time-averaged power, n = {res.n_samples}", fontsize=9)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

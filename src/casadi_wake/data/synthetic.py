@@ -43,7 +43,8 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
     ----------
     kw, sigma0 : float, (N,), or a callable of the time fraction ``t`` in [0, 1] (shape (T,))
         returning (T,) or (T, N): the true parameters.
-    direction_range_deg : (lo, hi) for iid uniform directions over a sector; otherwise an AR(1)
+    direction_range_deg : (lo, hi) for iid uniform directions over a sector (clockwise from lo
+        to hi, so (330, 30) passes through north); otherwise an AR(1)
         process around ``direction_mean_deg`` with stationary sd ``direction_wander_deg`` and
         correlation time ``direction_time_scale`` samples.
     northing_offset_deg : float or (N,), added to every logged direction (the error a
@@ -72,7 +73,9 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         u = np.concatenate([u, more[(more >= lo) & (more <= hi)]])
     u = u[:n_samples]
     if direction_range_deg is not None:
-        wd = rng.uniform(direction_range_deg[0], direction_range_deg[1], n_samples) % 360.0
+        lo_d, hi_d = map(float, direction_range_deg)
+        hi_d = hi_d + 360.0 if hi_d < lo_d else hi_d      # a sector through north
+        wd = rng.uniform(lo_d, hi_d, n_samples) % 360.0
     else:
         phi = np.exp(-1.0 / direction_time_scale)
         x = np.zeros(n_samples)

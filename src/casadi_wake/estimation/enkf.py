@@ -208,11 +208,14 @@ def _unpack(psi, est, n, st):
 
 
 def _predict(model, farm, wd, ws, yaw, psi, est, st, label):
-    """Model powers for parameter vectors ``psi`` (R, M, 2m) in one batched call."""
+    """Model powers for parameter vectors ``psi`` (R, M, 2m) in one batched call; ``wd`` is a
+    scalar or (R,) and ``yaw`` (N,) or (R, N) (per run)."""
     r, mem, _ = psi.shape
-    kw, sig = _unpack(psi.reshape(r * mem, -1), est, farm.n_turbines, st)
-    p = model.turbine_powers(farm, np.full(r * mem, wd), ws,
-                             np.broadcast_to(yaw, (r * mem, farm.n_turbines)), kw, sig)
+    n = farm.n_turbines
+    kw, sig = _unpack(psi.reshape(r * mem, -1), est, n, st)
+    wd_rm = np.repeat(np.broadcast_to(np.asarray(wd, float), (r,)), mem)
+    yaw_rm = np.repeat(np.broadcast_to(np.asarray(yaw, float), (r, n)), mem, axis=0)
+    p = model.turbine_powers(farm, wd_rm, ws, yaw_rm, kw, sig)
     if not np.all(np.isfinite(p)):
         raise EstimationError(f"{label}: the model gave NaN/inf for some ensemble members")
     return p.reshape(r, mem, -1)
@@ -255,6 +258,29 @@ def _run(model, farm, wd, ws, yaw, targets, est, st, rng, label):
         best_psi[better] = mean[better]
         best_pred[better] = p_mean[better]
     return best_psi, best_pred, best_err
+
+
+def fit_samples(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms, yaw_deg,
+                power, seed: int = 0, settings: EnKFSettings | None = None):
+    """Per-sample parameters that best explain each sample's normalised power (the open-loop
+    case study's fit), all samples' EnKF runs in lockstep with one batched model call per
+    iteration. ``wind_direction_deg`` (R,), ``yaw_deg`` and ``power`` (R, N). Returns
+    ``kw, sigma0, predicted`` (R, N) and ``error`` (R,)."""
+    st = settings or EnKFSettings(n_members=40)
+    wd = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(1,))
+    r, n = wd.size, farm.n_turbines
+    yaw = v.per_turbine("yaw_deg", yaw_deg, r, n)
+    target = v.per_turbine("power", power, r, n)
+    m_eval = _estimator_model(model)
+    est = np.zeros(n, bool)
+    for d in np.unique(np.round(wd, 1)):
+        est |= _estimated_turbines(m_eval, farm, float(d), wind_speed_ms, np.zeros(n), st)
+    if not est.any():
+        raise EstimationError("no wake reaches any turbine in these samples")
+    psi, pred, err = _run(m_eval, farm, wd, wind_speed_ms, yaw, target, est, st,
+                          np.random.default_rng(seed), "case-study samples")
+    kw, sig = _unpack(psi, est, n, st)
+    return kw, sig, pred, err
 
 
 def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms, yaw_deg,

@@ -26,7 +26,7 @@ from .strategies import STRATEGIES, Strategy
 DEFAULTS = {
     "farm": {"layout": "la_haute_borne", "grid": None},
     "model": {"ct": 0.75, "power_exponent": 2.0, "superposition": "modified-linear",
-              "secondary_steering": True, "footprint": True},
+              "secondary_steering": True, "footprint": True, "negative_kw": "allow"},
     "data": {"source": "calibration", "scada": None, "time_range": None, "northing": True,
              "n_scenarios": 9, "kw": 0.05, "sigma0": 0.25},
     "bins": {"speeds_ms": [5.0, 7.0, 9.0], "speed_half_width_ms": 1.0,
@@ -35,6 +35,9 @@ DEFAULTS = {
     "table": {"strategies": list(STRATEGIES), "yaw_bounds_deg": [-30.0, 30.0],
               "yaw_error": "from_bins", "yaw_error_nodes": 3,
               "rate_aware_step_limit_deg": None},
+    "case_study": {"name": "case", "train": ["2014-01-01", "2014-09-01"],
+                   "test": ["2014-09-01", "2015-01-01"], "sector_deg": None,
+                   "max_test_samples": None},
     "seed": 0,
 }
 _SECTIONS = {k for k, v in DEFAULTS.items() if isinstance(v, dict)}

@@ -31,7 +31,12 @@ def calibration_for(cfg, out: Path | None = None, progress=None):
                     seed=int(cfg["seed"]), northing=bool(cfg["data"]["northing"]),
                     time_range=cfg["data"]["time_range"], progress=progress)
     if out is not None:
+        from ..calibration import alignment_rmse
+        from ..plotting import plot_pair_fits
+
         write_calibration(cal, Path(out))
+        alignment_rmse(cal).to_csv(Path(out) / "alignment_rmse.csv", index=False)
+        plot_pair_fits(cal, Path(out))
     return cal
 
 

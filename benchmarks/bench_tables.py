@@ -1,0 +1,132 @@
+"""Lookup-table benchmark, side by side with FLORIS 4.x in one run (issue 5 targets).
+
+    python benchmarks/bench_tables.py [--skip-lhb]
+
+  3x3 farm (5 D), 72 direction bins x 1 speed, direction scenarios +-3 deg (9 nodes):
+      whole table <= 2 s on 2 cores     (FLORIS UncertainFlorisModel wd_std 3 + SR ~ 18 s)
+  the full La Haute Borne table (3 speeds x 72 directions x 7 strategies, EnKF parameter
+      scenarios per bin): timed and reported.
+Ours is timed in-process, on a cold Dask local cluster (start-up included) and on a warm one
+(workers already started, as in a long batch run). Writes ``tables.json`` / ``tables.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from casadi_wake.metadata import run_metadata
+from casadi_wake.tables import synthesize_table
+
+GRID = {"farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 5.0, "diameter_m": 126.0}},
+        "model": {"power_exponent": 2.0},
+        "data": {"source": "prescribed", "kw": 0.05, "sigma0": 0.25},
+        "bins": {"speeds_ms": [8.0]},
+        "table": {"strategies": [{"name": "a3_det", "half_width_deg": 3.0, "parameters": False,
+                                  "n_direction": 9}]}}
+
+
+def timed(cfg, scheduler, calibration=None):
+    tmp = Path(tempfile.mkdtemp())
+    t = time.perf_counter()
+    table = synthesize_table(cfg, tmp, calibration=calibration, scheduler=scheduler,
+                             progress=False)
+    dt = time.perf_counter() - t
+    shutil.rmtree(tmp, ignore_errors=True)
+    return dt, table
+
+
+def floris_table():
+    try:
+        from floris import UncertainFlorisModel
+        from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
+    except ImportError:
+        return None
+    from casadi_wake import WindFarm
+
+    farm = WindFarm.grid(3, 3, 5.0, 126.0)
+    wd = np.arange(0.0, 360.0, 5.0)
+    ufm = UncertainFlorisModel("defaults", wd_std=3.0)
+    ufm.set(layout_x=farm.x_m, layout_y=farm.y_m, wind_directions=wd,
+            wind_speeds=np.full(wd.size, 8.0), turbulence_intensities=np.full(wd.size, 0.06))
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        YawOptimizationSR(ufm, minimum_yaw_angle=-30.0, maximum_yaw_angle=30.0).optimize(
+            print_progress=False)
+    return time.perf_counter() - t
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="results/benchmarks")
+    ap.add_argument("--skip-lhb", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    from dask.distributed import LocalCluster
+
+    res = {}
+    res["grid_inprocess_s"], table = timed(GRID, "inprocess")
+    res["grid_local_cold_s"], _ = timed(GRID, "local")
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        timed(GRID, cluster.scheduler_address)               # warm the workers' solvers
+        res["grid_local_warm_s"], _ = timed(GRID, cluster.scheduler_address)
+        if not args.skip_lhb:
+            from casadi_wake.tables import load_config
+            from casadi_wake.tables.run import calibration_for
+
+            cfg = load_config({"data": {"source": "calibration"}})
+            t = time.perf_counter()
+            cal = calibration_for(cfg)
+            res["lhb_calibration_s"] = time.perf_counter() - t
+            res["lhb_table_s"], lhb = timed(cfg, cluster.scheduler_address, cal)
+            res["lhb_bins"] = int(lhb.drop_duplicates("key").shape[0])
+            res["lhb_empty_bins"] = int((lhb.drop_duplicates("key").status == "empty bin").sum())
+    res["floris_uncertain_sr_s"] = floris_table()
+    res["grid_bins"] = int(table.drop_duplicates("key").shape[0])
+    best = min(res["grid_inprocess_s"], res["grid_local_warm_s"])
+    res["target_s"] = 2.0
+    res["target_met"] = best <= 2.0
+    meta = run_metadata(config=vars(args))
+    (out / "tables.json").write_text(json.dumps({"results": res, "metadata": meta}, indent=2)
+                                     + "\n")
+    f = res["floris_uncertain_sr_s"]
+    lines = ["# Lookup-table benchmark", "",
+             f"`python benchmarks/bench_tables.py` (git {meta['git_revision']}); FLORIS "
+             f"{meta['versions'].get('floris', 'absent')} `UncertainFlorisModel(wd_std=3)` + "
+             "`YawOptimizationSR` over the same 72 directions, its own wake model.", "",
+             "| job | time | target |", "|---|---|---|",
+             f"| 3x3, 72 bins, +-3 deg (9 nodes), in-process | {res['grid_inprocess_s']:.2f} s "
+             "| 2 s |",
+             f"| same, Dask local cluster, 2 workers, cold (start-up included) | "
+             f"{res['grid_local_cold_s']:.2f} s | |",
+             f"| same, Dask local cluster, 2 workers, warm | {res['grid_local_warm_s']:.2f} s | "
+             "|",
+             f"| FLORIS uncertain SR, 72 directions | "
+             + (f"{f:.1f} s ({f / best:.0f}x ours) |" if f else "not installed |") + " |"]
+    if "lhb_table_s" in res:
+        lines.append(f"| La Haute Borne full table: {res['lhb_bins']} bins (3 speeds x 72 "
+                     f"directions x 7 strategies, {res['lhb_empty_bins']} empty), warm local "
+                     f"cluster | {res['lhb_table_s']:.1f} s (+ calibration "
+                     f"{res['lhb_calibration_s']:.1f} s) | reported |")
+    lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "
+              f"{best:.2f} s). A cold local cluster spends about a second starting worker "
+              "processes and importing CasADi before the first bin; that start-up is paid once "
+              "per run."]
+    (out / "tables.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,204 @@
+"""Open-loop case studies (paper section 3.3, its Table 1 and Fig. 9).
+
+Train: calibrate on the training SCADA and synthesise one lookup table per strategy. Test, on
+a distinct period: for every test sample, fit the parameters that best explain that sample's
+normalised power (the EnKF of all samples in lockstep), then evaluate the model's farm power
+with each strategy's interpolated table set-points and with zero yaw. Report the mean power
+change against yaw-aligned control, the two-sided two-sample Kolmogorov-Smirnov test at 5 %
+against the deterministic strategy (as the paper) and, since the samples are paired, a paired
+bootstrap confidence interval of the mean difference (both from scipy on the stored
+per-sample powers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from ..data.binning import bin_scada
+from ..data.northing import aligned_pairs, apply_northing, calibrate_northing, wrap180
+from ..data.scada import quality_filter, read_scada
+from ..estimation.enkf import fit_samples
+from ..farm import WindFarm
+from ..model import LiftingLineModel
+from .config import load_config
+from .lookup import LookupTable
+from .run import calibration_for, synthesize_table
+from .strategies import DETERMINISTIC, STRATEGIES
+
+
+@dataclass
+class CaseResult:
+    name: str
+    summary: pd.DataFrame      # one row per strategy
+    samples: pd.DataFrame      # per test sample and strategy: farm power
+    n_samples: int
+
+
+def case_samples(cfg, scada, farm, sector_deg=None, max_samples=None, seed=0):
+    """Test-period samples: QC, northing (calibrated on the test period's own data: a
+    measurement correction, not a model fit), level-corrected ratios ``P_j / P_ref``.
+
+    Keeps samples in the configured speed bins and, if given, within the direction ``sector_deg``
+    ``(lo, hi)`` (deg, may wrap through north); else within 20 deg of an aligned-pair bearing."""
+    b = cfg["bins"]
+    from ..data.binning import BinSpec
+
+    spec = BinSpec(speed_centres_ms=tuple(float(x) for x in b["speeds_ms"]),
+                   speed_half_width_ms=float(b["speed_half_width_ms"]),
+                   direction_step_deg=float(b["direction_step_deg"]),
+                   direction_half_width_deg=float(b["direction_half_width_deg"]))
+    raw = scada if isinstance(scada, pd.DataFrame) and "vane_deg" in scada else read_scada(
+        scada, turbines=farm.names)
+    rated = 2050.0
+    clean, _ = quality_filter(raw, rated)
+    col = "wind_direction_deg"
+    if cfg["data"]["northing"]:
+        off, spells = calibrate_northing(clean, farm)
+        clean, _ = apply_northing(clean, off, spells)
+        col = "wind_direction_cal_deg"
+    binned = bin_scada(clean, farm, spec, direction_column=col, fit_weibull=False)
+    s = binned.samples
+    s = s[(s.speed_bin >= 0) & (s.dir_bin >= 0)].copy()
+    wd = s.wind_direction_deg.to_numpy()
+    if sector_deg is not None:
+        lo, hi = sector_deg
+        keep = wrap180(wd - lo) % 360 <= (hi - lo) % 360
+    else:
+        bearings = aligned_pairs(farm, 10.5).bearing_deg.to_numpy()
+        keep = np.min(np.abs(wrap180(wd[:, None] - bearings[None, :])), axis=1) <= 20.0
+    s = s[keep]
+    if max_samples and len(s) > max_samples:
+        s = s.sample(max_samples, random_state=seed).sort_index()
+    lev = binned.levels.set_index(["wind_speed_ms", "wind_direction_deg"]) if len(
+        binned.levels) else None
+    speeds = np.asarray(spec.speed_centres_ms)
+    centres = spec.direction_centres()
+    names = list(farm.names)
+    ratio = np.empty((len(s), len(names)))
+    for k, (si, di, ref) in enumerate(zip(s.speed_bin, s.dir_bin, s.reference)):
+        level = (lev.loc[(speeds[si], centres[di]), names].to_numpy(float)
+                 if lev is not None and (speeds[si], centres[di]) in lev.index
+                 else np.ones(len(names)))
+        ratio[k] = s.iloc[k][[f"P_{t}" for t in names]].to_numpy(float) / s.iloc[k][
+            f"P_{ref}"] / level
+    yaw = s[[f"yaw_{t}" for t in names]].to_numpy(float)
+    return s, ratio, yaw
+
+
+def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
+                  n_boot=2000) -> CaseResult:
+    """Per-sample fits and strategy evaluation (see the module docstring)."""
+    wd = samples.wind_direction_deg.to_numpy()
+    ws = samples.U_ref.to_numpy()
+    kw, sig, pred, err = fit_samples(model, farm, wd, float(np.median(ws)), yaw, ratio, seed=seed)
+    n = farm.n_turbines
+    base = model.turbine_powers(farm, wd, ws, np.zeros((wd.size, n)), kw, sig).sum(1)
+    powers = {"aligned": base}
+    present = list(table.strategy.unique())
+    order = [k for k in STRATEGIES if k in present] + sorted(set(present) - set(STRATEGIES))
+    for st in order:
+        lut = LookupTable(table, st, farm.names)
+        powers[st] = model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws), kw, sig).sum(1)
+    det = powers.get(DETERMINISTIC)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for st, p in powers.items():
+        if st == "aligned":
+            continue
+        row = dict(case=name, strategy=st, n_samples=wd.size,
+                   power_change_pct=100 * (p.mean() / base.mean() - 1.0))
+        if det is not None and st != DETERMINISTIC:
+            ks = stats.ks_2samp(p, det)
+            boot = stats.bootstrap((p, det), lambda a, b: np.mean(a - b) / base.mean() * 100,
+                                   paired=True, vectorized=False, n_resamples=n_boot,
+                                   random_state=rng, method="percentile")
+            row.update(ks_statistic=ks.statistic, ks_pvalue=ks.pvalue,
+                       ks_significant=bool(ks.pvalue < 0.05),
+                       diff_vs_det_pct=100 * (p.mean() - det.mean()) / base.mean(),
+                       diff_ci_low_pct=boot.confidence_interval.low,
+                       diff_ci_high_pct=boot.confidence_interval.high)
+        rows.append(row)
+    per = pd.DataFrame({"wind_direction_deg": wd, "wind_speed_ms": ws,
+                        "fit_error": err, **{f"P_{k}": v for k, v in powers.items()}})
+    return CaseResult(name, pd.DataFrame(rows), per, int(wd.size))
+
+
+def run_case(name, cfg, train_scada, test_scada, out, scheduler="inprocess", sector_deg=None,
+             max_test_samples=None, progress=False) -> CaseResult:
+    """Train (calibration + tables) and test one case; writes under ``out/name``."""
+    cfg = load_config(cfg)
+    out = Path(out) / name
+    cfg = {**cfg, "data": {**cfg["data"], "scada": train_scada}}
+    cal = calibration_for(cfg, out / "calibration")
+    table = synthesize_table(cfg, out / "table", calibration=cal, scheduler=scheduler,
+                             resume=True, progress=progress)
+    model = LiftingLineModel(**cfg["model"])
+    farm = cal.farm
+    samples, ratio, yaw = case_samples(cfg, test_scada, farm, sector_deg, max_test_samples,
+                                       int(cfg["seed"]))
+    if len(samples) < 10:
+        raise ValueError(f"case {name}: only {len(samples)} test samples in the conditions of "
+                         f"interest")
+    res = evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, int(cfg["seed"]))
+    res.samples.to_csv(out / "per_sample_powers.csv", index=False)
+    res.summary.to_csv(out / "summary.csv", index=False)
+    from ..plotting import plot_case_powers
+
+    plot_case_powers(res, out / "time_averaged_power.png")
+    return res
+
+
+def table1_markdown(results: list[CaseResult], notes: dict | None = None) -> str:
+    """The Table 1 analogue: power change vs yaw-aligned per strategy (rows) and case."""
+    strategies = [s for s in results[0].summary.strategy]
+    lines = ["| strategy | " + " | ".join(f"{r.name} (n={r.n_samples})" for r in results) + " |",
+             "|---|" + "---|" * len(results)]
+    for st in strategies:
+        cells = []
+        for r in results:
+            row = r.summary.set_index("strategy").loc[st] if st in set(r.summary.strategy) else None
+            if row is None:
+                cells.append("–")
+                continue
+            cell = f"{row.power_change_pct:+.2f} %"
+            if st != DETERMINISTIC and "ks_significant" in row and not pd.isna(
+                    row.get("ks_pvalue", np.nan)):
+                mark = ""
+                if row.ks_significant:
+                    mark = " **higher**" if row.diff_vs_det_pct > 0 else " **lower**"
+                cell += (f" (Δ {row.diff_vs_det_pct:+.2f}, CI [{row.diff_ci_low_pct:+.2f}, "
+                         f"{row.diff_ci_high_pct:+.2f}], KS p={row.ks_pvalue:.2g}{mark})")
+            cells.append(cell)
+        lines.append(f"| {st} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def cluster_b(diameter_m: float = 100.0) -> WindFarm:
+    """Approximation of the paper's Cluster B: four turbines, wakes on B2-B4 in westerly flow,
+    B2 about 5 D from B1 with its strongest loss near 260 deg; not directly aligned."""
+    d = diameter_m
+    pts = np.array([[0.0, 0.0], [4.92, 0.87], [10.0, 1.25], [15.0, 2.1]]) * d
+    return WindFarm(pts[:, 0], pts[:, 1], d, ("B1", "B2", "B3", "B4"))
+
+
+def cluster_a(diameter_m: float = 100.0) -> WindFarm:
+    """Approximation of Cluster A: northerly flow, A3 and A4 waked at 4-5 D by A1 and A2
+    (strongest loss for A3 near -2.5 deg)."""
+    d = diameter_m
+    pts = np.array([[0.0, 0.0], [3.0, 0.2], [0.2, -4.5], [3.2, -4.8]]) * d
+    return WindFarm(pts[:, 0], pts[:, 1], d, ("A1", "A2", "A3", "A4"))
+
+
+def write_layout(farm: WindFarm, path: Path, rated_power_kw: float = 2050.0) -> Path:
+    """A turbine table for a synthetic farm, in the shipped layout format."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame({"turbine": farm.names, "x_m": farm.x_m, "y_m": farm.y_m,
+                  "rotor_diameter_m": farm.diameter_m,
+                  "rated_power_kw": rated_power_kw}).to_csv(path, index=False)
+    return path

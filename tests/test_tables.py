@@ -1,0 +1,165 @@
+"""Lookup tables: schedulers agree, resume after interruption, presets, config strictness,
+interpolation, rate-aware tables, case-study statistics."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
+from casadi_wake.tables import LookupTable, load_config, synthesize_table
+from casadi_wake.tables.engine import BinStore, run_tasks
+from casadi_wake.tables.synthesis import build_tasks, to_frame
+
+PRESCRIBED = {"farm": {"grid": {"rows": 1, "cols": 3, "spacing_d": 5.0, "diameter_m": 100.0}},
+              "model": {"power_exponent": 2.0},
+              "data": {"source": "prescribed", "kw": 0.05, "sigma0": 0.25},
+              "bins": {"speeds_ms": [8.0], "directions_deg": [255.0, 260.0, 265.0, 270.0,
+                                                              275.0, 280.0, 285.0]},
+              "table": {"strategies": ["a0_det", "a5_det"]}}
+
+
+def test_local_cluster_equals_inprocess(tmp_path):
+    a = synthesize_table(PRESCRIBED, tmp_path / "a", scheduler="inprocess", progress=False)
+    b = synthesize_table(PRESCRIBED, tmp_path / "b", scheduler="local", progress=False,
+                         n_workers=2)
+    pd.testing.assert_frame_equal(a, b)
+    assert (tmp_path / "b" / "table.parquet").exists()
+    meta = json.loads((tmp_path / "b" / "metadata.json").read_text())
+    assert {"git_revision", "versions", "config", "seeds"} <= set(meta)
+
+
+def test_interrupted_run_resumes_without_redoing(tmp_path):
+    cfg = load_config(PRESCRIBED)
+    tasks = build_tasks(cfg)
+
+    def stop_after(k):
+        if k == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_tasks(tasks, tmp_path, scheduler="inprocess", progress=False, on_done=stop_after)
+    assert len(BinStore(tmp_path).done()) == 5
+    with pytest.raises(ValueError, match="resume"):
+        run_tasks(tasks, tmp_path, scheduler="inprocess", progress=False)
+    counts = run_tasks(tasks, tmp_path, scheduler="inprocess", resume=True, progress=False)
+    assert counts == {"total": len(tasks), "reused": 5, "computed": len(tasks) - 5}
+    resumed = to_frame(BinStore(tmp_path).rows())
+    fresh = synthesize_table(PRESCRIBED, tmp_path / "fresh", scheduler="inprocess",
+                             progress=False)
+    pd.testing.assert_frame_equal(resumed.drop(columns="key"), fresh.drop(columns="key"))
+
+
+def test_one_node_preset_is_the_deterministic_solve(tmp_path):
+    tab = synthesize_table(PRESCRIBED, tmp_path, scheduler="inprocess", progress=False)
+    model = LiftingLineModel(power_exponent=2.0, negative_kw="allow")
+    farm = WindFarm.grid(1, 3, 5.0, 100.0)
+    for wd in (260.0, 275.0):
+        det = solve_setpoints(model, farm, wd, 8.0, 0.05, 0.25)
+        row = tab[(tab.strategy == "a0_det") & (tab.wind_direction_deg == wd)]
+        np.testing.assert_allclose(row.yaw_deg, det.yaw_deg, atol=1e-7)
+        assert row.expected_power.iloc[0] == pytest.approx(det.expected_power, rel=1e-10)
+
+
+@pytest.mark.parametrize("cfg, words", [
+    ({"tabel": {}}, ["unknown config key", "tabel"]),
+    ({"table": {"strategy": ["a0_det"]}}, ["unknown config key", "table.strategy"]),
+    ({"table": {"strategies": ["a7_det"]}}, ["unknown preset", "a7_det"]),
+    ({"bins": {"speeds_ms": [0.5]}}, ["impossible speed bins"]),
+    ({"bins": {"direction_step_deg": 0.0}}, ["impossible direction bins"]),
+    ({"table": {"yaw_bounds_deg": [10.0, -10.0]}}, ["yaw_bounds_deg"]),
+    ({"data": {"source": "prescribed"}, "table": {"strategies": ["a0_param"]}},
+     ["parameter scenarios"]),
+])
+def test_bad_config_fails_before_work(tmp_path, cfg, words):
+    with pytest.raises(ValueError) as err:
+        synthesize_table(cfg, tmp_path / "out", scheduler="inprocess", progress=False)
+    for w in words:
+        assert w in str(err.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_toml_config_file(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[data]\nsource = "prescribed"\n[table]\nstrategies = ["a0_det"]\n'
+                    '[bins]\nspeeds_ms = [7.0]\n')
+    cfg = load_config(path)
+    assert cfg["data"]["source"] == "prescribed" and cfg["bins"]["speeds_ms"] == [7.0]
+    path.write_text('[data]\nsourse = "x"\n')
+    with pytest.raises(ValueError, match="data.sourse"):
+        load_config(path)
+
+
+def test_empty_bins_are_reported_not_filled():
+    from casadi_wake.tables.synthesis import solve_task
+
+    cfg = load_config({"data": {"source": "calibration"}, "bins": {"speeds_ms": [7.0]},
+                       "table": {"strategies": ["a0_det"]}})
+
+    class FakeCal:  # one fitted bin at 270 deg, everything else empty
+        bins = pd.DataFrame({"wind_speed_ms": 7.0, "wind_direction_deg": 270.0,
+                             "turbine": ["R80711", "R80721", "R80736", "R80790"],
+                             "kw": 0.05, "sigma0": 0.25})
+        conditions = pd.DataFrame({"wind_speed_ms": [7.0], "wind_direction_deg": [270.0],
+                                   "n": [40], "fit_status": ["no wake"],
+                                   "direction_mean_deg": [270.0], "yaw_error_mean_deg": [0.0],
+                                   "yaw_error_sd_deg": [4.0]})
+        scenarios = pd.DataFrame()
+
+    tasks = build_tasks(cfg, FakeCal())
+    assert sum(t["status"] == "empty bin" for t in tasks) == 71
+    empty = solve_task(next(t for t in tasks if t["status"] == "empty bin"))
+    assert all(r["status"] == "empty bin" and np.isnan(r["yaw_deg"]) for r in empty)
+
+
+def test_lookup_interpolation_is_circular():
+    rows = [dict(strategy="s", wind_speed_ms=ws, wind_direction_deg=wd, turbine=t,
+                 yaw_deg=(wd / 10.0 if wd > 0 else 40.0) + ws + (1.0 if t == "B" else 0.0))
+            for ws in (6.0, 8.0) for wd in np.arange(0.0, 360.0, 5.0) for t in ("A", "B")]
+    lut = LookupTable(pd.DataFrame(rows), "s", ["A", "B"])
+    # between 355 (35.5) and 0 (40): halfway at 357.5 deg
+    np.testing.assert_allclose(lut.setpoints([357.5], [6.0])[0], [6 + 37.75, 6 + 38.75])
+    np.testing.assert_allclose(lut.setpoints([-2.5], [7.0])[0], [7 + 37.75, 7 + 38.75])
+    np.testing.assert_allclose(lut.setpoints([100.0], [20.0])[0], [8 + 10.0, 8 + 11.0])
+
+
+def test_rate_aware_table_limits_set_point_changes(tmp_path):
+    cfg = {**PRESCRIBED, "bins": {"speeds_ms": [8.0], "directions_deg": list(
+        np.arange(250.0, 290.1, 2.5))},
+        "table": {"strategies": ["a0_det"], "rate_aware_step_limit_deg": 4.0}}
+    tab = synthesize_table(cfg, tmp_path, scheduler="inprocess", progress=False)
+    for name, limit in (("a0_det", None), ("a0_det_rate", 4.0)):
+        g = tab[(tab.strategy == name) & (tab.turbine == "T0")].sort_values("wind_direction_deg")
+        jump = np.abs(np.diff(g.yaw_deg)).max()
+        if limit is None:
+            assert jump > 10.0                 # the deterministic table flips sign
+        else:
+            assert jump <= limit + 1e-6 and jump == pytest.approx(limit, abs=1e-4)
+    plain = tab[tab.strategy == "a0_det"].groupby("wind_direction_deg").expected_power.first()
+    rate = tab[tab.strategy == "a0_det_rate"].groupby("wind_direction_deg").expected_power.first()
+    assert (rate <= plain + 1e-9).all() and rate.mean() > 0.97 * plain.mean()
+
+
+def test_case_study_statistics_come_from_stored_samples(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "open_loop_case_studies.py"
+    spec = importlib.util.spec_from_file_location("olcs", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(["--quick", "--out", str(tmp_path), "--scheduler", "inprocess"])
+    case = tmp_path / "cluster_b_low_ti"
+    per = pd.read_csv(case / "per_sample_powers.csv")
+    summ = pd.read_csv(case / "summary.csv").set_index("strategy")
+    for st in ("a5_det", "a10_param"):
+        ks = stats.ks_2samp(per[f"P_{st}"], per["P_a0_det"])
+        assert summ.loc[st, "ks_pvalue"] == pytest.approx(ks.pvalue)
+        base = per["P_aligned"].mean()
+        assert summ.loc[st, "power_change_pct"] == pytest.approx(
+            100 * (per[f"P_{st}"].mean() / base - 1))
+        diff = 100 * (per[f"P_{st}"] - per["P_a0_det"]).mean() / base
+        assert summ.loc[st, "diff_ci_low_pct"] <= diff <= summ.loc[st, "diff_ci_high_pct"]
+    assert (tmp_path / "table1.md").read_text().count("|") > 20
