@@ -12,7 +12,7 @@ from casadi_wake.cli import main
 
 def test_help_for_every_command():
     for argv in (["--help"], ["demo", "--help"], ["calibrate", "--help"], ["table", "--help"],
-                 ["case-study", "--help"]):
+                 ["case-study", "--help"], ["closed-loop", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "casadi_wake", *argv], capture_output=True,
                               text=True)
         assert proc.returncode == 0 and "usage" in proc.stdout
@@ -131,3 +131,13 @@ def test_demo_quick(tmp_path):
                  "la_haute_borne/time_averaged_power.png",
                  "la_haute_borne/table/table.parquet"):
         assert (tmp_path / name).exists()
+
+
+def test_closed_loop_command(tmp_path):
+    assert main(["closed-loop", "--out", str(tmp_path), "--hours", "0.35", "--plant", "model",
+                 "--no-progress"]) == 0
+    er = pd.read_csv(tmp_path / "energy_ratio.csv")
+    assert set(er.controller) == {"aligned", "deterministic", "stochastic_conditions",
+                                  "stochastic_parameters"}
+    assert len(er) == 12 and (tmp_path / "setpoints_deterministic.png").exists()
+    assert len(pd.read_csv(tmp_path / "robustness.csv")) == 9

@@ -78,6 +78,16 @@ def _case_study(args) -> int:
     return 0
 
 
+def _closed_loop(args) -> int:
+    from .closedloop.study import run_study
+
+    seeds = tuple(range(args.seed, args.seed + args.seeds))
+    res = run_study(Path(args.out), hours=args.hours, seeds=seeds, plant=args.plant,
+                    progress=not args.no_progress)
+    print(res["summary"])
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="casadi-wake", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"casadi-wake {__version__}")
@@ -127,6 +137,19 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--out", required=True, help="output folder")
     cs.add_argument("--scheduler", default="local", help="local, inprocess or an address")
     cs.set_defaults(func=_case_study)
+    cl = sub.add_parser("closed-loop", help="closed-loop wake steering (the paper's Tables 2-3)",
+                        description="Simulate the four controllers (aligned, deterministic, "
+                        "stochastic conditions, stochastic conditions and parameters) for update "
+                        "periods 12.5, 18.75 and 25 min on the paper's LES layout against an "
+                        "independent plant driven by a turbulent 1-s inflow.")
+    cl.add_argument("--out", default="results/closed_loop", help="output folder")
+    cl.add_argument("--hours", type=float, default=9.0, help="simulated hours per seed")
+    cl.add_argument("--seeds", type=int, default=1, help="number of inflow seeds")
+    cl.add_argument("--seed", type=int, default=0, help="first seed")
+    cl.add_argument("--plant", default="floris", choices=("floris", "model"),
+                    help="FLORIS 4.x (independent, needs the floris extra) or the own model")
+    cl.add_argument("--no-progress", action="store_true")
+    cl.set_defaults(func=_closed_loop)
     return parser
 
 

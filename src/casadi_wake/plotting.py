@@ -135,3 +135,42 @@ def plot_case_powers(res, path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_inflow(inflow, farm, path, hours: float = 3.0) -> Path:
+    """Direction and speed at the first and last turbine over the first hours."""
+    n = min(inflow.time_s.size, int(hours * 3600))
+    t = inflow.time_s[:n] / 3600.0
+    fig, ax = plt.subplots(2, 1, figsize=(8, 4.5), sharex=True, constrained_layout=True)
+    for i in (0, farm.n_turbines - 1):
+        ax[0].plot(t, (inflow.direction_deg_tn[:n, i] + 180) % 360 - 180, lw=0.6,
+                   label=farm.names[i])
+        ax[1].plot(t, inflow.speed_ms_tn[:n, i], lw=0.6, label=farm.names[i])
+    ax[0].set_ylabel("direction (deg, ±180)")
+    ax[1].set_ylabel("speed (m/s)")
+    ax[1].set_xlabel("time (h)")
+    ax[0].legend(fontsize=7)
+    ax[0].set_title(f"inflow seed {inflow.seed}: direction sd {inflow.direction_deg_tn.std():.1f} "
+                    f"deg, TI {inflow.speed_ms_tn.std() / inflow.speed_ms_tn.mean():.2f}",
+                    fontsize=9)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_setpoint_steps(results: dict, farm, path, kind: str) -> Path:
+    """Paper Figs. 12-14 analogue: set-points of the front-row turbines vs update time."""
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), sharey=True, constrained_layout=True)
+    for ax, idx in zip(axes, range(3)):
+        for j, (period, res) in enumerate(sorted(results.items())):
+            ax.step(res.update_time_s / 3600.0, res.setpoints_kn[:, idx], where="post",
+                    label=f"T = {period:g} min", color=f"C{j}")
+        ax.set_title(f"{kind}: {farm.names[idx]}", fontsize=9)
+        ax.set_xlabel("time (h)")
+    axes[0].set_ylabel("yaw set-point (deg)")
+    axes[0].legend(fontsize=7)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

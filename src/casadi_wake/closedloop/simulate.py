@@ -1,0 +1,116 @@
+"""The closed loop, read like its block diagram:
+
+    inflow --> plant(nacelle) --> window statistics --> controller --> nacelle targets
+                 ^                                                        |
+                 +------------- yaw drive (rate-limited tracking) <-------+
+
+At each update (every ``T``) the controller turns the last window's statistics into nacelle
+targets; during the next window each yaw drive moves towards its target at no more than
+``rate_deg_s``; the plant is evaluated for the whole window at once with the actual
+misalignments ``gamma_i(t) = alpha_i(t) - phi_i(t)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .controllers import Controller, window_stats, wrap180
+from .inflow import Inflow
+
+
+def yaw_drive(phi0_n: np.ndarray, target_n: np.ndarray, n_steps: int, rate_deg_s: float,
+              dt_s: float = 1.0) -> np.ndarray:
+    """Nacelle positions (n_steps, N) tracking fixed targets at a limited rate (shortest way
+    round); the first row is ``phi0``."""
+    delta = wrap180(target_n - phi0_n)
+    t = np.arange(n_steps)[:, None] * dt_s
+    move = np.sign(delta) * np.minimum(rate_deg_s * t, np.abs(delta))
+    return (phi0_n[None, :] + move) % 360.0
+
+
+@dataclass
+class LoopResult:
+    controller: str
+    period_min: float
+    power_tn: np.ndarray
+    nacelle_deg_tn: np.ndarray
+    gamma_deg_tn: np.ndarray
+    setpoints_kn: np.ndarray          # (updates, N) steering set-points
+    update_time_s: np.ndarray         # (updates,)
+    reference: int
+    wall_time_s: float
+    history: list = field(default_factory=list)
+
+    def energy_ratio(self, start_s: int = 0) -> float:
+        """``E_r = sum_i int P_i dt / (N int P_ref dt)`` over the turbines other than the
+        reference (from ``start_s`` on)."""
+        p = self.power_tn[start_s:]
+        others = [i for i in range(p.shape[1]) if i != self.reference]
+        return float(p[:, others].sum() / (len(others) * p[:, self.reference].sum()))
+
+    def yaw_travel_deg(self) -> float:
+        """Mean total nacelle travel per turbine (deg)."""
+        return float(np.abs(wrap180(np.diff(self.nacelle_deg_tn, axis=0))).sum(0).mean())
+
+    def saturation_fraction(self, rate_deg_s: float, tol: float = 1e-6) -> float:
+        """Fraction of the time a yaw drive moves at its rate limit (mean over turbines)."""
+        step = np.abs(wrap180(np.diff(self.nacelle_deg_tn, axis=0)))
+        return float((step >= rate_deg_s - tol).mean())
+
+
+def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
+             progress=None) -> LoopResult:
+    """Run one controller with one update period over the whole inflow."""
+    t0 = time.perf_counter()
+    period = int(round(period_min * 60))
+    if period < 2:
+        raise ValueError(f"period_min must give at least 2 s, got {period_min!r}")
+    n_t, n = inflow.direction_deg_tn.shape
+    power = np.zeros((n_t, n))
+    nac = np.zeros((n_t, n))
+    gam = np.zeros((n_t, n))
+    phi = inflow.direction_deg_tn[0].copy()           # start aligned
+    target = phi.copy()
+    setpoints, times = [], []
+    k = 0
+    for start in range(0, n_t, period):
+        stop = min(start + period, n_t)
+        if start > 0:
+            prev = slice(max(start - period, 0), start)
+            st = window_stats(inflow.direction_deg_tn[prev], inflow.speed_ms_tn[prev],
+                              gam[prev], power[prev], controller.reference)
+            target = controller.update(st, phi, period, k)
+            setpoints.append(controller.history[-1]["gamma"])
+            times.append(float(start))
+            k += 1
+            if progress:
+                progress(start, n_t)
+        traj = yaw_drive(phi, target, stop - start + 1, controller.rate_deg_s)
+        nac[start:stop] = traj[:-1]
+        phi = traj[-1]
+        gam[start:stop] = wrap180(inflow.direction_deg_tn[start:stop] - nac[start:stop])
+        power[start:stop] = plant.powers(inflow.time_s[start:stop],
+                                         inflow.direction_deg_tn[start:stop],
+                                         inflow.speed_ms_tn[start:stop], gam[start:stop])
+    return LoopResult(controller.kind, period_min, power, nac, gam,
+                      np.array(setpoints).reshape(-1, n), np.array(times),
+                      controller.reference, time.perf_counter() - t0, controller.history)
+
+
+def setpoint_robustness(a: LoopResult, b: LoopResult) -> float:
+    """``dgamma_s = (1/N) sum_i <(gamma_a - interp(gamma_b))^2>`` (deg^2): the slower series
+    linearly interpolated onto the faster one's update times (reference turbine excluded)."""
+    fast, slow = (a, b) if a.period_min <= b.period_min else (b, a)
+    others = [i for i in range(fast.setpoints_kn.shape[1]) if i != fast.reference]
+    if len(slow.update_time_s) < 2 or len(fast.update_time_s) < 1:
+        return float("nan")
+    tt = fast.update_time_s
+    inside = (tt >= slow.update_time_s[0]) & (tt <= slow.update_time_s[-1])
+    diffs = []
+    for i in others:
+        g = np.interp(tt[inside], slow.update_time_s, slow.setpoints_kn[:, i])
+        diffs.append(np.mean((fast.setpoints_kn[inside, i] - g) ** 2))
+    return float(np.mean(diffs))
