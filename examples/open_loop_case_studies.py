@@ -28,6 +28,9 @@ from casadi_wake.tables.case_study import (cluster_a, cluster_b, run_case, table
                                            write_layout)
 
 MODEL_OPTS = {"power_exponent": 2.0, "negative_kw": "allow"}
+# rate-aware variants of the deterministic and the parameter-scenario tables: neighbouring
+# 5-deg bins may differ by at most 5 deg of set-point
+RATE_AWARE = {"rate_aware_step_limit_deg": 5.0, "rate_aware_strategies": ["a0_det", "a0_param"]}
 
 
 def synthetic_case(name, farm, kw, sector, centre, out, n_train, n_test, scheduler, seed):
@@ -46,7 +49,8 @@ def synthetic_case(name, farm, kw, sector, centre, out, n_train, n_test, schedul
     dirs = grid[np.abs((grid - centre + 180.0) % 360.0 - 180.0) <= 30.0].tolist()
     cfg = {"farm": {"layout": str(layout)}, "model": MODEL_OPTS,
            "data": {"source": "calibration", "northing": False},
-           "bins": {"speeds_ms": [7.0], "directions_deg": dirs}, "seed": seed}
+           "bins": {"speeds_ms": [7.0], "directions_deg": dirs}, "seed": seed,
+           "table": RATE_AWARE}
     return run_case(name, cfg, train, test, out, scheduler=scheduler, sector_deg=(
         centre - 25.0, centre + 25.0))
 
@@ -57,7 +61,7 @@ def lhb_case(out, scheduler, seed, max_test):
     train = scada[t < "2014-09-01"]
     test = scada[t >= "2014-09-01"]
     cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"},
-           "bins": {"speeds_ms": [7.0]}, "seed": seed}
+           "bins": {"speeds_ms": [7.0]}, "seed": seed, "table": RATE_AWARE}
     return run_case("la_haute_borne", cfg, train, test, out, scheduler=scheduler,
                     max_test_samples=max_test)
 
@@ -81,10 +85,13 @@ def reading(summary: pd.DataFrame) -> list[str]:
         else:
             verdict = "parameter scenarios make no detectable difference"
         wide = m.loc["a10_param"]
+        rate = (f"; the rate-aware deterministic table changes the gain by "
+                f"{m.loc['a0_det_rate', 'diff_vs_det_pct']:+.2f} points"
+                if "a0_det_rate" in m.index else "")
         out.append(f"- **{case}** (n = {int(m.n_samples.iloc[0])}): deterministic tables gain "
                    f"{det:+.2f} %; {verdict}; the best strategy is `{best}` "
                    f"({m.loc[best, 'power_change_pct']:+.2f} %); +-10 deg direction "
-                   f"uncertainty costs {wide.diff_vs_det_pct:+.2f} points.")
+                   f"uncertainty costs {wide.diff_vs_det_pct:+.2f} points{rate}.")
     return out
 
 

@@ -25,7 +25,8 @@ def test_only_graph_imports_casadi():
 
 
 def test_graph_depends_only_on_numpy_layers():
-    allowed = {"..geometry", "..scenarios", ".wake", ".expectation", ".nlp", "..", "."}
+    allowed = {"..geometry", "..scenarios", "..angles", ".wake", ".expectation", ".nlp", "..",
+               "."}
     for p in (PKG / "graph").glob("*.py"):
         for m in imports(p):
             if m.startswith("."):
@@ -36,3 +37,19 @@ def test_modules_stay_readable():
     long = {str(p.relative_to(PKG)): n for p in PKG.rglob("*.py")
             if (n := len(p.read_text().splitlines())) > 500}
     assert long == {}
+
+
+NUMPY_ONLY = ("farm.py", "geometry.py", "scenarios.py", "angles.py", "_validate.py", "data",
+              "estimation", "flowfield.py")
+
+
+def test_numpy_layers_do_not_import_solvers_or_controllers():
+    """data/, estimation/ and the other numpy modules never import control/, tables/,
+    closedloop/ or the CLI (imports flow one way: numpy layers -> graph -> control -> top)."""
+    upper = ("control", "tables", "closedloop", "cli", "demo", "calibration")
+    for name in NUMPY_ONLY:
+        paths = [PKG / name] if name.endswith(".py") else list((PKG / name).glob("*.py"))
+        for p in paths:
+            for m in imports(p):
+                parts = m.lstrip(".").split(".")
+                assert parts[0] not in upper, f"{p.relative_to(PKG)} imports {m}"

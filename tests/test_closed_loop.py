@@ -6,7 +6,7 @@ import pytest
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
 from casadi_wake.closedloop import (Controller, InflowSpec, ModelPlant, generate_inflow,
                                     setpoint_robustness, simulate, steady_inflow, yaw_drive)
-from casadi_wake.closedloop.controllers import wrap180
+from casadi_wake.angles import wrap180
 
 FARM = WindFarm.les_layout()
 REF = FARM.names.index("R")

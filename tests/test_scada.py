@@ -6,7 +6,8 @@ import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.data.binning import BinSpec, bin_scada
-from casadi_wake.data.northing import apply_northing, calibrate_northing, find_spells, wrap180
+from casadi_wake.angles import wrap180
+from casadi_wake.data.northing import apply_northing, calibrate_northing, find_spells
 from casadi_wake.data.scada import quality_filter, read_layout, read_scada, shipped_path
 from casadi_wake.data.synthetic import synthetic_scada
 
@@ -138,3 +139,24 @@ def test_bad_bin_spec(kwargs, words):
         BinSpec(**kwargs)
     for w in words:
         assert w in str(err.value)
+
+
+def test_ti_bin_selects_samples():
+    scada, _ = synthetic_scada(MODEL, ROW, n_samples=3000, seed=4,
+                               direction_range_deg=(260.0, 280.0), turbulence_intensity=(0.02, 0.2))
+    from casadi_wake.data.scada import LA_HAUTE_BORNE_COLUMNS
+
+    cols = {**LA_HAUTE_BORNE_COLUMNS, "speed_std_ms": "wind_speed_std_ms"}
+    clean, _ = quality_filter(read_scada(scada, columns=cols, turbines=ROW.names), 2050.0)
+    every = bin_scada(clean, ROW, BinSpec(), direction_column="wind_direction_deg")
+    low = bin_scada(clean, ROW, BinSpec(ti_centre_pct=5.0), direction_column="wind_direction_deg")
+    n_all, n_low = every.conditions.n.sum(), low.conditions.n.sum()
+    assert 0 < n_low < 0.4 * n_all
+    sel = low.samples[low.samples.speed_bin >= 0]
+    assert sel.TI_ref.between(2.5, 7.5).all()
+    no_ti = bin_scada(clean.drop(columns="speed_std_ms"), ROW, BinSpec(),
+                      direction_column="wind_direction_deg")
+    with pytest.raises(ValueError, match="speed_std_ms"):
+        bin_scada(clean.drop(columns="speed_std_ms"), ROW, BinSpec(ti_centre_pct=5.0),
+                  direction_column="wind_direction_deg")
+    assert len(no_ti.conditions)

@@ -228,7 +228,8 @@ def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,
     """RMSE of the calibrated model vs the binned mean power ratio, per aligned pair, over
     bins within ``window_deg`` of the pair's alignment (downstream turbine, 6-8 m/s); the last
     row (``up == "all"``) pools every pair."""
-    from .data.northing import aligned_pairs, wrap180
+    from .angles import wrap180
+    from .data.northing import aligned_pairs
 
     pairs = aligned_pairs(cal.farm, max_spacing_d=max_spacing_d)
     b = cal.bins[(cal.bins.wind_speed_ms >= speed_range[0])

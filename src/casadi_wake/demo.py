@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .data.northing import aligned_pairs, wrap180
+from .angles import wrap180
+from .data.northing import aligned_pairs
 from .data.scada import read_layout, shipped_path
 from .farm import WindFarm
 from .metadata import write_metadata

@@ -49,7 +49,8 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
                    max_spacing_d: float = 10.5) -> list[Path]:
     """Paper Fig. 5 analogue per aligned pair: binned SCADA ``P_down / P_ref`` (mean +- std)
     against direction, the deterministic EnKF fit, and the band of the parameter scenarios."""
-    from .data.northing import aligned_pairs, wrap180
+    from .angles import wrap180
+    from .data.northing import aligned_pairs
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..angles import circular_mean_deg as circ_mean
+from ..angles import wrap180
 from ..control.setpoints import solve_setpoints
 from ..estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
 from ..farm import WindFarm
@@ -30,15 +32,6 @@ from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 
 CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters")
-
-
-def circ_mean(a, axis=0):
-    r = np.deg2rad(a)
-    return np.rad2deg(np.arctan2(np.sin(r).mean(axis), np.cos(r).mean(axis))) % 360.0
-
-
-def wrap180(a):
-    return (np.asarray(a, float) + 180.0) % 360.0 - 180.0
 
 
 @dataclass

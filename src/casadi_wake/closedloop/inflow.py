@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..angles import circular_mean_deg
+
 
 @dataclass(frozen=True)
 class InflowSpec:
@@ -56,8 +58,7 @@ class Inflow:
 
     @property
     def farm_direction_deg(self) -> np.ndarray:
-        r = np.deg2rad(self.direction_deg_tn)
-        return np.rad2deg(np.arctan2(np.sin(r).mean(1), np.cos(r).mean(1))) % 360.0
+        return circular_mean_deg(self.direction_deg_tn, axis=1)
 
     @property
     def farm_speed_ms(self) -> np.ndarray:

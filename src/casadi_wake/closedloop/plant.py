@@ -16,6 +16,7 @@ import warnings
 
 import numpy as np
 
+from ..angles import circular_mean_deg
 from ..farm import WindFarm
 from ..model import LiftingLineModel
 
@@ -42,7 +43,7 @@ class ModelPlant:
         return np.broadcast_to(val, (t.size, self.farm.n_turbines))
 
     def powers(self, time_s, direction_deg_tn, speed_ms_tn, gamma_deg_tn) -> np.ndarray:
-        wd = _circ_mean(direction_deg_tn)
+        wd = circular_mean_deg(direction_deg_tn, axis=1)
         u = speed_ms_tn.mean(1)
         p = self.model.turbine_powers(self.farm, wd, u, np.clip(gamma_deg_tn, -89.0, 89.0),
                                       self._param(self.kw, time_s),
@@ -68,7 +69,7 @@ class FlorisPlant:
         self.ti = turbulence_intensity
 
     def powers(self, time_s, direction_deg_tn, speed_ms_tn, gamma_deg_tn) -> np.ndarray:
-        wd = _circ_mean(direction_deg_tn)
+        wd = circular_mean_deg(direction_deg_tn, axis=1)
         u = speed_ms_tn.mean(1)
         self.fm.set(wind_directions=wd, wind_speeds=u,
                     turbulence_intensities=np.full(wd.size, self.ti),
@@ -78,8 +79,3 @@ class FlorisPlant:
             self.fm.run()
         p = np.asarray(self.fm.get_turbine_powers(), float)
         return p * (speed_ms_tn / u[:, None]) ** 3
-
-
-def _circ_mean(a_tn):
-    r = np.deg2rad(a_tn)
-    return np.rad2deg(np.arctan2(np.sin(r).mean(1), np.cos(r).mean(1))) % 360.0

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controllers import Controller, window_stats, wrap180
+from ..angles import wrap180
+from .controllers import Controller, window_stats
 from .inflow import Inflow
 
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as v
+from ..angles import wrap180 as wrap_deg
+from ..angles import wrap360
 from ..farm import WindFarm
 from ..graph.expectation import StepNumbers
 from ..graph.nlp import SetpointNLP
@@ -28,11 +30,6 @@ from .result import SetpointResult
 DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
 DEFAULT_RATE_DEG_S = 0.5
 TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
-
-
-def wrap_deg(a):
-    """Angles wrapped to (-180, 180]."""
-    return 180.0 - np.mod(180.0 - np.asarray(a, float), 360.0)
 
 
 @dataclass(frozen=True)
@@ -243,10 +240,6 @@ def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direct
     p = model.turbine_powers(farm, r["wind_direction_deg"], r["wind_speed_ms"], yaw, r["kw"],
                              r["sigma0"])
     return float(np.dot(r["weights"] * r["speed_weight"], p.sum(1)))
-
-
-def wrap360(a):
-    return np.mod(np.asarray(a, float), 360.0)
 
 
 def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):

@@ -1,7 +1,8 @@
 """Conditional averaging of SCADA into wind-condition bins (pandas/scipy; no casadi).
 
 As in the paper: wind speed +-1 m/s, direction +-2.5 deg, and TI +-2.5 % when a speed-std
-column exists (otherwise no TI axis). Per bin: the normalised power ``P_j / P_ref`` of every
+column exists (otherwise no TI axis): ``BinSpec.ti_centre_pct`` selects one TI bin of the
+reference turbine (run one calibration per TI bin for a TI axis, as the paper's cases do). Per bin: the normalised power ``P_j / P_ref`` of every
 turbine (mean, std, count) with a free-stream reference turbine chosen per direction (the most
 upstream one), and the bin's condition distributions: a Weibull fitted to the reference speed
 and truncated to the bin, the direction mean and spread, and a Gaussian fit of the yaw
@@ -23,7 +24,8 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from .northing import aligned_pairs, wrap180
+from ..angles import circular_mean_deg, wrap180
+from .northing import aligned_pairs
 
 
 @dataclass
@@ -34,7 +36,7 @@ class BinSpec:
     speed_half_width_ms: float = 1.0
     direction_step_deg: float = 5.0
     direction_half_width_deg: float = 2.5
-    ti_centres_pct: tuple | None = None
+    ti_centre_pct: float | None = None
     ti_half_width_pct: float = 2.5
     min_samples: int = 2
 
@@ -50,6 +52,10 @@ class BinSpec:
                 self.speed_half_width_ms < 0:
             raise ValueError(f"speed bins must lie above 0 m/s, got centres "
                              f"{self.speed_centres_ms} +- {self.speed_half_width_ms}")
+        if self.ti_centre_pct is not None and (self.ti_half_width_pct <= 0
+                                               or self.ti_centre_pct < 0):
+            raise ValueError(f"impossible TI bin {self.ti_centre_pct!r} +- "
+                             f"{self.ti_half_width_pct!r} %")
         if self.min_samples < 2:
             raise ValueError(f"min_samples must be >= 2, got {self.min_samples!r}")
 
@@ -76,12 +82,6 @@ def upstream_order(farm, direction_deg: float) -> list[str]:
     a = np.deg2rad(direction_deg)
     xp = -farm.x_m * np.sin(a) - farm.y_m * np.cos(a)
     return [farm.names[i] for i in np.argsort(xp, kind="stable")]
-
-
-def circular_mean_deg(a, axis=None):
-    r = np.deg2rad(a)
-    return np.rad2deg(np.arctan2(np.nanmean(np.sin(r), axis=axis),
-                                 np.nanmean(np.cos(r), axis=axis))) % 360.0
 
 
 def wide_samples(table: pd.DataFrame, farm, direction_column="wind_direction_cal_deg"):
@@ -174,6 +174,15 @@ def bin_scada(table: pd.DataFrame, farm, spec: BinSpec | None = None,
     snear = np.argmin(np.where(np.isnan(sdist), np.inf, sdist), axis=1)
     sin = np.take_along_axis(sdist, snear[:, None], 1)[:, 0] <= spec.speed_half_width_ms
     samples["speed_bin"] = np.where(sin, snear, -1)
+    if spec.ti_centre_pct is not None:
+        if f"TI_{names[0]}" not in samples:
+            raise ValueError("a TI bin needs a speed_std_ms column (none in this SCADA)")
+        ti_all = samples[[f"TI_{t}" for t in names]].to_numpy()
+        ti_ref = np.where(dir_idx >= 0, ti_all[np.arange(wd.size),
+                                                ref_idx[np.maximum(dir_idx, 0)]], np.nan)
+        samples["TI_ref"] = ti_ref
+        outside = ~(np.abs(ti_ref - spec.ti_centre_pct) <= spec.ti_half_width_pct)
+        samples.loc[outside, "speed_bin"] = -1
     free = _unwaked(farm, wd, unwaked_margin_deg).to_numpy()
     p_all = samples[[f"P_{t}" for t in names]].to_numpy()
     speed_bin = samples["speed_bin"].to_numpy()

@@ -26,9 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-
-def wrap180(a):
-    return (np.asarray(a, float) + 180.0) % 360.0 - 180.0
+from ..angles import wrap180
 
 
 def aligned_pairs(farm, max_spacing_d: float = 12.0) -> pd.DataFrame:

@@ -36,7 +36,8 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
                     direction_time_scale: float = 12.0, yaw_error_mean_deg: float = 0.4,
                     yaw_error_sd_deg: float = 5.6, power_noise_sd: float = 0.03,
                     direction_noise_sd_deg: float = 1.0, northing_offset_deg=0.0,
-                    rated_power_kw: float = 2050.0, rated_speed_ms: float = 12.0):
+                    rated_power_kw: float = 2050.0, rated_speed_ms: float = 12.0,
+                    turbulence_intensity=None):
     """Generate ``(scada, truth)``.
 
     Parameters
@@ -49,6 +50,8 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         correlation time ``direction_time_scale`` samples.
     northing_offset_deg : float or (N,), added to every logged direction (the error a
         calibration must remove).
+    turbulence_intensity : None, or a (lo, hi) range of TI (fraction): adds a
+        ``wind_speed_std_ms`` column (TI drawn uniformly per sample, times the logged speed).
 
     Returns
     -------
@@ -105,6 +108,9 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         "yaw_misalignment_deg": np.round(yaw.ravel(), 2),
         "pitch_deg": 0.0,
     })
+    if turbulence_intensity is not None:
+        ti = rng.uniform(turbulence_intensity[0], turbulence_intensity[1], n_samples)
+        scada["wind_speed_std_ms"] = np.round((ti[:, None] * u[:, None] * ue).ravel(), 3)
     truth = pd.DataFrame({"time": times.tz_localize("UTC"), "wind_direction_deg": wd,
                           "wind_speed_ms": u})
     for j, name in enumerate(farm.names):

@@ -20,7 +20,8 @@ import pandas as pd
 from scipy import stats
 
 from ..data.binning import bin_scada
-from ..data.northing import aligned_pairs, apply_northing, calibrate_northing, wrap180
+from ..angles import wrap180
+from ..data.northing import aligned_pairs, apply_northing, calibrate_northing
 from ..data.scada import quality_filter, read_scada
 from ..estimation.enkf import fit_samples
 from ..farm import WindFarm

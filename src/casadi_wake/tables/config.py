@@ -34,7 +34,7 @@ DEFAULTS = {
              "directions_deg": None},
     "table": {"strategies": list(STRATEGIES), "yaw_bounds_deg": [-30.0, 30.0],
               "yaw_error": "from_bins", "yaw_error_nodes": 3,
-              "rate_aware_step_limit_deg": None},
+              "rate_aware_step_limit_deg": None, "rate_aware_strategies": None},
     "case_study": {"name": "case", "train": ["2014-01-01", "2014-09-01"],
                    "test": ["2014-09-01", "2015-01-01"], "sector_deg": None,
                    "max_test_samples": None},

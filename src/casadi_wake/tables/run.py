@@ -60,7 +60,9 @@ def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False
         if resume and rate_file.exists():
             rate = json.loads(rate_file.read_text())
         else:
-            rate = rate_aware_rows(tasks, float(limit))
+            only = cfg["table"]["rate_aware_strategies"]
+            rate = rate_aware_rows([t for t in tasks if only is None or t["strategy"] in only],
+                                   float(limit))
             rate_file.write_text(json.dumps(rate, default=float))
         rows += rate
     table = to_frame(rows)
@@ -77,8 +79,9 @@ def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False
 
 def table_summary(table: pd.DataFrame) -> pd.DataFrame:
     """Per strategy: bins solved, empty, failed, and the mean expected gain."""
-    per_bin = table.drop_duplicates(["strategy", "wind_speed_ms", "wind_direction_deg"])
+    per_bin = table.drop_duplicates(["strategy", "wind_speed_ms", "wind_direction_deg"]).copy()
+    per_bin["empty"] = per_bin.status == "empty bin"
+    per_bin["failed"] = ~per_bin.success.astype(bool) & ~per_bin.empty
     return per_bin.groupby("strategy").agg(
-        bins=("key", "size"), empty=("status", lambda s: int((s == "empty bin").sum())),
-        failed=("success", lambda s: int((~s.astype(bool)).sum())),
+        bins=("key", "size"), empty=("empty", "sum"), failed=("failed", "sum"),
         mean_expected_gain_pct=("expected_gain", lambda g: 100 * np.nanmean(g)))
