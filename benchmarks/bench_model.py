@@ -43,8 +43,8 @@ def problem(farm, s, seed=0):
     return wd, yaw
 
 
-def ours(farm, s, repeats):
-    model = LiftingLineModel()
+def ours(farm, s, repeats, jit=False):
+    model = LiftingLineModel(jit=jit)
     wd, yaw = problem(farm, s)
     cond = model.conditions(farm, wd, 8.0, yaw, 0.05, 0.25)
     t_pre = median_time(lambda: model.pair_terms(farm, cond), max(3, repeats // 5))
@@ -102,9 +102,11 @@ def main(argv=None):
     results = {}
     for name, (farm, s, target) in cases.items():
         mine = ours(farm, s, args.repeats)
+        mine_jit = ours(farm, s, args.repeats, jit=True) if farm.n_turbines <= 20 else None
         peer = floris_time(farm, s, args.repeats)
         row = dict(n_turbines=farm.n_turbines, n_scenarios=s, target_s=target, ours=mine,
-                   floris=peer, target_met=mine["objective_gradient_s"] <= target)
+                   ours_jit=mine_jit, floris=peer,
+                   target_met=mine["objective_gradient_s"] <= target)
         if peer:
             row["floris_eval_over_ours_eval_plus_grad"] = (peer["evaluation_s"]
                                                            / mine["objective_gradient_s"])
@@ -138,6 +140,14 @@ def main(argv=None):
             f"{o['yaw_independent_setup_s'] * 1e3:.1f} ms | "
             + (f"{p['evaluation_s'] * 1e3:.1f} ms | {r['floris_eval_over_ours_eval_plus_grad']:.1f}x |"
                if p else "n/a | n/a |"))
+    for name, r in results.items():
+        if r.get("ours_jit"):
+            j = r["ours_jit"]
+            lines.append(f"| {name}, `LiftingLineModel(jit=True)` | "
+                         f"{j['objective_gradient_s'] * 1e3:.2f} ms | "
+                         f"{r['target_s'] * 1e3:g} ms | "
+                         f"{'yes' if j['objective_gradient_s'] <= r['target_s'] else 'NO'} | "
+                         f"{j['evaluation_s'] * 1e3:.2f} ms | | | |")
     b = results["C_build_100"]
     lines += ["", f"Graph build for 100 turbines: {b['graph_build_s']:.3f} s (target 2 s, "
               f"{'met' if b['target_met'] else 'MISSED'}); its SX gradient function "
@@ -146,7 +156,11 @@ def main(argv=None):
               "deflection integral) runs once per set of conditions and parameters and is reused "
               "by every objective/gradient call of an optimisation; it is reported separately.",
               "`ours: objective + gradient` uses the SX reverse sweep of one scenario mapped "
-              "over S scenarios on 2 threads, with zero-copy numpy buffers."]
+              "over S scenarios on 2 threads, with zero-copy numpy buffers (CasADi's SX "
+              "virtual machine, the default); the `jit=True` row compiles the same functions "
+              "to C. On this shared 2-core machine the default's median varies between about "
+              "7.5 and 12 ms between runs (other load on the host); the compiled variant has "
+              "the margin."]
     missed = [n for n, r in results.items() if not r["target_met"]]
     if missed:
         lines += ["", f"**Targets missed:** {', '.join(missed)}."]

@@ -150,3 +150,18 @@ def test_negative_kw_modes(mode):
     if mode == "clip":
         np.testing.assert_allclose(p, m.turbine_powers(farm, 270.0, 8.0, [10.0, 0.0, 0.0],
                                                        kw=0.0, sigma0=0.25))
+
+
+def test_jit_compiled_graph_matches_the_virtual_machine():
+    import shutil
+
+    if not (shutil.which("gcc") or shutil.which("cc")):
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(9)
+    farm = random_farm(rng, 4)
+    yaw = rng.uniform(-25, 25, (50, 4))
+    wd = rng.uniform(0, 360, 50)
+    a = LiftingLineModel().farm_power_gradient(farm, wd, 8.0, yaw, 0.05, 0.25)
+    b = LiftingLineModel(jit=True).farm_power_gradient(farm, wd, 8.0, yaw, 0.05, 0.25)
+    assert b[0] == pytest.approx(a[0], rel=1e-13)
+    np.testing.assert_allclose(b[1], a[1], rtol=1e-11, atol=1e-14)

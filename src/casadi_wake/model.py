@@ -62,6 +62,10 @@ class LiftingLineModel:
         value matching ``ct`` at zero yaw.
     quadrature : {"accurate", "paper"}
         Deflection-integral rule: composite Gauss-Legendre, or the authors' 500-point sum.
+    jit : bool
+        Compile the graph's numeric functions to C with the system compiler (about 2x faster
+        batched evaluation and gradients; a one-off compile of ~0.5-1 s per function; falls
+        back, with a warning, to CasADi's SX virtual machine when no compiler is found).
     negative_kw : {"error", "clip", "allow"}
         What to do with ``kw < 0`` (an EnKF can produce it): raise; clip to 0 (a wake that does
         not grow, ``d_w = 1``); or allow it (the wake contracts, ``d_w < 1``; where ``d_w`` would
@@ -71,7 +75,7 @@ class LiftingLineModel:
     def __init__(self, ct: float = 0.75, power_exponent: float = 2.5,
                  superposition: str = "modified-linear", secondary_steering: bool = True,
                  footprint: bool = True, yaw_mode: str = "ct", ct_prime: float | None = None,
-                 quadrature: str = "accurate", negative_kw: str = "error"):
+                 quadrature: str = "accurate", negative_kw: str = "error", jit: bool = False):
         ct = float(v.finite_array("ct", ct, ndim=(0,)))
         if not 0.0 < ct < 1.0:
             raise ValueError(f"ct must lie in (0, 1), got {ct!r}")
@@ -82,7 +86,8 @@ class LiftingLineModel:
         v.choice("yaw_mode", yaw_mode, YAW_MODES)
         v.choice("quadrature", quadrature, QUADRATURES)
         v.choice("negative_kw", negative_kw, NEGATIVE_KW)
-        for name, flag in (("secondary_steering", secondary_steering), ("footprint", footprint)):
+        for name, flag in (("secondary_steering", secondary_steering), ("footprint", footprint),
+                           ("jit", jit)):
             if not isinstance(flag, (bool, np.bool_)):
                 raise ValueError(f"{name} must be True or False, got {flag!r}")
         if yaw_mode == "ct-prime":
@@ -104,6 +109,7 @@ class LiftingLineModel:
         self.yaw_mode = yaw_mode
         self.quadrature = quadrature
         self.negative_kw = negative_kw
+        self.jit = bool(jit)
         self._graphs: dict[int, WakeGraph] = {}
 
     # ------------------------------------------------------------------ configuration
@@ -112,7 +118,7 @@ class LiftingLineModel:
         return dict(ct=self.ct, power_exponent=self.power_exponent,
                     superposition=self.superposition, secondary_steering=self.secondary_steering,
                     footprint=self.footprint, yaw_mode=self.yaw_mode, ct_prime=self.ct_prime,
-                    quadrature=self.quadrature, negative_kw=self.negative_kw)
+                    quadrature=self.quadrature, negative_kw=self.negative_kw, jit=self.jit)
 
     def __repr__(self) -> str:
         return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
@@ -121,7 +127,8 @@ class LiftingLineModel:
         """The (cached) CasADi graph for ``n_turbines`` turbines."""
         if n_turbines not in self._graphs:
             opts = GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
-                                self.power_exponent, self.superposition, self.secondary_steering)
+                                self.power_exponent, self.superposition, self.secondary_steering,
+                                self.jit)
             self._graphs[n_turbines] = WakeGraph(n_turbines, opts)
         return self._graphs[n_turbines]
 

@@ -145,4 +145,38 @@ def _summary(er, rob, runs, hours, seeds, plant, wall) -> str:
     for r in er.itertuples():
         lines.append(f"| {r.controller} | {r.period_min:g} | {r.travel_deg:.0f} | "
                      f"{100 * r.saturation:.2f} % |")
+    lines += ["", "## Reading (generated from the numbers)", "", *reading(er, rob), "",
+              "Δγ_s averages the 8 non-reference turbines (the paper used turbines 1-6); the "
+              "paper's Table 2 has 11.8-13.9 (deterministic), 8.5-9.9 (stochastic conditions) "
+              "and 6.9-8.0 deg² (conditions and parameters), and its LES showed no significant "
+              "E_r difference because the aligned baseline's efficiency varied by about 20 %. "
+              "The plant here is a steady engineering model (FLORIS) under a synthetic inflow, "
+              "so its power varies far less than an LES of a convective boundary layer."]
     return "\n".join(lines) + "\n"
+
+
+def reading(er: pd.DataFrame, rob: pd.DataFrame) -> list[str]:
+    """Orderings and significance statements derived from the tables."""
+    out = []
+    mean_rob = rob.groupby("controller", sort=False).dgamma_deg2_mean.mean().sort_values()
+    order = " < ".join(f"{k} ({v:.1f})" for k, v in mean_rob.items())
+    out.append(f"- Set-point robustness to T (mean Δγ_s over the period pairs, deg²): {order}. "
+               + ("Accounting for parameter uncertainty makes the set-points the most robust to "
+                  "the update period, as in the paper." if mean_rob.index[0] ==
+                  "stochastic_parameters" else "The paper's ordering is not reproduced."))
+    steer = er[er.controller != "aligned"]
+    if steer.gain_pct_sd.notna().any():
+        sig = steer[steer.gain_pct_mean > 2 * steer.gain_pct_sd]
+        out.append(f"- Gain over aligned control: {steer.gain_pct_mean.min():+.2f} to "
+                   f"{steer.gain_pct_mean.max():+.2f} %, seed-to-seed sd "
+                   f"{steer.gain_pct_sd.min():.2f}-{steer.gain_pct_sd.max():.2f}; "
+                   f"{len(sig)} of {len(steer)} steering runs exceed twice their spread.")
+        for p, g in steer.groupby("period_min"):
+            best = g.sort_values("gain_pct_mean").iloc[-1]
+            gap = best.gain_pct_mean - g.gain_pct_mean.min()
+            spread = g.gain_pct_sd.max()
+            out.append(f"- T = {p:g} min: best `{best.controller}` ({best.gain_pct_mean:+.2f} "
+                       f"%); the strategies differ by {gap:.2f} points, "
+                       + ("within" if gap <= spread else "beyond")
+                       + f" the seed-to-seed spread ({spread:.2f}).")
+    return out

@@ -36,6 +36,26 @@ class GraphOptions:
     power_exponent: float
     superposition: str
     secondary_steering: bool
+    jit: bool = False
+
+
+JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
+
+
+def function_options(opts: GraphOptions) -> dict:
+    """CasADi options of the graph's numeric functions: JIT-compiled to C with the system
+    compiler when ``opts.jit`` (and a compiler is found), else the SX virtual machine."""
+    if not opts.jit:
+        return {}
+    import shutil
+
+    if not (shutil.which("gcc") or shutil.which("cc")):
+        import warnings
+
+        warnings.warn("jit=True but no C compiler (gcc/cc) found: using the SX virtual "
+                      "machine", RuntimeWarning, stacklevel=3)
+        return {}
+    return dict(JIT_OPTIONS)
 
 
 def _thrust(opts: GraphOptions, cos2):
@@ -81,7 +101,7 @@ def build_farm_function(n: int, opts: GraphOptions) -> ca.Function:
     return ca.Function("farm", [gamma, amp, inv_width, integral, y],
                        [power, ue, ca.vertcat(*du0), ca.vertcat(*tilt)],
                        ["gamma", "amp", "inv_width", "integral", "y"],
-                       ["power", "ue", "du0", "tilt"])
+                       ["power", "ue", "du0", "tilt"], function_options(opts))
 
 
 class WakeGraph:
@@ -124,7 +144,8 @@ class WakeGraph:
             power = self.function.call(ins)[0]
             total = ca.sum1(power)
             self._scen_grad = ca.Function("farm_grad", ins, [total, ca.gradient(total, ins[0])],
-                                          self.function.name_in(), ["total", "grad"])
+                                          self.function.name_in(), ["total", "grad"],
+                                          function_options(self.opts))
         return self._scen_grad
 
     def farm_total(self) -> ca.Function:
@@ -136,7 +157,7 @@ class WakeGraph:
             ins = self.function.sx_in()
             total = ca.sum1(self.function.call(ins)[0])
             self._total = ca.Function("farm_total", ins, [total], self.function.name_in(),
-                                      ["total"])
+                                      ["total"], function_options(self.opts))
         return self._total
 
     def mapped_total(self, s: int) -> ca.Function:

@@ -26,7 +26,8 @@ from .strategies import STRATEGIES, Strategy
 DEFAULTS = {
     "farm": {"layout": "la_haute_borne", "grid": None},
     "model": {"ct": 0.75, "power_exponent": 2.0, "superposition": "modified-linear",
-              "secondary_steering": True, "footprint": True, "negative_kw": "allow"},
+              "secondary_steering": True, "footprint": True, "negative_kw": "allow",
+              "jit": False},
     "data": {"source": "calibration", "scada": None, "time_range": None, "northing": True,
              "n_scenarios": 9, "kw": 0.05, "sigma0": 0.25},
     "bins": {"speeds_ms": [5.0, 7.0, 9.0], "speed_half_width_ms": 1.0,
