@@ -163,3 +163,44 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
         diff = 100 * (per[f"P_{st}"] - per["P_a0_det"]).mean() / base
         assert summ.loc[st, "diff_ci_low_pct"] <= diff <= summ.loc[st, "diff_ci_high_pct"]
     assert (tmp_path / "table1.md").read_text().count("|") > 20
+
+
+CRASHY = '''
+import os
+from pathlib import Path
+
+from casadi_wake.tables.synthesis import solve_task
+
+
+def crash_once(task):
+    """Kill the worker process the first time it meets a marked bin."""
+    marker = Path(os.environ["CRASH_DIR"]) / (str(abs(hash(task["key"]))) + ".done")
+    if task["wind_direction_deg"] in (260.0, 275.0) and not marker.exists():
+        marker.write_text("x")
+        os._exit(1)
+    return solve_task(task)
+'''
+
+
+def test_dead_worker_costs_only_its_bins(tmp_path, monkeypatch):
+    import os
+    import sys
+
+    (tmp_path / "crashy.py").write_text(CRASHY)
+    (tmp_path / "crash").mkdir()
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    monkeypatch.setenv("CRASH_DIR", str(tmp_path / "crash"))
+    monkeypatch.setenv("PYTHONHASHSEED", "0")
+    import crashy
+
+    cfg = load_config(PRESCRIBED)
+    tasks = build_tasks(cfg)
+    counts = run_tasks(tasks, tmp_path / "out", scheduler="local", progress=False, n_workers=2,
+                       solve=crashy.crash_once)
+    assert counts["computed"] == len(tasks)
+    assert len(list((tmp_path / "crash").glob("*.done"))) >= 2   # workers really died
+    got = to_frame(BinStore(tmp_path / "out").rows()).drop(columns="key")
+    ref = synthesize_table(PRESCRIBED, tmp_path / "ref", scheduler="inprocess", progress=False)
+    pd.testing.assert_frame_equal(got, ref.drop(columns="key"))
+    sys.modules.pop("crashy", None)

@@ -60,11 +60,12 @@ def _progress(total, initial, enabled):
 
 def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bool = False,
               n_workers: int | None = None, progress: bool = True, retries: int = 2,
-              on_done=None) -> dict:
+              on_done=None, solve=solve_task) -> dict:
     """Solve every task not yet stored. ``scheduler``: ``"local"`` (a
     ``dask.distributed.LocalCluster`` with one single-threaded worker process per core),
     ``"inprocess"`` (a plain loop here, for debugging) or a scheduler address. Without
-    ``resume`` an existing store is an error (never silently mixed). Returns counts."""
+    ``resume`` an existing store is an error (never silently mixed). ``solve`` is the per-bin
+    function (an importable, picklable callable; default :func:`solve_task`). Returns counts."""
     store = BinStore(out)
     done = store.done()
     if done and not resume:
@@ -76,7 +77,7 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
     try:
         if scheduler == "inprocess" or not todo:
             for t in todo:
-                store.put(t["key"], solve_task(t))
+                store.put(t["key"], solve(t))
                 computed += 1
                 if bar:
                     bar.update()
@@ -93,7 +94,7 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
             else:
                 cluster, client = None, Client(scheduler)
             try:
-                futures = [client.submit(solve_task, t, key=f"bin-{_name(t['key'])[:-5]}",
+                futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
                                          retries=retries, pure=False) for t in todo]
                 keys = {f.key: t["key"] for f, t in zip(futures, todo)}
                 for fut in as_completed(futures):
