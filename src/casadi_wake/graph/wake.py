@@ -117,60 +117,55 @@ class WakeGraph:
         self.n_pairs = n_pairs(n)
         self.opts = opts
         self.function = build_farm_function(n, opts)
-        self._maps: dict[int, ca.Function] = {}
-        self._grad_maps: dict[int, ca.Function] = {}
-        self._scen_grad: ca.Function | None = None
+        self._functions: dict[str, ca.Function] = {"farm": self.function}
+        self._maps: dict[tuple[str, int], ca.Function] = {}
         self._buffers: dict[tuple[str, int], BufferedCall] = {}
-        self._total: ca.Function | None = None
-        self._total_maps: dict[int, ca.Function] = {}
         self.n_threads = max(1, min(os.cpu_count() or 1, 8))
-
-    def mapped(self, s: int) -> ca.Function:
-        if s not in self._maps:
-            if s == 1:
-                self._maps[s] = self.function
-            else:
-                self._maps[s] = self.function.map(s, "thread", self.n_threads)
-        return self._maps[s]
-
-    def scenario_gradient(self) -> ca.Function:
-        """Single-scenario ``(gamma, amp, inv_width, integral, y) -> (sum_j power_j, gradient)``.
-
-        Built in SX from the farm function, so that mapping it over S scenarios evaluates one
-        compact reverse sweep per scenario (much faster than differentiating the mapped MX call).
-        """
-        if self._scen_grad is None:
-            ins = self.function.sx_in()
-            power = self.function.call(ins)[0]
-            total = ca.sum1(power)
-            self._scen_grad = ca.Function("farm_grad", ins, [total, ca.gradient(total, ins[0])],
-                                          self.function.name_in(), ["total", "grad"],
-                                          function_options(self.opts))
-        return self._scen_grad
 
     def farm_total(self) -> ca.Function:
         """Single-scenario ``(gamma, amp, inv_width, integral, y) -> sum_j power_j`` (SX).
 
         The lean scalar function the NLP maps over scenarios: with one output, CasADi's reverse
         and forward-over-reverse sweeps carry nothing unused."""
-        if self._total is None:
+        if "total" not in self._functions:
             ins = self.function.sx_in()
             total = ca.sum1(self.function.call(ins)[0])
-            self._total = ca.Function("farm_total", ins, [total], self.function.name_in(),
-                                      ["total"], function_options(self.opts))
-        return self._total
+            self._functions["total"] = ca.Function("farm_total", ins, [total],
+                                                   self.function.name_in(), ["total"],
+                                                   function_options(self.opts))
+        return self._functions["total"]
+
+    def scenario_gradient(self) -> ca.Function:
+        """Single-scenario ``(gamma, amp, inv_width, integral, y) -> (sum_j power_j, gradient)``.
+
+        Built in SX from :meth:`farm_total`, so that mapping it over S scenarios evaluates one
+        compact reverse sweep per scenario (much faster than differentiating the mapped MX call).
+        """
+        if "grad" not in self._functions:
+            ins = self.function.sx_in()
+            total = self.farm_total().call(ins)[0]
+            self._functions["grad"] = ca.Function("farm_grad", ins,
+                                                  [total, ca.gradient(total, ins[0])],
+                                                  self.function.name_in(), ["total", "grad"],
+                                                  function_options(self.opts))
+        return self._functions["grad"]
+
+    def _mapped(self, kind: str, s: int) -> ca.Function:
+        """``kind`` in {"farm", "total", "grad"} mapped over ``s`` scenarios (cached; threads)."""
+        if (kind, s) not in self._maps:
+            f = {"farm": lambda: self.function, "total": self.farm_total,
+                 "grad": self.scenario_gradient}[kind]()
+            self._maps[(kind, s)] = f if s == 1 else f.map(s, "thread", self.n_threads)
+        return self._maps[(kind, s)]
+
+    def mapped(self, s: int) -> ca.Function:
+        return self._mapped("farm", s)
 
     def mapped_total(self, s: int) -> ca.Function:
-        if s not in self._total_maps:
-            f = self.farm_total()
-            self._total_maps[s] = f if s == 1 else f.map(s, "thread", self.n_threads)
-        return self._total_maps[s]
+        return self._mapped("total", s)
 
     def mapped_gradient(self, s: int) -> ca.Function:
-        if s not in self._grad_maps:
-            f = self.scenario_gradient()
-            self._grad_maps[s] = f if s == 1 else f.map(s, "thread", self.n_threads)
-        return self._grad_maps[s]
+        return self._mapped("grad", s)
 
     def evaluate(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp):
         """Numeric evaluation for S scenarios (numpy in, numpy out; upstream-first order).
@@ -193,7 +188,7 @@ class WakeGraph:
     def _buffered(self, kind: str, s: int) -> "BufferedCall":
         key = (kind, s)
         if key not in self._buffers:
-            fn = self.mapped(s) if kind == "eval" else self.mapped_gradient(s)
+            fn = self._mapped("farm" if kind == "eval" else "grad", s)
             self._buffers[key] = BufferedCall(fn)
         return self._buffers[key]
 
