@@ -1,7 +1,6 @@
 """EnKF parameter scenarios and the joint sector fit, on synthetic SCADA with known truth."""
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm, estimate_parameters
@@ -9,18 +8,11 @@ from casadi_wake.calibration import calibrate
 from casadi_wake.data.synthetic import synthetic_scada
 from casadi_wake.estimation import EstimationError, authors_settings, fit_sector
 from casadi_wake.estimation.enkf import scenario_masses
+from casadi_wake.tables.case_study import write_layout
 
 D = 82.0
 MODEL = LiftingLineModel(power_exponent=2.0)
 ROW = WindFarm([0.0, 5 * D, 10 * D], [0.0, 0.0, 0.0], D, ("A", "B", "C"))
-
-
-def layout_csv(tmp_path, farm):
-    path = tmp_path / "turbines.csv"
-    pd.DataFrame({"turbine": farm.names, "x_m": farm.x_m, "y_m": farm.y_m,
-                  "rotor_diameter_m": farm.diameter_m, "rated_power_kw": 2050.0}).to_csv(
-        path, index=False)
-    return path
 
 
 def test_api_shapes_and_masses():
@@ -72,7 +64,7 @@ def synthetic_calibration(tmp_path_factory):
     scada, truth = synthetic_scada(MODEL, ROW, n_samples=30000, seed=11, kw=0.05, sigma0=0.24,
                                    direction_range_deg=(250.0, 290.0), yaw_error_sd_deg=3.0,
                                    power_noise_sd=0.03)
-    cal = calibrate(scada, layout_csv(tmp, ROW), model=MODEL, northing=False)
+    cal = calibrate(scada, write_layout(ROW, tmp / "turbines.csv"), model=MODEL, northing=False)
     return cal, truth
 
 

@@ -201,3 +201,13 @@ def test_horizon_sets_must_share_shape(m):
         solve_setpoints(m, ROW3, [270.0, 271.0], 8.0, 0.05, 0.25, dt_s=30.0,
                         scenarios=[ScenarioSet.uniform_direction(3.0, 3),
                                    ScenarioSet.uniform_direction(3.0, 5)])
+
+
+def test_baseline_power_is_zero_yaw_expected_power(m):
+    from casadi_wake.control.setpoints import expected_power
+
+    sc = robust_set()
+    res = solve_setpoints(m, ROW3, 268.0, 8.0, 0.05, 0.25, scenarios=sc)
+    base = expected_power(m, ROW3, np.zeros(3), 268.0, 8.0, 0.05, 0.25, sc)
+    assert res.baseline_power == pytest.approx(base, rel=1e-10)
+    assert res.gain == pytest.approx(res.expected_power / base - 1.0)

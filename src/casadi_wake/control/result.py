@@ -16,7 +16,8 @@ class SetpointResult:
     counter-clockwise seen from above). ``nacelle_deg`` (K, N): compass nacelle positions
     ``phi = alpha - gamma``. ``expected_power``: expected farm power in units of one free-stream
     turbine's zero-yaw power at the nominal wind speed (the horizon's time-weighted mean for
-    K > 1); ``step_expected_power`` (K,); ``scenario_power`` (S,) or (K, S): each scenario's
+    K > 1); ``step_expected_power`` (K,); ``baseline_power`` / ``step_baseline_power`` the same
+    with zero yaw (IPOPT results; :attr:`gain` compares them); ``scenario_power`` (S,) or (K, S): each scenario's
     farm power (same units, unweighted). ``status`` is the solver's own word; on failure
     ``yaw_deg`` holds the documented fallback (the previous set-points, else zero yaw) and
     ``success`` is False.
@@ -37,6 +38,7 @@ class SetpointResult:
     nacelle_deg: np.ndarray | None = None
     step_expected_power: np.ndarray | None = None
     baseline_power: float | None = None
+    step_baseline_power: np.ndarray | None = None
     info: dict = field(default_factory=dict)
 
     @property

@@ -197,16 +197,19 @@ class SetpointOptimizer:
         success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
         gamma = np.rad2deg(raw["gamma_kn"])
         n, k = self.nlp.n, self.nlp.k
+
+        def at(gamma_deg):  # per-step values and scenario farm powers of given set-points
+            x = np.concatenate([np.deg2rad(gamma_deg).ravel(), np.zeros(self.nlp.n_x - n * k)])
+            values, farms = self.nlp.diagnostics(x, raw["p"])
+            return np.asarray(values).ravel(), np.asarray(farms).T.reshape(k, self.nlp.s)
+
         if not success:
             fallback = (np.zeros((k, n)) if yaw_prev_deg is None else
                         np.broadcast_to(v.finite_array("yaw_prev_deg", yaw_prev_deg), (k, n)))
             gamma = np.array(fallback, float)
-            values, farms = self.nlp.diagnostics(
-                np.concatenate([np.deg2rad(gamma).ravel(), np.zeros(self.nlp.n_x - n * k)]),
-                raw["p"])
-            raw["step_values"] = np.asarray(values).ravel()
-            raw["farm_ks"] = np.asarray(farms).T.reshape(k, self.nlp.s)
+            raw["step_values"], raw["farm_ks"] = at(gamma)
         step_power = raw["step_values"] * n / prob.step_weight_k
+        step_base = at(np.zeros((k, n)))[0] * n / prob.step_weight_k
         expected = float(np.dot(step_power, prob.step_weight_k))
         bound_viol = float(max(np.max(lo - gamma), np.max(gamma - hi), 0.0))
         nacelle = prob.wind_direction_deg_k[:, None] - gamma
@@ -227,7 +230,8 @@ class SetpointOptimizer:
             n_evals_grad=int(stats.get("n_call_nlp_grad_f", 0)), wall_time_s=raw["wall_s"],
             bound_violation_deg=bound_viol, rate_violation_deg=rate_viol,
             nacelle_deg=wrap360(nacelle), step_expected_power=step_power,
-            info={"build_time_s": self.nlp.build_time_s})
+            baseline_power=float(np.dot(step_base, prob.step_weight_k)),
+            step_baseline_power=step_base, info={"build_time_s": self.nlp.build_time_s})
 
 
 def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direction_deg: float,

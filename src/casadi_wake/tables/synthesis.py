@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..control.setpoints import expected_power, solve_setpoints
+from ..control.setpoints import solve_setpoints
 from ..data.scada import read_layout
 from ..farm import WindFarm
 from ..model import LiftingLineModel
@@ -145,12 +145,9 @@ def solve_task(t: dict) -> list[dict]:
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
-    base_p = expected_power(model, farm, np.zeros(farm.n_turbines), t["wind_direction_deg"],
-                            t["wind_speed_ms"], np.asarray(t["kw"]), np.asarray(t["sigma0"]), sc)
-    gain = res.expected_power / base_p - 1.0
     return [dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
-                 expected_power=res.expected_power, baseline_power=base_p,
-                 expected_gain=gain, status=res.status, success=res.success,
+                 expected_power=res.expected_power, baseline_power=res.baseline_power,
+                 expected_gain=res.gain, status=res.status, success=res.success,
                  iterations=res.iterations, n_scenarios=sc.n)
             for j, name in enumerate(names)]
 
@@ -183,8 +180,7 @@ def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
         res = opt.solve(wd, ws, 0.1, 0.25, sets, tuple(ts[0]["yaw_bounds_deg"]),
                         dt_s=np.ones(len(ts)), setpoint_step_limit_deg=step_limit_deg)
         for k, t in enumerate(ts):
-            base_p = expected_power(model, farm, np.zeros(farm.n_turbines), wd[k], ws, 0.1,
-                                    0.25, sets[k])
+            base_p = float(res.step_baseline_power[k])
             for j, name in enumerate(t["names"]):
                 rows.append(dict(key=t["key"] + "|rate", strategy=strategy + "_rate",
                                  wind_speed_ms=ws, wind_direction_deg=wd[k],
