@@ -21,7 +21,6 @@ import numpy as np
 import pandas as pd
 
 from casadi_wake import LiftingLineModel
-from casadi_wake.data.scada import shipped_path
 from casadi_wake.data.synthetic import synthetic_scada
 from casadi_wake.metadata import write_metadata
 from casadi_wake.tables.case_study import (cluster_a, cluster_b, run_case, table1_markdown,
@@ -42,28 +41,31 @@ def synthetic_case(name, farm, kw, sector, centre, out, n_train, n_test, schedul
 
     common = dict(kw=truth, sigma0=0.25, direction_range_deg=sector, yaw_error_sd_deg=4.0,
                   power_noise_sd=0.04, weibull_scale_ms=7.5)
-    train, _ = synthetic_scada(model, farm, n_samples=n_train, seed=seed, **common)
+    train, _ = synthetic_scada(model, farm, n_samples=n_train, seed=seed, start="2014-01-01",
+                               **common)
     test, _ = synthetic_scada(model, farm, n_samples=n_test, seed=seed + 100,
                               start="2015-01-01", **common)
+    scada = pd.concat([train, test], ignore_index=True)
     grid = np.arange(0.0, 360.0, 5.0)   # the calibration's direction bin centres
     dirs = grid[np.abs((grid - centre + 180.0) % 360.0 - 180.0) <= 30.0].tolist()
     cfg = {"farm": {"layout": str(layout)}, "model": MODEL_OPTS,
            "data": {"source": "calibration", "northing": False},
            "bins": {"speeds_ms": [7.0], "directions_deg": dirs}, "seed": seed,
-           "table": RATE_AWARE}
-    return run_case(name, cfg, train, test, out, scheduler=scheduler, sector_deg=(
-        centre - 25.0, centre + 25.0))
+           "table": RATE_AWARE,
+           "case_study": {"name": name, "train": ["2014-01-01", "2015-01-01"],
+                          "test": ["2015-01-01", "2016-01-01"],
+                          "sector_deg": [centre - 25.0, centre + 25.0]}}
+    return run_case(name, cfg, out, scada=scada, scheduler=scheduler)
 
 
 def lhb_case(out, scheduler, seed, max_test):
-    scada = pd.read_csv(shipped_path())
-    t = pd.to_datetime(scada.time_utc)
-    train = scada[t < "2014-09-01"]
-    test = scada[t >= "2014-09-01"]
+    cs = {"name": "la_haute_borne", "train": ["2014-01-01", "2014-09-01"],
+          "test": ["2014-09-01", "2015-01-01"]}
+    if max_test:
+        cs["max_test_samples"] = max_test
     cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"},
-           "bins": {"speeds_ms": [7.0]}, "seed": seed, "table": RATE_AWARE}
-    return run_case("la_haute_borne", cfg, train, test, out, scheduler=scheduler,
-                    max_test_samples=max_test)
+           "bins": {"speeds_ms": [7.0]}, "seed": seed, "table": RATE_AWARE, "case_study": cs}
+    return run_case("la_haute_borne", cfg, out, scheduler=scheduler)
 
 
 def reading(summary: pd.DataFrame) -> list[str]:

@@ -116,11 +116,13 @@ def test_case_study_command(tmp_path):
                    "case_study: {name: lhb, train: ['2014-01-01', '2014-06-01'], "
                    "test: ['2014-06-01', '2014-09-01'], sector_deg: [325.0, 340.0], "
                    "max_test_samples: 80}\n")
-    assert main(["case-study", "--config", str(cfg), "--out", str(tmp_path),
+    out = tmp_path / "out"
+    assert main(["case-study", "--config", str(cfg), "--out", str(out),
                  "--scheduler", "inprocess"]) == 0
-    summ = pd.read_csv(tmp_path / "lhb" / "summary.csv")
+    summ = pd.read_csv(out / "lhb" / "summary.csv")
     assert list(summ.strategy) == ["a0_det", "a0_param"]
-    assert (tmp_path / "lhb" / "table1.md").exists()
+    assert (out / "lhb" / "table1.md").exists() and (out / "metadata.json").exists()
+    assert not (tmp_path / "out.partial").exists()
 
 
 def test_demo_quick(tmp_path):

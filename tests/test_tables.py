@@ -64,11 +64,11 @@ def test_one_node_preset_is_the_deterministic_solve(tmp_path):
 
 
 @pytest.mark.parametrize("cfg, words", [
-    ({"tabel": {}}, ["unknown config key", "tabel"]),
-    ({"table": {"strategy": ["a0_det"]}}, ["unknown config key", "table.strategy"]),
-    ({"table": {"strategies": ["a7_det"]}}, ["unknown preset", "a7_det"]),
-    ({"bins": {"speeds_ms": [0.5]}}, ["impossible speed bins"]),
-    ({"bins": {"direction_step_deg": 0.0}}, ["impossible direction bins"]),
+    ({"tabel": {}}, ["tabel", "unknown key"]),
+    ({"table": {"strategy": ["a0_det"]}}, ["table.strategy", "unknown key"]),
+    ({"table": {"strategies": ["a7_det"]}}, ["unknown strategy preset", "a7_det"]),
+    ({"bins": {"speeds_ms": [0.5]}}, ["speed bins must lie above 0"]),
+    ({"bins": {"direction_step_deg": 0.0}}, ["bins.direction_step_deg", "greater than 0"]),
     ({"table": {"yaw_bounds_deg": [10.0, -10.0]}}, ["yaw_bounds_deg"]),
     ({"data": {"source": "prescribed"}, "table": {"strategies": ["a0_param"]}},
      ["parameter scenarios"]),
@@ -86,7 +86,7 @@ def test_toml_config_file(tmp_path):
     path.write_text('[data]\nsource = "prescribed"\n[table]\nstrategies = ["a0_det"]\n'
                     '[bins]\nspeeds_ms = [7.0]\n')
     cfg = load_config(path)
-    assert cfg["data"]["source"] == "prescribed" and cfg["bins"]["speeds_ms"] == [7.0]
+    assert cfg.data.source == "prescribed" and cfg.bins.speeds_ms == (7.0,)
     path.write_text('[data]\nsourse = "x"\n')
     with pytest.raises(ValueError, match="data.sourse"):
         load_config(path)

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 
 from .data.binning import BinSpec, Bins, bin_scada
-from .data.northing import apply_northing, calibrate_northing
-from .data.scada import quality_filter, read_layout, read_scada, shipped_path
+from .data.prepare import prepare_scada
+from .data.scada import read_layout
 from .estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
 from .metadata import write_metadata
 from .model import LiftingLineModel
@@ -58,31 +58,11 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
     table, farm = read_layout(layout)
     model = model or utility_model()
     spec = spec or BinSpec(speed_centres_ms=(5.0, 7.0, 9.0))
-    rated = rated_power_kw or float(table["rated_power_kw"].iloc[0]
-                                    if "rated_power_kw" in table else 0.0)
-    if rated <= 0:
-        raise ValueError("rated_power_kw is needed (no rated_power_kw column in the layout)")
-    raw = read_scada(shipped_path() if scada is None else scada, columns=columns,
-                     turbines=farm.names)
-    if time_range is not None:
-        a, b = (pd.Timestamp(x, tz="UTC") for x in time_range)
-        raw = raw[(raw.time >= a) & (raw.time < b)].reset_index(drop=True)
-        if raw.empty:
-            raise ValueError(f"time_range {time_range} selects no SCADA rows")
-    timings["read_s"] = time.perf_counter() - t0
-    clean, report = quality_filter(raw, rated)
-    timings["qc_s"] = time.perf_counter() - t0 - timings["read_s"]
-    t1 = time.perf_counter()
-    if northing:
-        offsets, spells = calibrate_northing(clean, farm, period=period)
-        clean, removed = apply_northing(clean, offsets, spells)
-        report.add(removed)
-        direction_column = "wind_direction_cal_deg"
-    else:
-        offsets = pd.DataFrame(columns=["turbine", "period_start", "period_end", "offset_deg"])
-        spells = pd.DataFrame(columns=["turbine", "start", "end", "days"])
-        direction_column = "wind_direction_deg"
-    timings["northing_s"] = time.perf_counter() - t1
+    prep = prepare_scada(scada, farm, table, time_range=time_range, northing=northing,
+                         columns=columns, rated_power=rated_power_kw, period=period)
+    clean, report, offsets, spells = prep.clean, prep.report, prep.offsets, prep.spells
+    direction_column, rated = prep.direction_column, prep.rated_power_kw
+    timings["prepare_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     binned = bin_scada(clean, farm, spec, direction_column=direction_column,
                        level_correction=level_correction)

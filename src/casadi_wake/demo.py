@@ -16,7 +16,7 @@ import pandas as pd
 
 from .angles import wrap180
 from .data.northing import aligned_pairs
-from .data.scada import read_layout, shipped_path
+from .data.scada import read_layout
 from .farm import WindFarm
 from .metadata import write_metadata
 from .model import LiftingLineModel
@@ -44,57 +44,61 @@ def _flow_figures(out: Path) -> list[str]:
     return [head] + lines
 
 
-def run_demo(out: Path, quick: bool = False, scheduler: str = "local") -> str:
-    """Run the demo; returns the summary text (also written to ``out/summary.md``)."""
-    from .tables.case_study import run_case, table1_markdown
-    from .tables.run import table_summary
+def demo_config(quick: bool = False):
+    """The demo's configuration (a :class:`~casadi_wake.config.RunConfig`)."""
+    from .config import load_config
 
-    t0 = time.perf_counter()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    flow = _flow_figures(out)
-    scada = pd.read_csv(shipped_path())
-    t = pd.to_datetime(scada.time_utc)
-    train = scada[(t >= TRAIN[0]) & (t < TRAIN[1])]
-    test = scada[(t >= TEST[0]) & (t < TEST[1])]
     _, farm = read_layout()
     bins = {"speeds_ms": [7.0]}
-    strategies = None
+    cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"}, "bins": bins, "seed": 0,
+           "case_study": {"name": "la_haute_borne", "train": list(TRAIN), "test": list(TEST)}}
     if quick:
         bearings = aligned_pairs(farm, 10.5).bearing_deg.to_numpy()
         dirs = np.arange(0.0, 360.0, 5.0)
         near = np.min(np.abs(wrap180(dirs[:, None] - bearings[None, :])), axis=1) <= 15
         bins["directions_deg"] = dirs[near].tolist()
-        strategies = ["a0_det", "a0_param", "a5_param"]
-    cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"}, "bins": bins, "seed": 0}
-    if strategies:
-        cfg["table"] = {"strategies": strategies}
-    res = run_case("la_haute_borne", cfg, train, test, out, scheduler=scheduler,
-                   max_test_samples=300 if quick else None)
-    case_dir = out / "la_haute_borne"
-    table = pd.read_csv(case_dir / "table" / "table.csv")
-    rmse = pd.read_csv(case_dir / "calibration" / "alignment_rmse.csv")
-    elapsed = time.perf_counter() - t0
-    lines = [
-        "# casadi-wake demo: La Haute Borne 2014", "",
-        f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
-        f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
-        "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
-        f"Pooled RMSE of the calibrated model against the binned mean power ratio within 15 "
-        f"deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f}. Details: "
-        "`la_haute_borne/calibration/summary.md`; Fig. 5-style pair fits: "
-        "`la_haute_borne/calibration/pair_*.png`.", "",
-        "## 2. Lookup tables (one robust IPOPT solve per bin and strategy)", "",
-        "```", table_summary(table).to_string(), "```", "",
-        "Figure: `la_haute_borne/table/setpoints_vs_direction.png`.", "",
-        "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
-        table1_markdown([res]), "",
-        "Figure: `la_haute_borne/time_averaged_power.png`.", "",
-        "## 4. Flow field of the paper's LES layout (deterministic optimum)", "", *flow, "",
-        "Figures: `flow_aligned.png`, `flow_optimised.png`.", ""]
-    summary = "\n".join(lines)
-    (out / "summary.md").write_text(summary)
-    write_metadata(out, config={"model": MODEL_OPTS, "train": TRAIN, "test": TEST,
-                                "quick": quick, "scheduler": scheduler},
-                   seeds={"enkf": 0})
+        cfg["table"] = {"strategies": ["a0_det", "a0_param", "a5_param"]}
+        cfg["case_study"]["max_test_samples"] = 300
+    return load_config(cfg)
+
+
+def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: bool = False,
+             restart: bool = False) -> str:
+    """Run the demo into ``out`` (atomically); returns the summary text (also written to
+    ``out/summary.md``)."""
+    from .outputs import OutputSet
+    from .tables.case_study import run_case, table1_markdown
+    from .tables.run import table_summary
+
+    t0 = time.perf_counter()
+    cfg = demo_config(quick)
+    with OutputSet(out, resume=resume, restart=restart) as work:
+        flow = _flow_figures(work)
+        res = run_case("la_haute_borne", cfg, work, scheduler=scheduler, resume=resume)
+        case_dir = work / "la_haute_borne"
+        table = pd.read_csv(case_dir / "table" / "table.csv")
+        rmse = pd.read_csv(case_dir / "calibration" / "alignment_rmse.csv")
+        elapsed = time.perf_counter() - t0
+        lines = [
+            "# casadi-wake demo: La Haute Borne 2014", "",
+            f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
+            f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
+            "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
+            f"Pooled RMSE of the calibrated model against the binned mean power ratio within 15 "
+            f"deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f}. Details: "
+            "`la_haute_borne/calibration/summary.md`; Fig. 5-style pair fits: "
+            "`la_haute_borne/calibration/pair_*.png`.", "",
+            "## 2. Lookup tables (one robust IPOPT solve per bin and strategy)", "",
+            "`failed` counts solver failures only; `empty` bins had no training samples.", "",
+            "```", table_summary(table).to_string(), "```", "",
+            "Figure: `la_haute_borne/table/setpoints_vs_direction.png`.", "",
+            "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
+            table1_markdown([res]), "",
+            "Figure: `la_haute_borne/time_averaged_power.png`.", "",
+            "## 4. Flow field of the paper's LES layout (deterministic optimum)", "", *flow, "",
+            "Figures: `flow_aligned.png`, `flow_optimised.png`.", ""]
+        summary = "\n".join(lines)
+        (work / "summary.md").write_text(summary)
+        write_metadata(work, config={**cfg.section_dump(), "quick": quick,
+                                     "scheduler": scheduler}, seeds={"enkf": cfg.seed})
     return summary

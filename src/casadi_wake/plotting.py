@@ -97,7 +97,11 @@ def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
     t = table[table.status != "empty bin"]
     if t.empty:
         return Path(path)
-    speed_ms = speed_ms if speed_ms is not None else float(np.median(t.wind_speed_ms.unique()))
+    speeds = np.sort(t.wind_speed_ms.unique())
+    if speed_ms is None:   # the middle speed (the lower middle one of an even count)
+        speed_ms = float(speeds[(len(speeds) - 1) // 2])
+    elif speed_ms not in speeds:
+        raise ValueError(f"speed_ms {speed_ms!r} is not a table speed; speeds {speeds.tolist()}")
     t = t[t.wind_speed_ms == speed_ms]
     turbine = turbine or t.groupby("turbine").yaw_deg.apply(lambda y: np.nanmax(np.abs(y))
                                                             ).idxmax()

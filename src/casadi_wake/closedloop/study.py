@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..farm import WindFarm
 from ..metadata import write_metadata
+from ..outputs import OutputSet
 from ..model import LiftingLineModel
 from .controllers import CONTROLLERS, Controller
 from .inflow import InflowSpec, generate_inflow
@@ -38,8 +39,21 @@ def make_plant(name: str, farm: WindFarm, kw: float = 0.06, sigma0: float = 0.25
 
 def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               controllers=CONTROLLERS, plant: str = "floris", progress=True) -> dict:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    """Run the study into ``out`` (atomically: written to ``out.partial``, renamed at the end;
+    an interrupted study leaves no ``out``). Returns the tables and the summary text."""
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("seeds must name at least one inflow seed, got none")
+    if not periods_min:
+        raise ValueError("periods_min must name at least one update period, got none")
+    if not hours > 0:
+        raise ValueError(f"hours must be > 0, got {hours!r}")
+    with OutputSet(out, resumable=False) as work:
+        return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
+                          progress)
+
+
+def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progress) -> dict:
     farm = WindFarm.les_layout()
     ref = farm.names.index("R")
     model = LiftingLineModel(negative_kw="allow")
@@ -88,14 +102,15 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     for kind in controllers:
         if kind == "aligned":
             continue
-        for ta, tb in itertools.combinations(periods_min, 2):
+        for ta, tb in itertools.combinations(periods_min, 2):  # none for a single period
             vals = [setpoint_robustness(results[(s, ta, kind)], results[(s, tb, kind)])
                     for s in seeds]
             rob.append(dict(controller=kind, periods=f"{ta:g} vs {tb:g}",
                             dgamma_deg2_mean=float(np.nanmean(vals)),
                             dgamma_deg2_sd=float(np.nanstd(vals, ddof=1)) if len(vals) > 1
                             else np.nan))
-    rob = pd.DataFrame(rob)
+    rob = pd.DataFrame(rob, columns=["controller", "periods", "dgamma_deg2_mean",
+                                     "dgamma_deg2_sd"])
     rob.to_csv(out / "robustness.csv", index=False)
     from ..plotting import plot_setpoint_steps
 
@@ -107,13 +122,20 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                                     controllers=list(controllers), plant=plant,
                                     inflow=spec.__dict__, layout="les"),
                    seeds={"inflow": list(seeds)})
-    summary = _summary(er, rob, runs, hours, seeds, plant, wall)
+    summary = _summary(er, rob, runs, hours, seeds, plant, wall, spec)
     (out / "summary.md").write_text(summary)
     return dict(runs=runs, energy_ratio=er, robustness=rob, results=results, wall_s=wall,
                 summary=summary)
 
 
-def _summary(er, rob, runs, hours, seeds, plant, wall) -> str:
+PLANTS = {
+    "floris": "FLORIS 4.x (GCH/Gauss), a steady engineering model independent of the "
+              "controller's lifting-line model",
+    "model": "this package's own lifting-line model with a time-varying true kw (the "
+             "perfect-model case: the controller's model is the plant)"}
+
+
+def _summary(er, rob, runs, hours, seeds, plant, wall, spec=None) -> str:
     lines = ["# Closed-loop wake steering on the LES layout", "",
              f"{hours:g} h of 1-s inflow per seed (seeds {list(seeds)}), plant `{plant}`, yaw "
              f"drives at 0.5 deg/s, reference turbine R aligned. Wall time {wall:.0f} s.", "",
@@ -131,9 +153,12 @@ def _summary(er, rob, runs, hours, seeds, plant, wall) -> str:
         lines.append(f"| {kind} | " + " | ".join(cells) + " |")
     lines += ["", "Gain in brackets: relative to the aligned controller in the same inflow (mean "
               "± sd over seeds: the seed-to-seed spread to compare differences against).", "",
-              "## Set-point robustness Δγ_s between update periods (Table 2 analogue, deg²)", "",
-              "| controller | " + " | ".join(rob.periods.unique()) + " |",
-              "|---|" + "---|" * rob.periods.nunique()]
+              "## Set-point robustness Δγ_s between update periods (Table 2 analogue, deg²)", ""]
+    if rob.empty:
+        lines.append("Not applicable: Δγ_s compares two update periods; this run has one.")
+    else:
+        lines += ["| controller | " + " | ".join(rob.periods.unique()) + " |",
+                  "|---|" + "---|" * rob.periods.nunique()]
     for kind, g in rob.groupby("controller", sort=False):
         cells = [f"{r.dgamma_deg2_mean:.1f}" + ("" if np.isnan(r.dgamma_deg2_sd)
                                                  else f" ± {r.dgamma_deg2_sd:.1f}")
@@ -150,20 +175,32 @@ def _summary(er, rob, runs, hours, seeds, plant, wall) -> str:
               "paper's Table 2 has 11.8-13.9 (deterministic), 8.5-9.9 (stochastic conditions) "
               "and 6.9-8.0 deg² (conditions and parameters), and its LES showed no significant "
               "E_r difference because the aligned baseline's efficiency varied by about 20 %. "
-              "The plant here is a steady engineering model (FLORIS) under a synthetic inflow, "
-              "so its power varies far less than an LES of a convective boundary layer."]
+              f"The plant here is {PLANTS.get(plant, plant)}, under a synthetic inflow, so its "
+              "power varies far less than an LES of a convective boundary layer."]
     return "\n".join(lines) + "\n"
 
 
 def reading(er: pd.DataFrame, rob: pd.DataFrame) -> list[str]:
     """Orderings and significance statements derived from the tables."""
     out = []
+    if rob.empty or rob.dgamma_deg2_mean.isna().all():
+        out.append("- Set-point robustness Δγ_s: not applicable (it compares the set-points of "
+                   "two update periods over their common update times; this run has "
+                   + ("a single update period" if rob.empty else
+                      "no common update time, i.e. runs shorter than the longer period")
+                   + ").")
+        return out + _gain_reading(er)
     mean_rob = rob.groupby("controller", sort=False).dgamma_deg2_mean.mean().sort_values()
     order = " < ".join(f"{k} ({v:.1f})" for k, v in mean_rob.items())
     out.append(f"- Set-point robustness to T (mean Δγ_s over the period pairs, deg²): {order}. "
                + ("Accounting for parameter uncertainty makes the set-points the most robust to "
                   "the update period, as in the paper." if mean_rob.index[0] ==
                   "stochastic_parameters" else "The paper's ordering is not reproduced."))
+    return out + _gain_reading(er)
+
+
+def _gain_reading(er: pd.DataFrame) -> list[str]:
+    out = []
     steer = er[er.controller != "aligned"]
     if steer.gain_pct_sd.notna().any():
         sig = steer[steer.gain_pct_mean > 2 * steer.gain_pct_sd]

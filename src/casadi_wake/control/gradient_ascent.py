@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from ..cache import CACHE, model_key
 from ..farm import WindFarm
 from ..graph.expectation import ExpectedPower
 from ..graph.wake import BufferedCall
@@ -27,11 +28,11 @@ from .setpoints import DEFAULT_BOUNDS_DEG, TIE_BREAK_DEG, _bounds, build_problem
 
 
 def _expected_function(model: LiftingLineModel, n: int, s: int):
-    cache = model.__dict__.setdefault("_expected_functions", {})
-    if (n, s) not in cache:
+    def build():
         expect = ExpectedPower(model.graph(n), s)
-        cache[(n, s)] = (expect, BufferedCall(expect.function()))
-    return cache[(n, s)]
+        return expect, BufferedCall(expect.function())
+
+    return CACHE.get("expected", (model_key(model), n, s), build)
 
 
 def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg: float,

@@ -20,6 +20,7 @@ import numpy as np
 from .. import _validate as v
 from ..angles import wrap180 as wrap_deg
 from ..angles import wrap360
+from ..cache import CACHE, model_key
 from ..farm import WindFarm
 from ..graph.expectation import StepNumbers
 from ..graph.nlp import SetpointNLP
@@ -247,15 +248,10 @@ def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direct
 
 
 def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):
-    cache = model.__dict__.setdefault("_optimizers", {})
-    key = (farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m, n_scenarios, horizon,
-           rate_limited, soft_bounds, hessian)
-    if key not in cache:
-        if len(cache) >= 32:
-            cache.pop(next(iter(cache)))
-        cache[key] = SetpointOptimizer(model, farm, n_scenarios, horizon, rate_limited,
-                                       soft_bounds, hessian)
-    return cache[key]
+    key = (model_key(model), farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m,
+           n_scenarios, horizon, rate_limited, soft_bounds, hessian)
+    return CACHE.get("optimizer", key, lambda: SetpointOptimizer(
+        model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian))
 
 
 def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, wind_speed_ms,

@@ -159,7 +159,8 @@ def quality_filter(df: pd.DataFrame, rated_power_kw: float, pitch_max_deg: float
                    rated_fraction: float = 0.9, stuck_records: int = 6,
                    normal_status=None) -> tuple[pd.DataFrame, QualityReport]:
     """Remove rows unusable for wake analysis; each removed row is counted under its first
-    reason, in this order: ``nan``, ``power<=0``, ``pitched/stopped`` (pitch above
+    reason, in this order: ``nan``, ``inf``, ``negative wind speed``, ``vane beyond +-180 deg``,
+    ``power<=0``, ``pitched/stopped`` (pitch above
     ``pitch_max_deg`` while below ``rated_fraction`` of rated power, or feathered above 90 deg),
     ``stuck <column>`` (the same value ``stuck_records`` or more times in a row, per turbine),
     ``status`` (if a status column exists and ``normal_status`` is given), ``curtailment`` (a
@@ -175,7 +176,11 @@ def quality_filter(df: pd.DataFrame, rated_power_kw: float, pitch_max_deg: float
         new = mask & reason.isna()
         reason[new] = name
 
-    flag(df[list(VALUES)].isna().any(axis=1), "nan")
+    vals = df[list(VALUES)]
+    flag(vals.isna().any(axis=1), "nan")
+    flag(~np.isfinite(vals.to_numpy(float)).all(axis=1), "inf")
+    flag(df["wind_speed_ms"] < 0, "negative wind speed")
+    flag(df["vane_deg"].abs() > 180, "vane beyond +-180 deg")
     flag(df["power_kw"] <= 0, "power<=0")
     flag(((df["pitch_deg"] > pitch_max_deg) & (df["power_kw"] < rated_fraction * rated_power_kw))
          | (df["pitch_deg"] > 90), "pitched/stopped")

@@ -44,6 +44,7 @@ from scipy import stats
 from scipy.optimize import least_squares
 
 from .. import _validate as v
+from ..cache import CACHE
 from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 
@@ -125,10 +126,8 @@ def scenario_masses(z: np.ndarray, equal: bool = False, z_max: float = 1.0) -> n
 def _estimator_model(model: LiftingLineModel) -> LiftingLineModel:
     if model.negative_kw != "error":
         return model
-    cache = model.__dict__.setdefault("_estimator_model", {})
-    if "m" not in cache:
-        cache["m"] = LiftingLineModel(**{**model.options(), "negative_kw": "allow"})
-    return cache["m"]
+    opts = {**model.options(), "negative_kw": "allow"}
+    return CACHE.get("model", tuple(sorted(opts.items())), lambda: LiftingLineModel(**opts))
 
 
 def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float,

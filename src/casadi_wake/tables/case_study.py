@@ -19,16 +19,18 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ..data.binning import bin_scada
 from ..angles import wrap180
-from ..data.northing import aligned_pairs, apply_northing, calibrate_northing
-from ..data.scada import quality_filter, read_scada
+from ..data.binning import bin_scada
+from ..data.northing import aligned_pairs
+from ..data.prepare import prepare_scada
+from ..metadata import write_metadata
+from ..outputs import OutputSet
 from ..estimation.enkf import fit_samples
 from ..farm import WindFarm
 from ..model import LiftingLineModel
 from .config import load_config
 from .lookup import LookupTable
-from .run import calibration_for, synthesize_table
+from .run import calibration_for, layout_source, synthesize_into
 from .strategies import DETERMINISTIC, STRATEGIES
 
 
@@ -40,28 +42,20 @@ class CaseResult:
     n_samples: int
 
 
-def case_samples(cfg, scada, farm, sector_deg=None, max_samples=None, seed=0):
-    """Test-period samples: QC, northing (calibrated on the test period's own data: a
-    measurement correction, not a model fit), level-corrected ratios ``P_j / P_ref``.
+def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=None, seed=0,
+                 time_range=None):
+    """Test-period samples: the one preparation path (period, QC, northing calibrated on the
+    test period's own data: a measurement correction, not a model fit), then level-corrected
+    ratios ``P_j / P_ref``.
 
     Keeps samples in the configured speed bins and, if given, within the direction ``sector_deg``
     ``(lo, hi)`` (deg, may wrap through north); else within 20 deg of an aligned-pair bearing."""
-    b = cfg["bins"]
-    from ..data.binning import BinSpec
+    from .run import bin_spec
 
-    spec = BinSpec(speed_centres_ms=tuple(float(x) for x in b["speeds_ms"]),
-                   speed_half_width_ms=float(b["speed_half_width_ms"]),
-                   direction_step_deg=float(b["direction_step_deg"]),
-                   direction_half_width_deg=float(b["direction_half_width_deg"]))
-    raw = scada if isinstance(scada, pd.DataFrame) and "vane_deg" in scada else read_scada(
-        scada, turbines=farm.names)
-    rated = 2050.0
-    clean, _ = quality_filter(raw, rated)
-    col = "wind_direction_deg"
-    if cfg["data"]["northing"]:
-        off, spells = calibrate_northing(clean, farm)
-        clean, _ = apply_northing(clean, off, spells)
-        col = "wind_direction_cal_deg"
+    spec = bin_spec(cfg)
+    prep = prepare_scada(scada, farm, layout_table, time_range=time_range,
+                         northing=cfg.data.northing, what="case_study.test")
+    clean, col = prep.clean, prep.direction_column
     binned = bin_scada(clean, farm, spec, direction_column=col, fit_weibull=False)
     s = binned.samples
     s = s[(s.speed_bin >= 0) & (s.dir_bin >= 0)].copy()
@@ -129,28 +123,49 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
     return CaseResult(name, pd.DataFrame(rows), per, int(wd.size))
 
 
-def run_case(name, cfg, train_scada, test_scada, out, scheduler="inprocess", sector_deg=None,
-             max_test_samples=None, progress=False) -> CaseResult:
-    """Train (calibration + tables) and test one case; writes under ``out/name``."""
+def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
+             resume=False, layout_table=None) -> CaseResult:
+    """Train (calibration + tables on ``cfg.case_study.train``) and test (on
+    ``cfg.case_study.test``) one case; writes under ``out/name`` (the caller owns the atomic
+    output set). ``scada``: path or DataFrame (default ``cfg.data.scada``, else the shipped
+    file); ``layout_table``: the turbine table when the layout is not a file (synthetic)."""
+    from ..data.scada import read_layout
+
     cfg = load_config(cfg)
+    cs = cfg.case_study
     out = Path(out) / name
-    cfg = {**cfg, "data": {**cfg["data"], "scada": train_scada}}
-    cal = calibration_for(cfg, out / "calibration")
-    table = synthesize_table(cfg, out / "table", calibration=cal, scheduler=scheduler,
-                             resume=True, progress=progress)
-    model = LiftingLineModel(**cfg["model"])
+    out.mkdir(parents=True, exist_ok=True)
+    scada = scada if scada is not None else cfg.data.scada
+    cal = calibration_for(cfg, out / "calibration", scada=scada, time_range=cs.train)
+    table = synthesize_into(cfg, out / "table", calibration=cal, scada=scada,
+                            time_range=cs.train, scheduler=scheduler, resume=resume,
+                            progress=progress)
+    model = LiftingLineModel(**cfg.model.options())
     farm = cal.farm
-    samples, ratio, yaw = case_samples(cfg, test_scada, farm, sector_deg, max_test_samples,
-                                       int(cfg["seed"]))
+    lay = layout_table if layout_table is not None else read_layout(layout_source(cfg))[0]
+    samples, ratio, yaw = case_samples(cfg, scada, farm, lay, cs.sector_deg,
+                                       cs.max_test_samples, cfg.seed, time_range=cs.test)
     if len(samples) < 10:
         raise ValueError(f"case {name}: only {len(samples)} test samples in the conditions of "
                          f"interest")
-    res = evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, int(cfg["seed"]))
+    res = evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, cfg.seed)
     res.samples.to_csv(out / "per_sample_powers.csv", index=False)
     res.summary.to_csv(out / "summary.csv", index=False)
     from ..plotting import plot_case_powers
 
     plot_case_powers(res, out / "time_averaged_power.png")
+    return res
+
+
+def case_study(cfg, out, scheduler="local", progress=False, resume=False,
+               restart=False) -> CaseResult:
+    """``casadi-wake case-study``: one case into ``out`` (atomically), with ``table1.md``."""
+    cfg = load_config(cfg)
+    with OutputSet(out, resume=resume, restart=restart, replace=False) as work:
+        res = run_case(cfg.case_study.name, cfg, work, scheduler=scheduler, progress=progress,
+                       resume=resume)
+        (work / cfg.case_study.name / "table1.md").write_text(table1_markdown([res]) + "\n")
+        write_metadata(work, config=cfg.section_dump(), seeds={"enkf": cfg.seed})
     return res
 
 

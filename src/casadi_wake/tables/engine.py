@@ -1,11 +1,14 @@
 """Run table tasks on Dask (local cluster, any scheduler address) or in-process, storing every
 finished bin as it completes so that an interrupted run resumes without redoing or losing work.
 
-Store layout: ``OUT/bins/<hash>.json``, one file per finished bin (written to a temporary file
-and renamed, so a kill never leaves a half-written bin). Resuming lists the stored bins and
-submits only the missing ones. Each Dask task is submitted with retries, so a worker that dies
-costs only the bins it held, which the scheduler reruns elsewhere. Results do not depend on
-the scheduler: each bin is solved independently from the same numbers.
+Store layout: ``OUT/bins/manifest.json`` (the fingerprint of everything that determines the
+bins: the resolved configuration sections, the input data digest and the package version) and
+``OUT/bins/<hash>.json``, one file per finished bin carrying the same fingerprint (written to a
+temporary file and renamed, so a kill never leaves a half-written bin). Resuming under another
+fingerprint is refused with the list of what changed. A bin whose solve was interrupted
+(IPOPT's ``NonIpopt_Exception_Thrown``, or a signal seen during the solve) is never stored.
+Each Dask task is submitted with retries, so a worker that dies costs only the bins it held.
+Results do not depend on the scheduler: each bin is solved independently from the same numbers.
 """
 
 from __future__ import annotations
@@ -13,41 +16,103 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 from pathlib import Path
 
+from .. import interrupts
+from ..config import describe_changes
 from .synthesis import solve_task
+
+
+class StaleStoreError(ValueError):
+    """Stored bins were computed under another fingerprint."""
 
 
 def _name(key: str) -> str:
     return hashlib.sha1(key.encode()).hexdigest()[:16] + ".json"
 
 
-class BinStore:
-    """Finished bins on disk."""
+def fingerprint_of(description: dict) -> str:
+    return hashlib.sha256(json.dumps(description, sort_keys=True, default=str)
+                          .encode()).hexdigest()
 
-    def __init__(self, out: Path):
+
+class BinStore:
+    """Finished bins on disk, keyed by ``description`` (a JSON-able dict of everything that
+    determined them)."""
+
+    def __init__(self, out: Path, description: dict | None = None):
         self.dir = Path(out) / "bins"
+        self.description = description or {}
+        self.fingerprint = fingerprint_of(self.description)
+        self.manifest = self.dir / "manifest.json"
+
+    def _bin_files(self):
+        return [p for p in self.dir.glob("*.json") if p.name != "manifest.json"]
+
+    def open(self, resume: bool, restart: bool = False) -> int:
+        """Prepare the store; returns the number of stored bins that will be reused."""
+        files = self._bin_files() if self.dir.exists() else []
+        if restart and self.dir.exists():
+            shutil.rmtree(self.dir)
+            files = []
+        if files and not resume:
+            raise StaleStoreError(f"{self.dir} already holds {len(files)} finished bins; pass "
+                                  f"--resume to continue, --restart to start over, or choose "
+                                  f"another --out")
+        if files or self.manifest.exists():
+            old = (json.loads(self.manifest.read_text()) if self.manifest.exists()
+                   else {"fingerprint": "(none)", "description": {}})
+            if old.get("fingerprint") != self.fingerprint:
+                changes = describe_changes(old.get("description", {}), self.description)
+                raise StaleStoreError(
+                    f"--resume refused: the {len(files)} stored bins in {self.dir} were "
+                    f"computed under another configuration or data ("
+                    + ("; ".join(changes[:6]) + ("; ..." if len(changes) > 6 else "")
+                       if changes else "fingerprint differs")
+                    + "); pass --restart to start over")
         self.dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.manifest.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"fingerprint": self.fingerprint,
+                                   "description": self.description}, indent=1, default=str))
+        os.replace(tmp, self.manifest)
+        return len(files)
 
     def done(self) -> set[str]:
         keys = set()
-        for p in self.dir.glob("*.json"):
+        for p in self._bin_files():
             try:
-                keys.add(json.loads(p.read_text())["key"])
+                rec = json.loads(p.read_text())
+                if rec.get("fingerprint") == self.fingerprint:
+                    keys.add(rec["key"])
+                else:
+                    p.unlink()
             except (json.JSONDecodeError, KeyError, OSError):
                 p.unlink(missing_ok=True)  # unreadable leftovers are recomputed
         return keys
 
     def put(self, key: str, rows: list[dict]):
         tmp = self.dir / (_name(key) + ".tmp")
-        tmp.write_text(json.dumps({"key": key, "rows": rows}, default=float))
+        tmp.write_text(json.dumps({"key": key, "fingerprint": self.fingerprint, "rows": rows},
+                                  default=float))
         os.replace(tmp, self.dir / _name(key))
 
     def rows(self) -> list[dict]:
         out = []
-        for p in sorted(self.dir.glob("*.json")):
+        for p in sorted(self._bin_files()):
             out.extend(json.loads(p.read_text())["rows"])
         return out
+
+
+def _interrupted_rows(rows: list[dict]) -> bool:
+    return any(r.get("status") in interrupts.INTERRUPT_STATUSES for r in rows)
+
+
+def _store(store: BinStore, key: str, rows: list[dict]):
+    """Store one finished bin, unless its solve was interrupted (then stop the run)."""
+    if _interrupted_rows(rows) or interrupts.was_interrupted():
+        raise interrupts.Interrupted(interrupts.signal_name())
+    store.put(key, rows)
 
 
 def _progress(total, initial, enabled):
@@ -58,57 +123,71 @@ def _progress(total, initial, enabled):
     return tqdm(total=total, initial=initial, unit="bin", desc="lookup table", leave=False)
 
 
+def _client(scheduler: str, n_workers: int | None):
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    # worker warnings about tasks cancelled at shutdown are noise after an interrupt
+    dask.config.set({"logging": {"distributed": "error"}})
+    if scheduler == "local":
+        with interrupts.signals_ignored():   # workers inherit 'ignore SIGINT'
+            cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
+                                   threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+        return cluster, Client(cluster)
+    return None, Client(scheduler)
+
+
 def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bool = False,
               n_workers: int | None = None, progress: bool = True, retries: int = 2,
-              on_done=None, solve=solve_task) -> dict:
+              on_done=None, solve=solve_task, description: dict | None = None,
+              restart: bool = False) -> dict:
     """Solve every task not yet stored. ``scheduler``: ``"local"`` (a
     ``dask.distributed.LocalCluster`` with one single-threaded worker process per core),
-    ``"inprocess"`` (a plain loop here, for debugging) or a scheduler address. Without
-    ``resume`` an existing store is an error (never silently mixed). ``solve`` is the per-bin
-    function (an importable, picklable callable; default :func:`solve_task`). Returns counts."""
-    store = BinStore(out)
+    ``"inprocess"`` (a plain loop here, for debugging) or a scheduler address. ``description``
+    keys the store (see :class:`BinStore`); without ``resume`` an existing store is an error
+    (never silently mixed), and under ``resume`` a store with another fingerprint is refused.
+    ``solve`` is the per-bin function (an importable, picklable callable; default
+    :func:`solve_task`). Returns counts. SIGINT/SIGTERM raise :class:`interrupts.Interrupted`
+    with every finished bin kept and no interrupted bin stored."""
+    store = BinStore(out, description)
+    store.open(resume, restart)
     done = store.done()
-    if done and not resume:
-        raise ValueError(f"{store.dir} already holds {len(done)} finished bins; pass "
-                         f"resume=True (--resume) to continue, or choose another --out")
     todo = [t for t in tasks if t["key"] not in done]
-    bar = _progress(len(tasks), len(tasks) - len(todo), progress)
     computed = 0
-    try:
-        if scheduler == "inprocess" or not todo:
-            for t in todo:
-                store.put(t["key"], solve(t))
-                computed += 1
-                if bar:
-                    bar.update()
-                if on_done:
-                    on_done(computed)
-        else:
-            from dask.distributed import Client, LocalCluster, as_completed
-
-            if scheduler == "local":
-                cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
-                                       threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-                client = Client(cluster)
-            else:
-                cluster, client = None, Client(scheduler)
-            try:
-                futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
-                                         retries=retries, pure=False) for t in todo]
-                keys = {f.key: t["key"] for f, t in zip(futures, todo)}
-                for fut in as_completed(futures):
-                    store.put(keys[fut.key], fut.result())
+    with interrupts.interruptible():
+        bar = _progress(len(tasks), len(tasks) - len(todo), progress)
+        try:
+            if scheduler == "inprocess" or not todo:
+                for t in todo:
+                    rows = solve(t)
+                    _store(store, t["key"], rows)
                     computed += 1
                     if bar:
                         bar.update()
                     if on_done:
                         on_done(computed)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-    finally:
-        if bar:
-            bar.close()
+            else:
+                from dask.distributed import as_completed
+
+                cluster, client = _client(scheduler, n_workers)
+                try:
+                    futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
+                                             retries=retries, pure=False) for t in todo]
+                    keys = {f.key: t["key"] for f, t in zip(futures, todo)}
+                    for fut in as_completed(futures):
+                        _store(store, keys[fut.key], fut.result())
+                        computed += 1
+                        if bar:
+                            bar.update()
+                        if on_done:
+                            on_done(computed)
+                finally:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+        finally:
+            if bar:
+                bar.close()
+        interrupts.check()
     return {"total": len(tasks), "reused": len(tasks) - len(todo), "computed": computed}

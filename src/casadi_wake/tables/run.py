@@ -8,28 +8,46 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..metadata import write_metadata
-from .config import load_config
-from .engine import BinStore, run_tasks
+from ..config import RunConfig, load_config
+from ..metadata import versions, write_metadata
+from ..outputs import OutputSet, data_digest
+from .engine import BinStore, fingerprint_of, run_tasks
 from .synthesis import build_tasks, rate_aware_rows, to_frame
 
+#: The configuration sections that determine a table's bins.
+TABLE_SECTIONS = ("farm", "model", "data", "bins", "table", "seed")
 
-def calibration_for(cfg, out: Path | None = None, progress=None):
-    """Run the SCADA calibration a configuration asks for (its bins and time range)."""
-    from ..calibration import calibrate, write_calibration
+
+def bin_spec(cfg: RunConfig):
     from ..data.binning import BinSpec
+
+    b = cfg.bins
+    return BinSpec(speed_centres_ms=tuple(b.speeds_ms), speed_half_width_ms=b.speed_half_width_ms,
+                   direction_step_deg=b.direction_step_deg,
+                   direction_half_width_deg=b.direction_half_width_deg)
+
+
+def layout_source(cfg: RunConfig):
+    lay = cfg.farm.layout
+    return None if lay == "la_haute_borne" else lay
+
+
+def calibration_for(cfg: RunConfig, out: Path | None = None, scada=None, time_range=None,
+                    progress=None):
+    """Run the SCADA calibration a configuration asks for (its bins and time range).
+    ``scada`` (path or DataFrame) and ``time_range`` override the configuration's."""
+    from ..calibration import calibrate, write_calibration
     from ..model import LiftingLineModel
 
-    b = cfg["bins"]
-    spec = BinSpec(speed_centres_ms=tuple(float(x) for x in b["speeds_ms"]),
-                   speed_half_width_ms=float(b["speed_half_width_ms"]),
-                   direction_step_deg=float(b["direction_step_deg"]),
-                   direction_half_width_deg=float(b["direction_half_width_deg"]))
-    layout = None if cfg["farm"]["layout"] in (None, "la_haute_borne") else cfg["farm"]["layout"]
-    cal = calibrate(cfg["data"]["scada"], layout, model=LiftingLineModel(**cfg["model"]),
-                    spec=spec, n_scenarios=int(cfg["data"]["n_scenarios"]),
-                    seed=int(cfg["seed"]), northing=bool(cfg["data"]["northing"]),
-                    time_range=cfg["data"]["time_range"], progress=progress)
+    if cfg.farm.grid is not None or not isinstance(cfg.farm.layout, str):
+        raise ValueError("data.source = 'calibration' needs farm.layout to name a turbine csv "
+                         "(or 'la_haute_borne') whose turbines appear in the SCADA")
+    cal = calibrate(scada if scada is not None else cfg.data.scada, layout_source(cfg),
+                    model=LiftingLineModel(**cfg.model.options()), spec=bin_spec(cfg),
+                    n_scenarios=cfg.data.n_scenarios, seed=cfg.seed,
+                    northing=cfg.data.northing,
+                    time_range=time_range if time_range is not None else cfg.data.time_range,
+                    progress=progress)
     if out is not None:
         from ..calibration import alignment_rmse
         from ..plotting import plot_pair_fits
@@ -40,48 +58,84 @@ def calibration_for(cfg, out: Path | None = None, progress=None):
     return cal
 
 
-def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False,
-                     progress=True, n_workers=None) -> pd.DataFrame:
-    """Write ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure to
-    ``out``; returns the tidy table (one row per strategy, bin and turbine)."""
-    cfg = load_config(cfg)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    if cfg["data"]["source"] == "calibration" and calibration is None:
-        calibration = calibration_for(cfg, out / "calibration")
+def store_description(cfg: RunConfig, scada=None, time_range=None) -> dict:
+    """Everything that determines a table's bins: the resolved configuration sections, the
+    digest of the input SCADA (calibrated tables only), the calibration period and the
+    versions of this package and of the numerical libraries."""
+    v = versions()
+    desc = {"config": cfg.section_dump(TABLE_SECTIONS),
+            "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")}}
+    if cfg.data.source == "calibration":
+        from ..data.scada import shipped_path
+
+        src = scada if scada is not None else (cfg.data.scada or shipped_path())
+        desc["data"] = {"scada_sha256": data_digest(src),
+                        "time_range": list(time_range or cfg.data.time_range or ["all"])}
+    return desc
+
+
+def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, time_range=None,
+                    scheduler="local", resume=False, restart=False, progress=True,
+                    n_workers=None) -> pd.DataFrame:
+    """Write a table's files into the folder ``work`` (no atomic rename: the caller owns
+    the output set). The bin store is checked against the fingerprint before any work."""
+    work = Path(work)
+    desc = store_description(cfg, scada, time_range)
+    BinStore(work, desc).open(resume, restart)        # refuses a stale store up front
+    if cfg.data.source == "calibration" and calibration is None:
+        calibration = calibration_for(cfg, work / "calibration", scada, time_range)
     tasks = build_tasks(cfg, calibration)
-    counts = run_tasks(tasks, out, scheduler=scheduler, resume=resume, progress=progress,
-                       n_workers=n_workers)
+    counts = run_tasks(tasks, work, scheduler=scheduler, resume=True, progress=progress,
+                       n_workers=n_workers, description=desc)
     keys = {t["key"] for t in tasks}
-    rows = [r for r in BinStore(out).rows() if r["key"] in keys]
-    limit = cfg["table"]["rate_aware_step_limit_deg"]
+    rows = [r for r in BinStore(work, desc).rows() if r["key"] in keys]
+    limit = cfg.table.rate_aware_step_limit_deg
     if limit:
-        rate_file = out / "rate_aware.json"
-        if resume and rate_file.exists():
-            rate = json.loads(rate_file.read_text())
-        else:
-            only = cfg["table"]["rate_aware_strategies"]
-            rate = rate_aware_rows([t for t in tasks if only is None or t["strategy"] in only],
-                                   float(limit))
-            rate_file.write_text(json.dumps(rate, default=float))
-        rows += rate
+        rows += _rate_aware(cfg, tasks, work, fingerprint_of(desc), float(limit))
     table = to_frame(rows)
-    table.to_csv(out / "table.csv", index=False)
-    table.to_parquet(out / "table.parquet", index=False)
-    write_metadata(out, config=cfg, seeds={"enkf": cfg["seed"]},
-                   name="metadata.json")
-    (out / "run.json").write_text(json.dumps(counts) + "\n")
+    table.to_csv(work / "table.csv", index=False)
+    table.to_parquet(work / "table.parquet", index=False)
+    write_metadata(work, config={**cfg.section_dump(TABLE_SECTIONS), "store": desc},
+                   seeds={"enkf": cfg.seed}, name="metadata.json")
+    (work / "run.json").write_text(json.dumps(counts) + "\n")
     from ..plotting import plot_table
 
-    plot_table(table, out / "setpoints_vs_direction.png")
+    plot_table(table, work / "setpoints_vs_direction.png")
     return table
 
 
+def _rate_aware(cfg, tasks, work: Path, fingerprint: str, limit: float) -> list[dict]:
+    path = work / "rate_aware.json"
+    if path.exists():
+        rec = json.loads(path.read_text())
+        if isinstance(rec, dict) and rec.get("fingerprint") == fingerprint:
+            return rec["rows"]
+    only = cfg.table.rate_aware_strategies
+    rows = rate_aware_rows([t for t in tasks if only is None or t["strategy"] in only], limit)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"fingerprint": fingerprint, "rows": rows}, default=float))
+    tmp.replace(path)
+    return rows
+
+
+def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False,
+                     restart=False, progress=True, n_workers=None) -> pd.DataFrame:
+    """Write ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure to
+    ``out`` (atomically: into ``out.partial``, renamed on success); returns the tidy table
+    (one row per strategy, bin and turbine)."""
+    cfg = load_config(cfg)
+    with OutputSet(out, resume=resume, restart=restart, replace=False) as work:
+        return synthesize_into(cfg, work, calibration, scheduler=scheduler, resume=resume,
+                               restart=restart, progress=progress, n_workers=n_workers)
+
+
 def table_summary(table: pd.DataFrame) -> pd.DataFrame:
-    """Per strategy: bins solved, empty, failed, and the mean expected gain."""
+    """Per strategy: bins solved, empty, failed (solver failures only), and the mean
+    expected gain (%)."""
     per_bin = table.drop_duplicates(["strategy", "wind_speed_ms", "wind_direction_deg"]).copy()
-    per_bin["empty"] = per_bin.status == "empty bin"
-    per_bin["failed"] = ~per_bin.success.astype(bool) & ~per_bin.empty
+    is_empty = per_bin["status"] == "empty bin"
+    per_bin["empty_bin"] = is_empty
+    per_bin["failed_solve"] = ~per_bin["success"].astype(bool) & ~is_empty
     return per_bin.groupby("strategy").agg(
-        bins=("key", "size"), empty=("empty", "sum"), failed=("failed", "sum"),
+        bins=("key", "size"), empty=("empty_bin", "sum"), failed=("failed_solve", "sum"),
         mean_expected_gain_pct=("expected_gain", lambda g: 100 * np.nanmean(g)))

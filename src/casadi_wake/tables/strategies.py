@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..config import PRESETS
+
 
 @dataclass(frozen=True)
 class Strategy:
@@ -21,15 +23,7 @@ class Strategy:
         return f"alpha +-{self.half_width_deg:g} deg, {sp}"
 
 
-STRATEGIES = {s.name: s for s in (
-    Strategy("a0_det", 0.0, False, 1),
-    Strategy("a0_param", 0.0, True, 1),
-    Strategy("a2.5_det", 2.5, False),
-    Strategy("a2.5_param", 2.5, True),
-    Strategy("a5_det", 5.0, False),
-    Strategy("a5_param", 5.0, True),
-    Strategy("a10_param", 10.0, True),
-)}
+STRATEGIES = {name: Strategy(name, hw, par, nd) for name, (hw, par, nd) in PRESETS.items()}
 DETERMINISTIC = "a0_det"
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..cache import CACHE
 from ..control.setpoints import solve_setpoints
 from ..data.scada import read_layout
 from ..farm import WindFarm
@@ -17,22 +18,17 @@ from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 from .config import strategy_list
 
-_CACHE: dict = {}
-
-
 def farm_from_config(cfg) -> WindFarm:
-    f = cfg["farm"]
-    if f.get("grid"):
-        g = f["grid"]
-        return WindFarm.grid(int(g["rows"]), int(g["cols"]), float(g["spacing_d"]),
-                             float(g.get("diameter_m", 126.0)))
-    if f["layout"] in (None, "la_haute_borne"):
+    f = cfg.farm
+    if f.grid is not None:
+        g = f.grid
+        return WindFarm.grid(g.rows, g.cols, g.spacing_d, g.diameter_m)
+    if f.layout == "la_haute_borne":
         return read_layout()[1]
-    if isinstance(f["layout"], dict):
-        lay = f["layout"]
-        return WindFarm(lay["x_m"], lay["y_m"], lay["diameter_m"],
-                        tuple(lay.get("names", ())))
-    return read_layout(f["layout"])[1]
+    if not isinstance(f.layout, str):
+        lay = f.layout
+        return WindFarm(lay.x_m, lay.y_m, lay.diameter_m, tuple(lay.names))
+    return read_layout(f.layout)[1]
 
 
 def bin_key(ws, wd, strategy) -> str:
@@ -40,44 +36,54 @@ def bin_key(ws, wd, strategy) -> str:
 
 
 def directions(cfg) -> np.ndarray:
-    b = cfg["bins"]
-    if b.get("directions_deg") is not None:
-        return np.asarray(b["directions_deg"], float)
-    return np.arange(0.0, 360.0, b["direction_step_deg"])
+    b = cfg.bins
+    if b.directions_deg is not None:
+        return np.asarray(b.directions_deg, float)
+    return np.arange(0.0, 360.0, b.direction_step_deg)
 
 
-def build_tasks(cfg: dict, calibration=None) -> list[dict]:
+def _no_wake_scenarios(t: dict, n_scen: int) -> dict:
+    # no wake in this bin: the scenarios would all equal the prior
+    return dict(kw_scen=[t["kw"]] * n_scen, sigma0_scen=[t["sigma0"]] * n_scen,
+                weights_scen=[1.0 / n_scen] * n_scen)
+
+
+def build_tasks(cfg, calibration=None) -> list[dict]:
     """Task dicts for every (strategy, speed, direction) bin of the configuration."""
     farm = farm_from_config(cfg)
     names = list(farm.names)
     n = farm.n_turbines
     strategies = strategy_list(cfg)
-    speeds = [float(x) for x in cfg["bins"]["speeds_ms"]]
+    ye = cfg.yaw_error
+    ye_plain = ye.model_dump() if hasattr(ye, "model_dump") else ye
+    n_scen = cfg.data.n_scenarios
     tasks = []
     bins = scen = cond = None
-    if cfg["data"]["source"] == "calibration":
+    if cfg.data.source == "calibration":
         if calibration is None:
             raise ValueError("data.source = 'calibration' needs a calibration")
+        missing = sorted(set(names) - set(calibration.bins.turbine))
+        if missing:
+            raise ValueError(f"the calibration has no turbine(s) {missing} of the layout")
         bins = calibration.bins.set_index(["wind_speed_ms", "wind_direction_deg", "turbine"])
         cond = calibration.conditions.set_index(["wind_speed_ms", "wind_direction_deg"])
         scen = calibration.scenarios
         scen_groups = {k: g for k, g in scen.groupby(["wind_speed_ms", "wind_direction_deg"])} \
             if len(scen) else {}
-    common = dict(model=dict(cfg["model"]), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
+    common = dict(model=cfg.model.options(), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
                   diameter_m=farm.diameter_m, names=names,
-                  yaw_bounds_deg=list(cfg["table"]["yaw_bounds_deg"]),
-                  yaw_error_nodes=int(cfg["table"]["yaw_error_nodes"]))
+                  yaw_bounds_deg=list(cfg.table.yaw_bounds_deg),
+                  yaw_error_nodes=cfg.table.yaw_error_nodes)
     for st in strategies:
-        for ws in speeds:
+        for ws in cfg.bins.speeds_ms:
             for wd in directions(cfg):
                 t = dict(common, key=bin_key(ws, wd, st.name), strategy=st.name,
                          half_width_deg=st.half_width_deg, n_direction=st.n_direction,
-                         use_parameters=st.parameters, wind_speed_ms=ws,
+                         use_parameters=st.parameters, wind_speed_ms=float(ws),
                          wind_direction_deg=float(wd), status="ok")
                 if bins is None:
-                    t.update(kw=[float(cfg["data"]["kw"])] * n,
-                             sigma0=[float(cfg["data"]["sigma0"])] * n, n_samples=None,
-                             yaw_error=cfg["table"]["yaw_error"])
+                    t.update(kw=[cfg.data.kw] * n, sigma0=[cfg.data.sigma0] * n,
+                             n_samples=None, yaw_error=ye_plain)
                 elif (ws, wd) not in cond.index:
                     t.update(status="empty bin", n_samples=0)
                 else:
@@ -86,10 +92,9 @@ def build_tasks(cfg: dict, calibration=None) -> list[dict]:
                     t.update(kw=b.kw.tolist(), sigma0=b.sigma0.tolist(), n_samples=int(c.n),
                              fit_status=c.fit_status, wind_direction_mean_deg=float(
                                  c.direction_mean_deg))
-                    ye = cfg["table"]["yaw_error"]
                     t["yaw_error"] = (dict(mean_deg=float(c.yaw_error_mean_deg),
                                            sd_deg=float(c.yaw_error_sd_deg))
-                                      if ye == "from_bins" else ye)
+                                      if ye == "from_bins" else ye_plain)
                     if st.parameters:
                         g = scen_groups.get((ws, wd))
                         if g is not None:
@@ -102,11 +107,7 @@ def build_tasks(cfg: dict, calibration=None) -> list[dict]:
                                      sigma0_scen=sg.to_numpy().tolist(),
                                      weights_scen=(w / w.sum()).tolist())
                         else:
-                            # no wake in this bin: the scenarios would all equal the prior
-                            t.update(kw_scen=[t["kw"]] * int(cfg["data"]["n_scenarios"]),
-                                     sigma0_scen=[t["sigma0"]] * int(cfg["data"]["n_scenarios"]),
-                                     weights_scen=[1.0 / cfg["data"]["n_scenarios"]]
-                                     * int(cfg["data"]["n_scenarios"]))
+                            t.update(_no_wake_scenarios(t, n_scen))
                 tasks.append(t)
     return tasks
 
@@ -124,11 +125,11 @@ def task_scenarios(t: dict) -> ScenarioSet:
 
 
 def _model_farm(t):
-    key = (tuple(sorted(t["model"].items())), tuple(t["x_m"]), tuple(t["y_m"]), t["diameter_m"])
-    if key not in _CACHE:
-        _CACHE[key] = (LiftingLineModel(**t["model"]),
-                       WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"])))
-    return _CACHE[key]
+    key = (tuple(sorted(t["model"].items())), tuple(t["x_m"]), tuple(t["y_m"]), t["diameter_m"],
+           tuple(t["names"]))
+    return CACHE.get("task-model-farm", key, lambda: (
+        LiftingLineModel(**t["model"]),
+        WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"]))))
 
 
 def solve_task(t: dict) -> list[dict]:

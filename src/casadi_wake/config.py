@@ -1,0 +1,464 @@
+"""One typed configuration for every command (``table``, ``case-study``, ``demo``,
+``closed-loop``), parsed whole into frozen, validated objects before any work starts.
+
+Why pydantic v2 rather than plain dataclasses: the file is nested (sections, inline tables,
+lists of strategy tables) and every error must name its key path and value; pydantic's strict
+mode gives that (``bins.speeds_ms.0``), forbids unknown keys at every depth, refuses
+``"0.05"`` for a number and ``1.5`` for an integer, and freezes the result, in a fraction of
+the code a hand-written checker would need.
+
+TOML cannot write ``null``: an optional value is left out, and ``yaw_error = "none"`` switches
+the yaw-error scenarios off. Example (``examples/configs/`` has complete files)::
+
+    [farm]
+    layout = "la_haute_borne"          # or a turbine csv, or grid = {rows, cols, spacing_d}
+    [data]
+    source = "calibration"             # or "prescribed" with kw, sigma0
+    time_range = ["2014-01-01", "2014-09-01"]
+    [bins]
+    speeds_ms = [7.0]
+    [table]
+    strategies = ["a0_det", "a0_param", "a5_param"]
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from datetime import datetime
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, FiniteFloat,
+                      PlainSerializer, ValidationError, model_validator)
+
+#: The paper's Table 1 strategies (name -> direction half-width deg, parameter scenarios,
+#: direction nodes). ``tables.strategies`` builds its presets from this.
+PRESETS: dict[str, tuple[float, bool, int]] = {
+    "a0_det": (0.0, False, 1), "a0_param": (0.0, True, 1),
+    "a2.5_det": (2.5, False, 9), "a2.5_param": (2.5, True, 9),
+    "a5_det": (5.0, False, 9), "a5_param": (5.0, True, 9),
+    "a10_param": (10.0, True, 9)}
+CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters")
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot run; the message is one line naming key path and value."""
+
+
+# --------------------------------------------------------------------------- field types
+def _positive(x):
+    if x <= 0:
+        raise ValueError(f"must be > 0, got {x!r}")
+    return x
+
+
+def _non_negative(x):
+    if x < 0:
+        raise ValueError(f"must be >= 0, got {x!r}")
+    return x
+
+
+def _non_empty_unique(x):
+    if len(x) == 0:
+        raise ValueError("must list at least one value")
+    if len(set(x)) != len(x):
+        raise ValueError(f"lists a value twice: {list(x)}")
+    return tuple(x)
+
+
+def _timestamp(x: str) -> str:
+    try:
+        datetime.fromisoformat(x)
+    except ValueError:
+        raise ValueError(f"not an ISO date or time: {x!r}") from None
+    return x
+
+
+def _period(x):
+    if len(x) != 2:
+        raise ValueError(f"must be [start, end], got {list(x)}")
+    a, b = (datetime.fromisoformat(v).replace(tzinfo=None) for v in x)
+    if not a < b:
+        raise ValueError(f"start must precede end, got {list(x)}")
+    return tuple(x)
+
+
+_AS_LIST = PlainSerializer(list, return_type=list)
+Positive = Annotated[FiniteFloat, AfterValidator(_positive)]
+NonNegative = Annotated[FiniteFloat, AfterValidator(_non_negative)]
+PositiveInt = Annotated[int, AfterValidator(_positive)]
+Period = Annotated[list[Annotated[str, AfterValidator(_timestamp)]], AfterValidator(_period),
+                   _AS_LIST]
+Degrees = Annotated[list[FiniteFloat], AfterValidator(tuple), _AS_LIST]
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+# --------------------------------------------------------------------------- sections
+class GridSpec(Section):
+    rows: PositiveInt
+    cols: PositiveInt
+    spacing_d: Positive
+    diameter_m: Positive = 126.0
+
+
+class InlineLayout(Section):
+    x_m: Degrees
+    y_m: Degrees
+    diameter_m: Positive
+    names: Annotated[list[str], AfterValidator(tuple), _AS_LIST] = ()
+
+
+class FarmConfig(Section):
+    layout: Union[str, InlineLayout] = "la_haute_borne"   # name, turbine csv, or inline table
+    grid: GridSpec | None = None
+
+    @model_validator(mode="after")
+    def _layout_exists(self):
+        if self.grid is None and isinstance(self.layout, str) and \
+                self.layout != "la_haute_borne" and not Path(self.layout).is_file():
+            raise ValueError(f"layout file not found: {self.layout!r}")
+        return self
+
+
+class ModelConfig(Section):
+    ct: Annotated[FiniteFloat, Field(gt=0.0, lt=1.0)] = 0.75
+    power_exponent: NonNegative = 2.0
+    superposition: Literal["modified-linear", "linear"] = "modified-linear"
+    secondary_steering: bool = True
+    footprint: bool = True
+    yaw_mode: Literal["ct", "ct-prime"] = "ct"
+    quadrature: Literal["accurate", "paper"] = "accurate"
+    negative_kw: Literal["error", "clip", "allow"] = "allow"
+    jit: bool = False
+
+    def options(self) -> dict:
+        """Keyword arguments of :class:`~casadi_wake.LiftingLineModel`."""
+        return self.model_dump()
+
+
+class DataConfig(Section):
+    source: Literal["calibration", "prescribed"] = "calibration"
+    scada: str | None = None                 # SCADA csv (default: the shipped 2014 file)
+    time_range: Period | None = None         # [start, end) UTC of the calibration data
+    northing: bool = True
+    n_scenarios: Annotated[int, Field(ge=1, le=99)] = 9
+    kw: Annotated[FiniteFloat, Field(gt=0.0, lt=1.0)] = 0.05       # prescribed only
+    sigma0: Annotated[FiniteFloat, Field(gt=0.0, lt=2.0)] = 0.25   # prescribed only
+
+    @model_validator(mode="after")
+    def _scada_exists(self):
+        if self.scada is not None and not Path(self.scada).is_file():
+            raise ValueError(f"scada file not found: {self.scada!r}")
+        return self
+
+
+class BinsConfig(Section):
+    speeds_ms: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
+        5.0, 7.0, 9.0)
+    speed_half_width_ms: Positive = 1.0
+    direction_step_deg: Annotated[FiniteFloat, Field(gt=0.0, le=180.0)] = 5.0
+    direction_half_width_deg: Positive = 2.5
+    directions_deg: Annotated[list[Annotated[FiniteFloat, Field(ge=0.0, lt=360.0)]],
+                              AfterValidator(_non_empty_unique), _AS_LIST] | None = None
+
+    @model_validator(mode="after")
+    def _speed_bins_positive(self):
+        if min(self.speeds_ms) - self.speed_half_width_ms < 0:
+            raise ValueError(f"speed bins must lie above 0 m/s, got centres "
+                             f"{list(self.speeds_ms)} +- {self.speed_half_width_ms}")
+        return self
+
+
+class CustomStrategy(Section):
+    name: Annotated[str, Field(min_length=1)]
+    half_width_deg: NonNegative = 0.0
+    parameters: bool = False
+    n_direction: Annotated[int, Field(ge=1, le=99)] = 9
+
+
+class YawError(Section):
+    mean_deg: FiniteFloat = 0.0
+    sd_deg: NonNegative = 0.0
+
+
+def _preset(name: str) -> str:
+    if name not in PRESETS:
+        raise ValueError(f"unknown strategy preset {name!r}; presets {list(PRESETS)}")
+    return name
+
+
+class TableConfig(Section):
+    strategies: Annotated[list[Union[Annotated[str, AfterValidator(_preset)], CustomStrategy]],
+                          Field(min_length=1), AfterValidator(tuple), _AS_LIST] = tuple(PRESETS)
+    yaw_bounds_deg: Degrees = (-30.0, 30.0)
+    yaw_error: Union[Literal["from_bins", "none"], YawError] = "from_bins"
+    yaw_error_nodes: Annotated[int, Field(ge=1, le=15)] = 3
+    rate_aware_step_limit_deg: Positive | None = None
+    rate_aware_strategies: Annotated[list[str], AfterValidator(tuple), _AS_LIST] | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        b = self.yaw_bounds_deg
+        if len(b) != 2 or not -89.0 < b[0] <= b[1] < 89.0:
+            raise ValueError(f"yaw_bounds_deg must be [min, max] with -89 < min <= max < 89, "
+                             f"got {list(b)}")
+        names = self.strategy_names
+        if len(set(names)) != len(names):
+            raise ValueError(f"strategies: duplicate names in {names}")
+        for s in self.rate_aware_strategies or ():
+            if s not in names:
+                raise ValueError(f"rate_aware_strategies: {s!r} is not among the strategies "
+                                 f"{names}")
+        return self
+
+    @property
+    def strategy_names(self) -> list[str]:
+        return [s if isinstance(s, str) else s.name for s in self.strategies]
+
+    def strategy_specs(self) -> list[tuple[str, float, bool, int]]:
+        """``(name, half_width_deg, parameters, n_direction)`` per strategy."""
+        return [(s, *PRESETS[s]) if isinstance(s, str) else
+                (s.name, s.half_width_deg, s.parameters, s.n_direction) for s in self.strategies]
+
+
+def _folder_name(x: str) -> str:
+    if not x or any(c in x for c in "/\\:") or x in (".", ".."):
+        raise ValueError(f"must be a plain folder name, got {x!r}")
+    return x
+
+
+class CaseStudyConfig(Section):
+    name: Annotated[str, AfterValidator(_folder_name)] = "case"
+    train: Period = ("2014-01-01", "2014-09-01")
+    test: Period = ("2014-09-01", "2015-01-01")
+    sector_deg: Degrees | None = None
+    max_test_samples: Annotated[int, Field(ge=10)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.sector_deg is not None and len(self.sector_deg) != 2:
+            raise ValueError(f"sector_deg must be [lo, hi] deg, got {list(self.sector_deg)}")
+        return self
+
+
+class ClosedLoopConfig(Section):
+    hours: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = 9.0
+    seeds: Annotated[int, Field(ge=1, le=1000)] = 1
+    first_seed: Annotated[int, Field(ge=0)] = 0
+    periods_min: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
+        12.5, 18.75, 25.0)
+    plant: Literal["floris", "model"] = "floris"
+    controllers: Annotated[list[Literal[CONTROLLERS]],  # type: ignore[valid-type]
+                           AfterValidator(_non_empty_unique), _AS_LIST] = CONTROLLERS
+
+    @property
+    def seed_list(self) -> tuple[int, ...]:
+        return tuple(range(self.first_seed, self.first_seed + self.seeds))
+
+
+_MODELS = {"GridSpec", "InlineLayout", "CustomStrategy", "YawError"}
+_BRANCHES = _MODELS | {"str", "int", "float", "bool", "none"}
+_SECTION_BY_NAME: dict[str, type] = {}
+
+
+class RunConfig(Section):
+    """The whole configuration; every section has defaults."""
+
+    farm: FarmConfig = FarmConfig()
+    model: ModelConfig = ModelConfig()
+    data: DataConfig = DataConfig()
+    bins: BinsConfig = BinsConfig()
+    table: TableConfig = TableConfig()
+    case_study: CaseStudyConfig = CaseStudyConfig()
+    closed_loop: ClosedLoopConfig = ClosedLoopConfig()
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _cross(self):
+        if self.data.source == "prescribed":
+            par = [n for n, _, p, _ in self.table.strategy_specs() if p]
+            if par:
+                raise ValueError(f"table.strategies {par} need parameter scenarios, which "
+                                 f"need data.source = 'calibration'")
+        return self
+
+    # ----------------------------------------------------------------- derived values
+    @property
+    def yaw_error(self):
+        """The yaw-error setting in force: ``"from_bins"``, a :class:`YawError` or None
+        (``from_bins`` has no bins to read under prescribed parameters, so it means none)."""
+        ye = self.table.yaw_error
+        if ye == "none" or (ye == "from_bins" and self.data.source == "prescribed"):
+            return None
+        return ye
+
+    def replace(self, **sections) -> "RunConfig":
+        """A copy with whole sections or section keys replaced, validated again:
+        ``cfg.replace(data={"time_range": [...]})``."""
+        raw = self.model_dump()
+        for key, val in sections.items():
+            if isinstance(val, dict) and isinstance(raw.get(key), dict):
+                raw[key] = {**raw[key], **val}
+            else:
+                raw[key] = val
+        return parse(raw)
+
+    def section_dump(self, names=None) -> dict:
+        """Plain JSON-able dict of the named sections (all by default)."""
+        return self.model_dump(mode="json", include=set(names) if names else None)
+
+    def fingerprint(self, names=None) -> str:
+        """sha256 of the named sections' canonical JSON."""
+        return hashlib.sha256(json.dumps(self.section_dump(names), sort_keys=True)
+                              .encode()).hexdigest()
+
+
+# --------------------------------------------------------------------------- loading
+def _value(v: Any) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def _is_branch(seg) -> bool:
+    """A union-branch tag in an error location (not a config key)."""
+    s = str(seg)
+    return s in _BRANCHES or s.startswith(("literal[", "function-", "list[", "union["))
+
+
+def _format(exc: ValidationError, where: str) -> str:
+    chosen: dict[str, list[str]] = {}
+    for err in exc.errors():
+        loc = list(err["loc"])
+        cut = next((i for i, seg in enumerate(loc) if _is_branch(seg)), len(loc))
+        path, branch = loc[:cut], [seg for seg in loc[cut:] if not _is_branch(seg)]
+        tag = str(loc[cut]) if cut < len(loc) else ""
+        key = ".".join(map(str, path)) or "(top level)"
+        if tag:  # a union: keep the branch that matches the input's kind
+            full = ".".join(map(str, path + branch))
+            wants_model = isinstance(_input_at(exc, path), dict)
+            if wants_model != (tag in _MODELS):
+                chosen.setdefault(key, [])
+                continue
+            key = full or key
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            allowed = _allowed_keys(path + branch[:-1] if tag else loc[:-1], tag)
+            msg = "unknown key" + (f"; allowed {allowed}" if allowed else "")
+        val = err.get("input")
+        text = f"{key}: {msg}" if isinstance(val, dict) else f"{key} = {_value(val)}: {msg}"
+        chosen.setdefault(key, []).append(text)
+    parts = [t for texts in chosen.values() for t in texts[:1]]
+    return f"{where}: " + "; ".join(parts or ["invalid configuration"])
+
+
+def _allowed_keys(path, tag: str = "") -> list[str]:
+    """The keys allowed at ``path`` (a list of keys/indices), or [] if unknown."""
+    import typing
+
+    model: Any = RunConfig
+    for seg in [p for p in path if not isinstance(p, int)] + ([tag] if tag else []):
+        if seg == tag and tag:
+            model = _SECTION_BY_NAME.get(tag, model)
+            continue
+        field = getattr(model, "model_fields", {}).get(seg)
+        if field is None:
+            return []
+        todo, found = [field.annotation], None
+        while todo and found is None:
+            a = todo.pop()
+            if isinstance(a, type) and issubclass(a, Section):
+                found = a
+            else:
+                todo.extend(typing.get_args(a))
+        if found is None:
+            return []
+        model = found
+    return sorted(getattr(model, "model_fields", {}))
+
+
+def _input_at(exc: ValidationError, path: list):
+    for err in exc.errors():
+        if list(err["loc"][:len(path)]) == path and len(err["loc"]) > len(path) and \
+                _is_branch(err["loc"][len(path)]):
+            return err.get("input")
+    return None
+
+
+def parse(data: dict, where: str = "config") -> RunConfig:
+    """Validate a plain dict (as read from TOML/YAML) into a :class:`RunConfig`."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: the top level must be a table of sections, got "
+                          f"{type(data).__name__} {_value(data)}")
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format(exc, where)) from None
+
+
+def read_config_file(path) -> dict:
+    """The plain dict of a TOML or YAML config file (errors name the file)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file not found: {str(path)!r}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config {path}: cannot read it ({exc})") from None
+    if path.suffix == ".toml":
+        import tomllib
+
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"config {path}: not valid TOML: {exc}") from None
+    elif path.suffix in (".yaml", ".yml"):
+        import yaml
+
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            first = " ".join(str(exc).split())
+            raise ConfigError(f"config {path}: not valid YAML: {first}") from None
+    else:
+        raise ConfigError(f"config must be .toml, .yaml or .yml, got {path.name!r}")
+    if data is None or data == {}:
+        raise ConfigError(f"config {path}: the file is empty; give at least one section "
+                          f"(examples in examples/configs/)")
+    return data
+
+
+def load_config(source) -> RunConfig:
+    """A :class:`RunConfig` from a TOML/YAML file path, a plain dict, or a RunConfig."""
+    if isinstance(source, RunConfig):
+        return source
+    if isinstance(source, dict):
+        return parse(source)
+    data = read_config_file(source)
+    return parse(data, where=f"config {Path(source)}")
+
+
+def flat(d: dict, prefix: str = "") -> dict:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flat(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def describe_changes(old: dict, new: dict) -> list[str]:
+    """Human-readable differences between two (nested) dicts: ``key: old -> new``."""
+    a, b = flat(old), flat(new)
+    return [f"{k}: {_value(a.get(k, '(absent)'))} -> {_value(b.get(k, '(absent)'))}"
+            for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
+
+
+_SECTION_BY_NAME.update({c.__name__: c for c in (GridSpec, InlineLayout, CustomStrategy,
+                                                  YawError)})
