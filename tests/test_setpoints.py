@@ -150,12 +150,18 @@ def test_failed_solve_falls_back_to_previous(m):
 
 
 def test_built_once_and_resolved(m):
+    from casadi_wake.cache import CACHE
+
+    CACHE.clear()
     model = LiftingLineModel()
     sc = ScenarioSet.uniform_direction(4.0, 5)
     results = [solve_setpoints(model, ROW3, wd, 8.0, kw, 0.25, scenarios=sc)
                for wd, kw in [(268.0, 0.04), (272.0, 0.06), (275.0, 0.05)]]
-    assert len(model._optimizers) == 1
-    assert next(iter(model._optimizers.values())).n_solves == 3
+    twin = LiftingLineModel()        # same options: shares the built NLP
+    results.append(solve_setpoints(twin, ROW3, 268.0, 8.0, 0.04, 0.25, scenarios=sc))
+    opts = CACHE.entries("optimizer")
+    assert len(opts) == 1 and opts[0].n_solves == 4
+    np.testing.assert_allclose(results[3].yaw_deg, results[0].yaw_deg, atol=1e-9)
     assert len({tuple(np.round(r.yaw_deg, 6)) for r in results}) == 3
 
 

@@ -29,6 +29,10 @@ class SolverCache:
             self._items.popitem(last=False)
         return obj
 
+    def entries(self, kind: str) -> list:
+        """The cached objects of one kind (oldest first)."""
+        return [obj for (k, _), obj in self._items.items() if k == kind]
+
     def clear(self):
         self._items.clear()
 

@@ -83,7 +83,15 @@ def _closed_loop(args) -> int:
     cfg = load_config(args.config) if args.config else load_config({})
     flags = {k: v for k, v in dict(hours=args.hours, seeds=args.seeds, first_seed=args.seed,
                                    plant=args.plant).items() if v is not None}
-    cfg = cfg.replace(closed_loop=flags)     # flags override the file; validated again
+    try:
+        cfg = cfg.replace(closed_loop=flags)  # flags override the file; validated again
+    except ValueError as exc:                # name the flag the user typed
+        msg = str(exc)
+        for key, flag in (("first_seed", "--seed"), ("seeds", "--seeds"), ("hours", "--hours"),
+                          ("plant", "--plant")):
+            if key in flags:
+                msg = msg.replace(f"closed_loop.{key} =", f"{flag} =")
+        raise ValueError(msg.replace("config: ", "", 1)) from None
     cl = cfg.closed_loop
     res = run_study(Path(args.out), hours=cl.hours, seeds=cl.seed_list,
                     periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,

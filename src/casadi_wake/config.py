@@ -399,6 +399,16 @@ def parse(data: dict, where: str = "config") -> RunConfig:
         raise ConfigError(_format(exc, where)) from None
 
 
+def _toml_hint(text: str) -> str:
+    import tomllib
+
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        return ""
+    return " (the text is TOML: name the file .toml)"
+
+
 def read_config_file(path) -> dict:
     """The plain dict of a TOML or YAML config file (errors name the file)."""
     path = Path(path)
@@ -422,7 +432,11 @@ def read_config_file(path) -> dict:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             first = " ".join(str(exc).split())
-            raise ConfigError(f"config {path}: not valid YAML: {first}") from None
+            raise ConfigError(f"config {path}: not valid YAML{_toml_hint(text)}: {first}") \
+                from None
+        if data is not None and not isinstance(data, dict):
+            raise ConfigError(f"config {path}: the top level must be a table of sections, got "
+                              f"{type(data).__name__} {_value(data)}{_toml_hint(text)}")
     else:
         raise ConfigError(f"config must be .toml, .yaml or .yml, got {path.name!r}")
     if data is None or data == {}:

@@ -4,7 +4,9 @@ CasADi checks for Python signals inside long calls and turns a ``KeyboardInterru
 IPOPT ``NonIpopt_Exception_Thrown`` status that looks like an ordinary failed solve. So the
 handler installed by :func:`interruptible` also sets a flag that survives the swallowed
 exception; :func:`check` raises it again at the next safe point, and :func:`was_interrupted`
-tells a caller that a result it just received must not be stored.
+tells a caller that a result it just received must not be stored. Inside :func:`deferred`
+(one short solve) the first signal only sets the flag, so the solve ends normally and its
+result is then discarded.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import signal
 import threading
 from contextlib import contextmanager
 
-_STATE = {"interrupted": False, "signal": None}
+_STATE = {"interrupted": False, "signal": None, "defer": False}
 #: IPOPT statuses an interrupt can produce (never stored as a result).
 INTERRUPT_STATUSES = frozenset({"NonIpopt_Exception_Thrown", "User_Requested_Stop"})
 
@@ -23,9 +25,11 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _handler(signum, frame):
+    again = _STATE["interrupted"]
     _STATE["interrupted"] = True
     _STATE["signal"] = signal.Signals(signum).name
-    raise Interrupted(_STATE["signal"])
+    if not _STATE["defer"] or again:     # a second signal never waits
+        raise Interrupted(_STATE["signal"])
 
 
 def was_interrupted() -> bool:
@@ -58,6 +62,19 @@ def interruptible():
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+@contextmanager
+def deferred():
+    """Within the block (one short solve), a first signal only sets the flag, so CasADi/IPOPT
+    finish the solve undisturbed instead of turning the interrupt into a failed status; the
+    caller then calls :func:`check` and the result is discarded. A second signal raises."""
+    prev = _STATE["defer"]
+    _STATE["defer"] = True
+    try:
+        yield
+    finally:
+        _STATE["defer"] = prev
 
 
 @contextmanager

@@ -106,9 +106,8 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
             vals = [setpoint_robustness(results[(s, ta, kind)], results[(s, tb, kind)])
                     for s in seeds]
             rob.append(dict(controller=kind, periods=f"{ta:g} vs {tb:g}",
-                            dgamma_deg2_mean=float(np.nanmean(vals)),
-                            dgamma_deg2_sd=float(np.nanstd(vals, ddof=1)) if len(vals) > 1
-                            else np.nan))
+                            dgamma_deg2_mean=_nan_stat(np.mean, vals),
+                            dgamma_deg2_sd=_nan_stat(lambda x: np.std(x, ddof=1), vals, 2)))
     rob = pd.DataFrame(rob, columns=["controller", "periods", "dgamma_deg2_mean",
                                      "dgamma_deg2_sd"])
     rob.to_csv(out / "robustness.csv", index=False)
@@ -126,6 +125,13 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
     (out / "summary.md").write_text(summary)
     return dict(runs=runs, energy_ratio=er, robustness=rob, results=results, wall_s=wall,
                 summary=summary)
+
+
+def _nan_stat(fn, vals, need: int = 1) -> float:
+    """``fn`` over the finite values, NaN (without a warning) when fewer than ``need``."""
+    v = np.asarray(vals, float)
+    v = v[np.isfinite(v)]
+    return float(fn(v)) if v.size >= need else np.nan
 
 
 PLANTS = {

@@ -114,7 +114,7 @@ def _parse_times(values: pd.Series, timezone: str) -> pd.Series:
     bad = t.isna() & pd.Series(values).notna()
     if bad.any() or t.isna().any():
         idx = int(np.flatnonzero(bad | t.isna())[0])
-        raise ValueError(f"unparseable time stamp {values.iloc[idx]!r} at row {idx} "
+        raise ValueError(f"unparseable time stamp {str(values.iloc[idx])!r} at row {idx} "
                          f"({int((bad | t.isna()).sum())} rows)")
     if getattr(t.dt, "tz", None) is None:
         t = t.dt.tz_localize(timezone)

@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 from pathlib import Path
 
 from .. import interrupts
@@ -124,16 +125,23 @@ def _progress(total, initial, enabled):
 
 
 def _client(scheduler: str, n_workers: int | None):
-    import dask
     from dask.distributed import Client, LocalCluster
 
-    # worker warnings about tasks cancelled at shutdown are noise after an interrupt
-    dask.config.set({"logging": {"distributed": "error"}})
     if scheduler == "local":
-        with interrupts.signals_ignored():   # workers inherit 'ignore SIGINT'
-            cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
-                                   threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+        # workers inherit 'ignore SIGINT' and, through the environment, a logging level that
+        # keeps their warnings about tasks cancelled at an interrupt's shutdown quiet
+        old = os.environ.get("DASK_LOGGING__DISTRIBUTED")
+        os.environ["DASK_LOGGING__DISTRIBUTED"] = "error"
+        try:
+            with interrupts.signals_ignored():
+                cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
+                                       threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+        finally:
+            if old is None:
+                os.environ.pop("DASK_LOGGING__DISTRIBUTED", None)
+            else:
+                os.environ["DASK_LOGGING__DISTRIBUTED"] = old
         return cluster, Client(cluster)
     return None, Client(scheduler)
 
@@ -160,7 +168,8 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
         try:
             if scheduler == "inprocess" or not todo:
                 for t in todo:
-                    rows = solve(t)
+                    with interrupts.deferred():
+                        rows = solve(t)
                     _store(store, t["key"], rows)
                     computed += 1
                     if bar:
@@ -171,21 +180,33 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
                 from dask.distributed import as_completed
 
                 cluster, client = _client(scheduler, n_workers)
-                try:
-                    futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
-                                             retries=retries, pure=False) for t in todo]
-                    keys = {f.key: t["key"] for f, t in zip(futures, todo)}
-                    for fut in as_completed(futures):
-                        _store(store, keys[fut.key], fut.result())
-                        computed += 1
-                        if bar:
-                            bar.update()
-                        if on_done:
-                            on_done(computed)
-                finally:
-                    client.close()
-                    if cluster is not None:
-                        cluster.close()
+                # poll instead of blocking inside Dask: a signal then only sets the flag and
+                # the loop stops at its next check, never half-way through a Dask call
+                futures = []
+                with interrupts.deferred():
+                    try:
+                        futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
+                                                 retries=retries, pure=False) for t in todo]
+                        keys = {f.key: t["key"] for f, t in zip(futures, todo)}
+                        ready = as_completed(futures)
+                        while not ready.is_empty():
+                            interrupts.check()
+                            if not ready.has_ready():
+                                time.sleep(0.05)
+                                continue
+                            for fut in ready.next_batch(block=False):
+                                _store(store, keys[fut.key], fut.result())
+                                computed += 1
+                                if bar:
+                                    bar.update()
+                                if on_done:
+                                    on_done(computed)
+                    finally:
+                        if interrupts.was_interrupted():
+                            client.cancel(futures)
+                        client.close()
+                        if cluster is not None:
+                            cluster.close()
         finally:
             if bar:
                 bar.close()
