@@ -151,8 +151,10 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
         dw = np.maximum(dw, dw_floor)
     mask = downstream
     if footprint:
-        half = 0.5 * dw
-        mask = mask & ((np.abs(dy + 0.5) <= half) | (np.abs(dy - 0.5) <= half))
+        # the rotor overlaps the undeflected wake: |dy| <= (1 + d_w) / 2. Identical to the
+        # authors' rule (a rotor edge inside the wake diameter) whenever d_w >= 1, and, unlike
+        # it, keeps a wake narrower than the rotor (k_w < 0) acting on a rotor that contains it
+        mask = mask & (np.abs(dy) <= 0.5 * (1.0 + dw))
     integral = np.zeros_like(dx)
     if mask.any():
         integral[mask] = deflection_integral(dx_pos[mask], kw_p[mask], quadrature, dw_floor)
