@@ -7,7 +7,9 @@ spread). Each returns the nacelle targets ``phi_i = alpha_T,i - gamma_i`` (compa
 - ``aligned``: ``gamma = 0`` (nacelle to the window-mean direction of each turbine).
 - ``deterministic``: mean conditions, parameters from the EnKF on the window's mean power.
 - ``stochastic_conditions``: direction and speed distributions of the window (quantile nodes)
-  with the deterministic parameters.
+  with the deterministic parameters. The actuation is the simulated drive's: the nacelle is
+  held between updates, so each direction node ``delta`` also shifts every misalignment by
+  ``delta``.
 - ``stochastic_parameters``: those distributions crossed with the EnKF parameter scenarios of the
   window's power statistics (the paper's full framework).
 
@@ -122,7 +124,10 @@ class Controller:
         dirs = np.quantile(st.direction_dev_deg, q)
         sq = (np.arange(self.n_speed_nodes) + 0.5) / self.n_speed_nodes
         speeds = np.quantile(st.speed_samples_ms, sq)
-        return (ScenarioSet.from_samples(direction_offset_deg=dirs)
+        # the yaw drive holds the nacelle between updates, so a direction deviation delta is
+        # also a misalignment change: gamma -> gamma + delta for every turbine (the actuation
+        # the simulated drive applies; see closedloop.simulate)
+        return (ScenarioSet.from_samples(direction_offset_deg=dirs, yaw_error_deg=dirs[:, None])
                 * ScenarioSet.from_samples(wind_speed_ms=speeds))
 
     def update(self, st: WindowStats, nacelle_deg: np.ndarray, period_s: float,

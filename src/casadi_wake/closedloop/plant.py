@@ -35,6 +35,14 @@ class ModelPlant:
         self.model = model or LiftingLineModel()
         self.kw, self.sigma0 = kw, sigma0
 
+    @property
+    def yaw_loss_exponent(self) -> float:
+        return self.model.power_exponent
+
+    def describe(self) -> str:
+        return ("this package's own lifting-line model with a time-varying true kw (the "
+                "perfect-model case: the controller's model is the plant)")
+
     def _param(self, p, t):
         val = p(t) if callable(p) else p
         val = np.asarray(val, float)
@@ -51,22 +59,53 @@ class ModelPlant:
         return p * (speed_ms_tn / u[:, None]) ** 3 * (u[:, None] / 8.0) ** 3
 
 
+def floris_rotor_diameter(config="defaults") -> float:
+    """Rotor diameter (m) of a FLORIS configuration's turbine (125.88 m for its NREL 5 MW)."""
+    try:
+        from floris import FlorisModel
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
+                         ) from exc
+    return float(FlorisModel(config).core.farm.turbine_definitions[0]["rotor_diameter"])
+
+
 class FlorisPlant:
     """FLORIS 4.x (its default GCH/Gauss model) on the same layout (install the ``floris``
-    extra)."""
+    extra), set up like the world it simulates: the inflow's turbulence intensity and a turbine
+    whose rotor is the farm's (an error otherwise).
+
+    ``yaw_loss_exponent`` is the plant's true ``cos^p`` yaw loss (FLORIS's
+    ``cosine_loss_exponent_yaw`` of its turbine: 1.88 for the NREL 5 MW)."""
 
     name = "floris"
 
-    def __init__(self, farm: WindFarm, turbulence_intensity: float = 0.06, config="defaults"):
+    def __init__(self, farm: WindFarm, turbulence_intensity: float, config="defaults"):
         try:
             from floris import FlorisModel
         except ImportError as exc:  # pragma: no cover - depends on the environment
             raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
                              ) from exc
+        if not 0.0 < turbulence_intensity < 1.0:
+            raise ValueError(f"turbulence_intensity must lie in (0, 1), got "
+                             f"{turbulence_intensity!r}")
         self.farm = farm
         self.fm = FlorisModel(config)
         self.fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
-        self.ti = turbulence_intensity
+        turbine = self.fm.core.farm.turbine_definitions[0]
+        d = float(turbine["rotor_diameter"])
+        if abs(d - farm.diameter_m) > 1e-6 * d:
+            raise ValueError(f"the FLORIS turbine's rotor ({d:g} m) is not the farm's "
+                             f"({farm.diameter_m:g} m): give a matching turbine")
+        self.turbine_name = str(turbine.get("turbine_type", "?"))
+        self.yaw_loss_exponent = float(turbine["power_thrust_table"].get(
+            "cosine_loss_exponent_yaw", 1.88))
+        self.ti = float(turbulence_intensity)
+
+    def describe(self) -> str:
+        return (f"FLORIS {self.fm.core.wake.model_strings['velocity_model']} wake model, turbine "
+                f"{self.turbine_name} (D = {self.farm.diameter_m:g} m, yaw loss cos^"
+                f"{self.yaw_loss_exponent:g}), turbulence intensity {100 * self.ti:.0f} % (the "
+                f"inflow's)")
 
     def powers(self, time_s, direction_deg_tn, speed_ms_tn, gamma_deg_tn) -> np.ndarray:
         wd = circular_mean_deg(direction_deg_tn, axis=1)
@@ -79,3 +118,18 @@ class FlorisPlant:
             self.fm.run()
         p = np.asarray(self.fm.get_turbine_powers(), float)
         return p * (speed_ms_tn / u[:, None]) ** 3
+
+
+def advection_views(farm: WindFarm, direction_deg: float, speed_ms: float):
+    """Groups of turbines that see the same delayed upstream state: ``[(turbines, delay_s_n)]``
+    where ``delay_s_n[i]`` is the whole-second advection delay ``x'_ij D / U`` from turbine i
+    to the group (0 for turbines not upstream). One plant evaluation per group."""
+    from ..geometry import wind_frame
+
+    xp, _ = wind_frame(farm.x_m, farm.y_m, np.radians([direction_deg]), farm.diameter_m)
+    xp = xp[0] * farm.diameter_m
+    groups: dict[tuple, list[int]] = {}
+    for j in range(farm.n_turbines):
+        delay = np.rint(np.maximum(xp[j] - xp, 0.0) / speed_ms).astype(int)
+        groups.setdefault(tuple(delay), []).append(j)
+    return [(np.array(js), np.array(key)) for key, js in groups.items()]

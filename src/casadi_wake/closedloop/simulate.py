@@ -6,8 +6,12 @@
 
 At each update (every ``T``) the controller turns the last window's statistics into nacelle
 targets; during the next window each yaw drive moves towards its target at no more than
-``rate_deg_s``; the plant is evaluated for the whole window at once with the actual
-misalignments ``gamma_i(t) = alpha_i(t) - phi_i(t)``.
+``rate_deg_s`` and then **holds the nacelle** until the next update (so the realised
+misalignment follows the wind: ``gamma_i(t) = alpha_i(t) - phi_i``); the plant is evaluated for
+the whole window at once with those actual misalignments. With ``advection_delay`` a
+downstream turbine sees its upstream turbines' misalignments from ``x'_ij D / U`` seconds
+earlier (wake transport at the window-mean speed), one plant evaluation per group of turbines
+with the same delays.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ import numpy as np
 from ..angles import wrap180
 from .controllers import Controller, window_stats
 from .inflow import Inflow
+from .plant import advection_views
+from ..angles import circular_mean_deg
 
 
 def yaw_drive(phi0_n: np.ndarray, target_n: np.ndarray, n_steps: int, rate_deg_s: float,
@@ -62,8 +68,25 @@ class LoopResult:
         return float((step >= rate_deg_s - tol).mean())
 
 
+def delayed_powers(plant, inflow: Inflow, gamma_tn: np.ndarray, start: int, stop: int):
+    """Plant powers over ``[start, stop)`` where each turbine sees its upstream turbines'
+    misalignments ``gamma_tn`` (filled up to ``stop``) advected from upstream."""
+    sl = slice(start, stop)
+    wd = float(circular_mean_deg(inflow.direction_deg_tn[sl].ravel()))
+    u = float(inflow.speed_ms_tn[sl].mean())
+    t = np.arange(start, stop)
+    out = np.empty((stop - start, gamma_tn.shape[1]))
+    for turbines, delay_n in advection_views(plant.farm, wd, u):
+        idx = np.maximum(t[:, None] - delay_n[None, :], 0)
+        seen = np.take_along_axis(gamma_tn, idx, 0)
+        p = plant.powers(inflow.time_s[sl], inflow.direction_deg_tn[sl], inflow.speed_ms_tn[sl],
+                         seen)
+        out[:, turbines] = p[:, turbines]
+    return out
+
+
 def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
-             progress=None) -> LoopResult:
+             progress=None, advection_delay: bool = False) -> LoopResult:
     """Run one controller with one update period over the whole inflow."""
     t0 = time.perf_counter()
     period = int(round(period_min * 60))
@@ -93,9 +116,12 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
         nac[start:stop] = traj[:-1]
         phi = traj[-1]
         gam[start:stop] = wrap180(inflow.direction_deg_tn[start:stop] - nac[start:stop])
-        power[start:stop] = plant.powers(inflow.time_s[start:stop],
-                                         inflow.direction_deg_tn[start:stop],
-                                         inflow.speed_ms_tn[start:stop], gam[start:stop])
+        if advection_delay:
+            power[start:stop] = delayed_powers(plant, inflow, gam, start, stop)
+        else:
+            power[start:stop] = plant.powers(inflow.time_s[start:stop],
+                                             inflow.direction_deg_tn[start:stop],
+                                             inflow.speed_ms_tn[start:stop], gam[start:stop])
     return LoopResult(controller.kind, period_min, power, nac, gam,
                       np.array(setpoints).reshape(-1, n), np.array(times),
                       controller.reference, time.perf_counter() - t0, controller.history)
