@@ -154,14 +154,24 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
     case = tmp_path / "cluster_b_low_ti"
     per = pd.read_csv(case / "per_sample_powers.csv")
     summ = pd.read_csv(case / "summary.csv").set_index("strategy")
+    from casadi_wake.statistics import block_bootstrap
+
+    waked = per.waked.to_numpy(bool)
+    assert 0 < waked.sum() < len(per)
+    day = pd.to_datetime(per.time).dt.floor("D").to_numpy()
+    base = per["P_aligned"].mean()
     for st in ("a5_det", "a10_param"):
-        ks = stats.ks_2samp(per[f"P_{st}"], per["P_a0_det"])
+        ks = stats.ks_2samp(per[f"P_{st}"][waked], per["P_a0_det"][waked])
         assert summ.loc[st, "ks_pvalue"] == pytest.approx(ks.pvalue)
-        base = per["P_aligned"].mean()
         assert summ.loc[st, "power_change_pct"] == pytest.approx(
             100 * (per[f"P_{st}"].mean() / base - 1))
-        diff = 100 * (per[f"P_{st}"] - per["P_a0_det"]).mean() / base
-        assert summ.loc[st, "diff_ci_low_pct"] <= diff <= summ.loc[st, "diff_ci_high_pct"]
+        assert summ.loc[st, "power_change_nearest_pct"] == pytest.approx(
+            100 * (per[f"Pnearest_{st}"].mean() / base - 1))
+        boot = block_bootstrap((per[f"P_{st}"] - per["P_a0_det"]).to_numpy(), day, n_boot=2000,
+                               seed=0, scale=100 / base)
+        assert summ.loc[st, "diff_ci_low_pct"] == pytest.approx(boot["ci_low"])
+        assert summ.loc[st, "diff_ci_high_pct"] == pytest.approx(boot["ci_high"])
+        assert summ.loc[st, "diff_pvalue"] == pytest.approx(boot["pvalue"])
     assert (tmp_path / "table1.md").read_text().count("|") > 20
 
 

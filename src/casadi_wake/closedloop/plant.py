@@ -133,3 +133,44 @@ def advection_views(farm: WindFarm, direction_deg: float, speed_ms: float):
         delay = np.rint(np.maximum(xp[j] - xp, 0.0) / speed_ms).astype(int)
         groups.setdefault(tuple(delay), []).append(j)
     return [(np.array(js), np.array(key)) for key, js in groups.items()]
+
+
+def floris_scada_plant(farm: WindFarm, config="defaults", chunk: int = 5000):
+    """FLORIS as the independent truth of synthetic SCADA (see
+    :func:`casadi_wake.data.synthetic.synthetic_scada`): ``plant(wd, u, yaw, ti)`` returns
+    FLORIS's turbine powers normalised by its free-stream turbine power at the same speed and
+    its rotor-averaged speeds / U. The farm's rotor must be the FLORIS turbine's."""
+    try:
+        from floris import FlorisModel
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
+                         ) from exc
+    fm = FlorisModel(config)
+    turbine = fm.core.farm.turbine_definitions[0]
+    d = float(turbine["rotor_diameter"])
+    if abs(d - farm.diameter_m) > 1e-6 * d:
+        raise ValueError(f"the FLORIS turbine's rotor ({d:g} m) is not the farm's "
+                         f"({farm.diameter_m:g} m)")
+    fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
+    free = FlorisModel(config)
+    free.set(layout_x=[0.0], layout_y=[0.0])
+
+    def plant(wd, u, yaw, ti):
+        ti = np.full(wd.size, 0.06) if ti is None else np.asarray(ti, float)
+        p_out, ue_out = [], []
+        for a in range(0, wd.size, chunk):
+            sl = slice(a, a + chunk)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                fm.set(wind_directions=wd[sl], wind_speeds=u[sl], turbulence_intensities=ti[sl],
+                       yaw_angles=np.clip(yaw[sl], -89.0, 89.0))
+                fm.run()
+                free.set(wind_directions=wd[sl], wind_speeds=u[sl],
+                         turbulence_intensities=ti[sl])
+                free.run()
+            p_free = np.asarray(free.get_turbine_powers(), float)[:, :1]
+            p_out.append(np.asarray(fm.get_turbine_powers(), float) / np.maximum(p_free, 1e-9))
+            ue_out.append(np.asarray(fm.turbine_average_velocities, float) / u[sl, None])
+        return np.concatenate(p_out), np.concatenate(ue_out)
+
+    return plant

@@ -37,7 +37,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
                     yaw_error_sd_deg: float = 5.6, power_noise_sd: float = 0.03,
                     direction_noise_sd_deg: float = 1.0, northing_offset_deg=0.0,
                     rated_power_kw: float = 2050.0, rated_speed_ms: float = 12.0,
-                    turbulence_intensity=None):
+                    turbulence_intensity=None, plant=None):
     """Generate ``(scada, truth)``.
 
     Parameters
@@ -52,6 +52,11 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         calibration must remove).
     turbulence_intensity : None, or a (lo, hi) range of TI (fraction): adds a
         ``wind_speed_std_ms`` column (TI drawn uniformly per sample, times the logged speed).
+    plant : None (the lifting-line ``model`` with the true ``kw``/``sigma0``), or an
+        independent plant: a callable ``plant(wd (T,), u (T,), yaw (T, N), ti (T,) or None)``
+        returning ``(power (T, N) normalised by a free-stream turbine, ue (T, N) rotor speed /
+        U)``, e.g. :func:`casadi_wake.closedloop.plant.floris_scada_plant`. ``kw``/``sigma0``
+        are then not used (the truth reports NaN for them).
 
     Returns
     -------
@@ -88,8 +93,18 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
             x[k] = phi * x[k - 1] + innov[k]
         wd = (direction_mean_deg + x) % 360.0
     yaw = rng.normal(yaw_error_mean_deg, yaw_error_sd_deg, (n_samples, n))
-    out = model.evaluate(farm, wd, u, yaw, kw_tn, sig_tn)
-    p_norm, ue = out["power"], out["ue"]
+    ti = (rng.uniform(turbulence_intensity[0], turbulence_intensity[1], n_samples)
+          if turbulence_intensity is not None else None)
+    if plant is None:
+        out = model.evaluate(farm, wd, u, yaw, kw_tn, sig_tn)
+        p_norm, ue = out["power"], out["ue"]
+    else:
+        p_norm, ue = (np.asarray(a, float) for a in plant(wd, u, yaw, ti))
+        if p_norm.shape != (n_samples, n) or ue.shape != (n_samples, n):
+            raise ValueError(f"plant must return two (T, N) = {(n_samples, n)} arrays, got "
+                             f"{p_norm.shape} and {ue.shape}")
+        kw_tn = np.full_like(kw_tn, np.nan)
+        sig_tn = np.full_like(sig_tn, np.nan)
     p_free = rated_power_kw * np.minimum(u / rated_speed_ms, 1.0) ** 3
     power = p_free[:, None] * p_norm * (1.0 + rng.normal(0.0, power_noise_sd, (n_samples, n)))
     power = np.minimum(power, rated_power_kw)
@@ -108,8 +123,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         "yaw_misalignment_deg": np.round(yaw.ravel(), 2),
         "pitch_deg": 0.0,
     })
-    if turbulence_intensity is not None:
-        ti = rng.uniform(turbulence_intensity[0], turbulence_intensity[1], n_samples)
+    if ti is not None:
         scada["wind_speed_std_ms"] = np.round((ti[:, None] * u[:, None] * ue).ravel(), 3)
     truth = pd.DataFrame({"time": times.tz_localize("UTC"), "wind_direction_deg": wd,
                           "wind_speed_ms": u})

@@ -25,6 +25,7 @@ from ..data.northing import aligned_pairs
 from ..data.prepare import prepare_scada
 from ..metadata import write_metadata
 from ..outputs import OutputSet
+from ..statistics import block_bootstrap
 from ..estimation.enkf import fit_samples
 from ..farm import WindFarm
 from ..model import LiftingLineModel
@@ -85,41 +86,65 @@ def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=No
     return s, ratio, yaw
 
 
+WAKED_LOSS = 0.005   # a sample is waked when wakes cost at least 0.5 % of the farm's power
+
+
 def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
                   n_boot=2000) -> CaseResult:
-    """Per-sample fits and strategy evaluation (see the module docstring)."""
+    """Per-sample fits and strategy evaluation (see the module docstring).
+
+    Statistics against the deterministic strategy: the paired mean difference with a block
+    bootstrap over calendar days (10-min samples are correlated in time) and its sign-flip
+    p-value; the paper's two-sample KS test on the **waked** samples only (unwaked samples,
+    where no strategy changes anything, would only dilute it); the power change over all,
+    waked and unwaked samples; and the table read at the nearest bin as the paper did beside
+    the interpolated reading."""
     wd = samples.wind_direction_deg.to_numpy()
     ws = samples.U_ref.to_numpy()
     kw, sig, pred, err = fit_samples(model, farm, wd, float(np.median(ws)), yaw, ratio, seed=seed)
     n = farm.n_turbines
     base = model.turbine_powers(farm, wd, ws, np.zeros((wd.size, n)), kw, sig).sum(1)
-    powers = {"aligned": base}
+    waked = base < n * (1.0 - WAKED_LOSS)
+    day = pd.DatetimeIndex(samples.index).floor("D").to_numpy() if isinstance(
+        samples.index, pd.DatetimeIndex) else np.arange(wd.size) // 144
+    powers, nearest = {"aligned": base}, {}
     present = list(table.strategy.unique())
     order = [k for k in STRATEGIES if k in present] + sorted(set(present) - set(STRATEGIES))
     for st in order:
         lut = LookupTable(table, st, farm.names)
         powers[st] = model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws), kw, sig).sum(1)
+        nearest[st] = model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws, "nearest"), kw,
+                                           sig).sum(1)
     det = powers.get(DETERMINISTIC)
-    rng = np.random.default_rng(seed)
     rows = []
     for st, p in powers.items():
         if st == "aligned":
             continue
-        row = dict(case=name, strategy=st, n_samples=wd.size,
-                   power_change_pct=100 * (p.mean() / base.mean() - 1.0))
+        row = dict(case=name, strategy=st, n_samples=wd.size, n_waked=int(waked.sum()),
+                   power_change_pct=100 * (p.mean() / base.mean() - 1.0),
+                   power_change_waked_pct=100 * (p[waked].mean() / base[waked].mean() - 1.0)
+                   if waked.any() else np.nan,
+                   power_change_unwaked_pct=100 * (p[~waked].mean() / base[~waked].mean() - 1)
+                   if (~waked).any() else np.nan,
+                   power_change_nearest_pct=100 * (nearest[st].mean() / base.mean() - 1.0))
         if det is not None and st != DETERMINISTIC:
-            ks = stats.ks_2samp(p, det)
-            boot = stats.bootstrap((p, det), lambda a, b: np.mean(a - b) / base.mean() * 100,
-                                   paired=True, vectorized=False, n_resamples=n_boot,
-                                   random_state=rng, method="percentile")
-            row.update(ks_statistic=ks.statistic, ks_pvalue=ks.pvalue,
-                       ks_significant=bool(ks.pvalue < 0.05),
-                       diff_vs_det_pct=100 * (p.mean() - det.mean()) / base.mean(),
-                       diff_ci_low_pct=boot.confidence_interval.low,
-                       diff_ci_high_pct=boot.confidence_interval.high)
+            boot = block_bootstrap(p - det, day, n_boot=n_boot, seed=seed,
+                                   scale=100.0 / base.mean())
+            if waked.sum() >= 2:
+                ks = stats.ks_2samp(p[waked], det[waked])
+                ks_stat, ks_p = ks.statistic, ks.pvalue
+            else:
+                ks_stat = ks_p = np.nan
+            row.update(ks_statistic=ks_stat, ks_pvalue=ks_p,
+                       ks_significant=bool(ks_p < 0.05) if np.isfinite(ks_p) else False,
+                       diff_vs_det_pct=boot["mean"], diff_ci_low_pct=boot["ci_low"],
+                       diff_ci_high_pct=boot["ci_high"], diff_pvalue=boot["pvalue"],
+                       n_days=boot["n_blocks"])
         rows.append(row)
-    per = pd.DataFrame({"wind_direction_deg": wd, "wind_speed_ms": ws,
-                        "fit_error": err, **{f"P_{k}": v for k, v in powers.items()}})
+    per = pd.DataFrame({"time": samples.index, "wind_direction_deg": wd, "wind_speed_ms": ws,
+                        "waked": waked, "fit_error": err,
+                        **{f"P_{k}": v for k, v in powers.items()},
+                        **{f"Pnearest_{k}": v for k, v in nearest.items()}})
     return CaseResult(name, pd.DataFrame(rows), per, int(wd.size))
 
 
@@ -169,11 +194,24 @@ def case_study(cfg, out, scheduler="local", progress=False, resume=False,
     return res
 
 
+def significant(row, alpha: float = 0.05) -> bool:
+    """A paired difference is claimed when its day-block interval excludes zero and the
+    sign-flip test over days rejects 'no difference' at ``alpha``."""
+    return bool((row.diff_ci_low_pct > 0 or row.diff_ci_high_pct < 0)
+                and row.diff_pvalue < alpha)
+
+
 def table1_markdown(results: list[CaseResult], notes: dict | None = None) -> str:
-    """The Table 1 analogue: power change vs yaw-aligned per strategy (rows) and case."""
+    """The Table 1 analogue: power change vs yaw-aligned per strategy (rows) and case.
+
+    Each cell: the change over all test samples (interpolated table; in brackets the
+    nearest-bin reading and the change over waked samples), then, against ``a0_det``, the
+    paired difference with its day-block bootstrap interval and sign-flip p, and the KS p on
+    waked samples (**higher**/**lower**: see :func:`significant`)."""
     strategies = [s for s in results[0].summary.strategy]
-    lines = ["| strategy | " + " | ".join(f"{r.name} (n={r.n_samples})" for r in results) + " |",
-             "|---|" + "---|" * len(results)]
+    lines = ["| strategy | " + " | ".join(f"{r.name} (n={r.n_samples}, waked "
+                                          f"{int(r.summary.n_waked.iloc[0])})" for r in results)
+             + " |", "|---|" + "---|" * len(results)]
     for st in strategies:
         cells = []
         for r in results:
@@ -181,14 +219,16 @@ def table1_markdown(results: list[CaseResult], notes: dict | None = None) -> str
             if row is None:
                 cells.append("–")
                 continue
-            cell = f"{row.power_change_pct:+.2f} %"
-            if st != DETERMINISTIC and "ks_significant" in row and not pd.isna(
-                    row.get("ks_pvalue", np.nan)):
+            cell = (f"{row.power_change_pct:+.2f} % (nearest {row.power_change_nearest_pct:+.2f}, "
+                    f"waked {row.power_change_waked_pct:+.2f})")
+            if st != DETERMINISTIC and not pd.isna(row.get("diff_vs_det_pct", np.nan)):
                 mark = ""
-                if row.ks_significant:
+                if significant(row):
                     mark = " **higher**" if row.diff_vs_det_pct > 0 else " **lower**"
-                cell += (f" (Δ {row.diff_vs_det_pct:+.2f}, CI [{row.diff_ci_low_pct:+.2f}, "
-                         f"{row.diff_ci_high_pct:+.2f}], KS p={row.ks_pvalue:.2g}{mark})")
+                ks = "–" if pd.isna(row.ks_pvalue) else f"{row.ks_pvalue:.2g}"
+                cell += (f"; Δ {row.diff_vs_det_pct:+.2f} [{row.diff_ci_low_pct:+.2f}, "
+                         f"{row.diff_ci_high_pct:+.2f}] p={row.diff_pvalue:.2g}, KS(waked) "
+                         f"p={ks}{mark}")
             cells.append(cell)
         lines.append(f"| {st} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

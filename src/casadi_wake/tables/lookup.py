@@ -32,11 +32,22 @@ class LookupTable:
         self.yaw_sdn = grid.to_numpy().reshape(self.speeds.size, self.directions.size,
                                                len(self.turbines))
 
-    def setpoints(self, wind_direction_deg, wind_speed_ms) -> np.ndarray:
-        """Set-points (deg), shape (S, N), for directions (deg) and speeds (m/s) of shape (S,)."""
+    def setpoints(self, wind_direction_deg, wind_speed_ms, mode: str = "interpolate"
+                  ) -> np.ndarray:
+        """Set-points (deg), shape (S, N), for directions (deg) and speeds (m/s) of shape (S,).
+
+        ``mode``: ``"interpolate"`` (circular-linear in direction, linear in speed) or
+        ``"nearest"`` (the bin a binned table would be read at, as in the paper)."""
+        if mode not in ("interpolate", "nearest"):
+            raise ValueError(f"mode must be 'interpolate' or 'nearest', got {mode!r}")
         wd = np.atleast_1d(np.asarray(wind_direction_deg, float)) % 360.0
         ws = np.broadcast_to(np.asarray(wind_speed_ms, float), wd.shape)
         y = np.nan_to_num(self.yaw_sdn, nan=0.0)
+        if mode == "nearest":
+            dd = np.abs((wd[:, None] - self.directions[None, :] + 180.0) % 360.0 - 180.0)
+            di = np.argmin(dd, axis=1)
+            si = np.argmin(np.abs(ws[:, None] - self.speeds[None, :]), axis=1)
+            return y[si, di]
         d = self.directions
         ext = np.concatenate([d, [d[0] + 360.0]])
         yy = np.concatenate([y, y[:, :1]], axis=1)
