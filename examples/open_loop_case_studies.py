@@ -60,8 +60,8 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
                   power_noise_sd=0.04, weibull_scale_ms=7.5, **extra)
     train, _ = synthetic_scada(model, farm, n_samples=n_train, seed=seed, start="2014-01-01",
                                **common)
-    test, _ = synthetic_scada(model, farm, n_samples=n_test, seed=seed + 100,
-                              start="2015-01-01", **common)
+    test, test_truth = synthetic_scada(model, farm, n_samples=n_test, seed=seed + 100,
+                                       start="2015-01-01", **common)
     scada = pd.concat([train, test], ignore_index=True)
     grid = np.arange(0.0, 360.0, 5.0)   # the calibration's direction bin centres
     dirs = grid[np.abs((grid - centre + 180.0) % 360.0 - 180.0) <= 30.0].tolist()
@@ -72,7 +72,80 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
            "case_study": {"name": name, "train": ["2014-01-01", "2015-01-01"],
                           "test": ["2015-01-01", "2016-01-01"],
                           "sector_deg": [centre - 25.0, centre + 25.0]}}
-    return run_case(name, cfg, out, scada=scada, scheduler=scheduler, resume=resume)
+    res = run_case(name, cfg, out, scada=scada, scheduler=scheduler, resume=resume)
+    if plant == "floris":
+        res.truth = evaluate_in_truth(res, Path(out) / name, test, test_truth, farm,
+                                      extra["plant"], seed)
+        res.truth.to_csv(Path(out) / name / "truth_evaluation.csv", index=False)
+    return res
+
+
+def evaluate_in_truth(res, case_dir, test, truth, farm, plant, seed):
+    """Each strategy's set-points, read from its table at the measured direction and speed of
+    every test sample, applied in the plant that generated the data (FLORIS) at the sample's
+    true direction, speed and turbulence, with the sample's yaw error on top; power change vs
+    aligned and the paired day-block comparison with a0_det, in the truth."""
+    from casadi_wake.statistics import block_bootstrap
+    from casadi_wake.tables import LookupTable
+
+    per = pd.read_csv(case_dir / "per_sample_powers.csv", parse_dates=["time"])
+    table = pd.read_csv(case_dir / "table" / "table.csv")
+    tr = truth.set_index("time").loc[per.time]
+    vane = (test.assign(time=pd.to_datetime(test.time_utc, utc=True))
+            .pivot(index="time", columns="turbine", values="yaw_misalignment_deg")
+            .loc[per.time, list(farm.names)].to_numpy())
+    wd_true, u_true = tr.wind_direction_deg.to_numpy(), tr.wind_speed_ms.to_numpy()
+    ti = tr.turbulence_intensity.to_numpy()
+
+    def farm_power(setpoints):
+        p, _ = plant(wd_true, u_true, setpoints + vane, ti)
+        return p.sum(1) * u_true ** 3           # energy-weighted: powers scale with U^3
+
+    base = farm_power(np.zeros_like(vane))
+    day = per.time.dt.floor("D").to_numpy()
+    powers = {st: farm_power(LookupTable(table, st, farm.names).setpoints(
+        per.wind_direction_deg.to_numpy(), per.wind_speed_ms.to_numpy()))
+        for st in res.summary.strategy}
+    rows = []
+    det = powers.get("a0_det")
+    for st, p in powers.items():
+        row = dict(case=res.name, strategy=st, truth_power_change_pct=100 * (p.mean()
+                                                                            / base.mean() - 1))
+        if det is not None and st != "a0_det":
+            b = block_bootstrap(p - det, day, seed=seed, scale=100 / base.mean())
+            row.update(truth_diff_vs_det_pct=b["mean"], truth_diff_ci_low_pct=b["ci_low"],
+                       truth_diff_ci_high_pct=b["ci_high"], truth_diff_pvalue=b["pvalue"])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def truth_markdown(results) -> list[str]:
+    cases = [r for r in results if getattr(r, "truth", None) is not None]
+    if not cases:
+        return []
+    lines = ["## The FLORIS clusters evaluated in FLORIS (the plant that generated the data)", "",
+             "Set-points read from each table at the measured direction and speed of every test "
+             "sample, applied in FLORIS at the sample's true direction, speed and turbulence "
+             "(plus its yaw error); farm power weighted by U³ (energy). Power change vs aligned "
+             "(%); against `a0_det`: paired difference, day-block 95 % interval, sign-flip p.",
+             "", "| strategy | " + " | ".join(r.name for r in cases) + " |",
+             "|---|" + "---|" * len(cases)]
+    for st in cases[0].truth.strategy:
+        cells = []
+        for r in cases:
+            row = r.truth.set_index("strategy").loc[st]
+            cell = f"{row.truth_power_change_pct:+.2f} %"
+            if st != "a0_det":
+                sig = ((row.truth_diff_ci_low_pct > 0 or row.truth_diff_ci_high_pct < 0)
+                       and row.truth_diff_pvalue < 0.05)
+                mark = (" **higher**" if row.truth_diff_vs_det_pct > 0 else " **lower**") \
+                    if sig else ""
+                cell += (f"; Δ {row.truth_diff_vs_det_pct:+.2f} [{row.truth_diff_ci_low_pct:+.2f}"
+                         f", {row.truth_diff_ci_high_pct:+.2f}] p={row.truth_diff_pvalue:.2g}"
+                         f"{mark}")
+            cells.append(cell)
+        lines.append(f"| {st} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def lhb_case(out, scheduler, seed, max_test, resume=False):
@@ -129,6 +202,15 @@ def changes(previous, summary) -> list[str]:
              "clusters as they were then). Power change vs aligned, %:", "",
              "| case | strategy | previous | now |", "|---|---|---|---|"]
     lines += [f"| {c} | {s} | {old[(c, s)]:+.2f} | {new[(c, s)]:+.2f} |" for c, s in both]
+    if "ks_significant" in previous:
+        was = previous[previous.ks_significant.fillna(False).astype(bool)]
+        now = summary[summary.ks_significant.fillna(False).astype(bool)]
+        lines += ["", f"KS-significant marks: {len(was)} before (two-sample KS over all test "
+                  f"samples, unwaked ones included: "
+                  + (", ".join(f"{r.case}/{r.strategy}" for r in was.itertuples()) or "none")
+                  + f"); {len(now)} now with the KS test on waked samples only. The paired "
+                  "intervals are now day-block bootstraps (before: sample-wise), so they are "
+                  "wider where samples of a day move together."]
     return lines
 
 
@@ -173,15 +255,16 @@ def study(args, final: Path, out: Path):
     summary = pd.concat([r.summary for r in results], ignore_index=True)
     summary.to_csv(out / "table1.csv", index=False)
     text = ["# Open-loop case studies: Table 1 analogue", "",
-            "Mean farm-power change against yaw-aligned control per strategy over all test "
-            "samples, with the interpolated table; in brackets the same read at the nearest "
+            "Mean farm-power change (energy-weighted: time-averaged power) against yaw-aligned "
+            "control per strategy over all test samples, with the interpolated table; in brackets the same read at the nearest "
             "bin (as the paper's binned table) and over the waked samples only (wakes cost at "
             "least 0.5 % of farm power; the header gives their number). Then, against the "
             "deterministic strategy (`a0_det`): the paired mean difference (percentage points "
             "of aligned power) with its 95 % bootstrap interval over whole days (10-min samples "
             "are correlated in time), the sign-flip p over days, and the paper's two-sample KS "
             "p on waked samples.", "",
-            table1_markdown(results), "", "## Reading (generated from the numbers)", "",
+            table1_markdown(results), "", *truth_markdown(results), "",
+            "## Reading (generated from the numbers)", "",
             *reading(pd.concat([r.summary for r in results], ignore_index=True)), "",
             "**Against the paper.** " + PAPER + " The `*_floris` clusters take their SCADA from "
             "FLORIS (GCH/Gauss, NREL 5 MW rotor, turbulence intensity drawn per sample from the "

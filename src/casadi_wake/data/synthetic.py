@@ -63,8 +63,9 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
     scada : DataFrame in the La Haute Borne column format (``time_utc``, ``turbine``,
         ``power_kw``, ``wind_speed_ms``, ``wind_direction_deg``, ``nacelle_position_deg``,
         ``yaw_misalignment_deg``, ``pitch_deg``).
-    truth : DataFrame per time stamp: the free-stream direction and speed and the true
-        ``kw_<turbine>``, ``sigma0_<turbine>``, ``power_<turbine>`` (normalised, noise-free).
+    truth : DataFrame per time stamp: the free-stream direction and speed (and
+        ``turbulence_intensity`` when drawn), the true ``kw_<turbine>``, ``sigma0_<turbine>``,
+        ``power_<turbine>`` (normalised, noise-free).
     """
     if n_samples < 1:
         raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
@@ -127,6 +128,8 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         scada["wind_speed_std_ms"] = np.round((ti[:, None] * u[:, None] * ue).ravel(), 3)
     truth = pd.DataFrame({"time": times.tz_localize("UTC"), "wind_direction_deg": wd,
                           "wind_speed_ms": u})
+    if ti is not None:
+        truth["turbulence_intensity"] = ti
     for j, name in enumerate(farm.names):
         truth[f"kw_{name}"] = kw_tn[:, j]
         truth[f"sigma0_{name}"] = sig_tn[:, j]

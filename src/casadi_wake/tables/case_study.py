@@ -41,6 +41,7 @@ class CaseResult:
     summary: pd.DataFrame      # one row per strategy
     samples: pd.DataFrame      # per test sample and strategy: farm power
     n_samples: int
+    truth: pd.DataFrame | None = None   # evaluation in the data's own plant, where known
 
 
 def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=None, seed=0,
@@ -98,13 +99,18 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
     p-value; the paper's two-sample KS test on the **waked** samples only (unwaked samples,
     where no strategy changes anything, would only dilute it); the power change over all,
     waked and unwaked samples; and the table read at the nearest bin as the paper did beside
-    the interpolated reading."""
+    the interpolated reading. Powers are energy-weighted (normalised powers times U^3, i.e.
+    time-averaged power, as the paper's Table 1)."""
     wd = samples.wind_direction_deg.to_numpy()
     ws = samples.U_ref.to_numpy()
     kw, sig, pred, err = fit_samples(model, farm, wd, float(np.median(ws)), yaw, ratio, seed=seed)
     n = farm.n_turbines
-    base = model.turbine_powers(farm, wd, ws, np.zeros((wd.size, n)), kw, sig).sum(1)
-    waked = base < n * (1.0 - WAKED_LOSS)
+    # farm powers in units of a free-stream turbine at 1 m/s: the normalised model powers
+    # times U^3, so means over samples are energy-weighted (time-averaged power)
+    energy = ws ** 3
+    norm = model.turbine_powers(farm, wd, ws, np.zeros((wd.size, n)), kw, sig).sum(1)
+    waked = norm < n * (1.0 - WAKED_LOSS)
+    base = norm * energy
     day = pd.DatetimeIndex(samples.index).floor("D").to_numpy() if isinstance(
         samples.index, pd.DatetimeIndex) else np.arange(wd.size) // 144
     powers, nearest = {"aligned": base}, {}
@@ -112,9 +118,11 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
     order = [k for k in STRATEGIES if k in present] + sorted(set(present) - set(STRATEGIES))
     for st in order:
         lut = LookupTable(table, st, farm.names)
-        powers[st] = model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws), kw, sig).sum(1)
-        nearest[st] = model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws, "nearest"), kw,
-                                           sig).sum(1)
+        powers[st] = energy * model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws), kw,
+                                                   sig).sum(1)
+        nearest[st] = energy * model.turbine_powers(farm, wd, ws, lut.setpoints(wd, ws,
+                                                                                 "nearest"),
+                                                    kw, sig).sum(1)
     det = powers.get(DETERMINISTIC)
     rows = []
     for st, p in powers.items():
