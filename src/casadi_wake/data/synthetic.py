@@ -37,7 +37,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
                     yaw_error_sd_deg: float = 5.6, power_noise_sd: float = 0.03,
                     direction_noise_sd_deg: float = 1.0, northing_offset_deg=0.0,
                     rated_power_kw: float = 2050.0, rated_speed_ms: float = 12.0,
-                    turbulence_intensity=None, plant=None):
+                    turbulence_intensity=None, plant=None, static_misalignment_deg=0.0):
     """Generate ``(scada, truth)``.
 
     Parameters
@@ -52,6 +52,9 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         calibration must remove).
     turbulence_intensity : None, or a (lo, hi) range of TI (fraction): adds a
         ``wind_speed_std_ms`` column (TI drawn uniformly per sample, times the logged speed).
+    static_misalignment_deg : float or (N,), a vane offset: the realised misalignment is the
+        vane reading plus this (the turbine's yaw controller centres the vane, so its rotor
+        sits this far off the wind on average, beyond ``yaw_error_mean_deg``).
     plant : None (the lifting-line ``model`` with the true ``kw``/``sigma0``), or an
         independent plant: a callable ``plant(wd (T,), u (T,), yaw (T, N), ti (T,) or None)``
         returning ``(power (T, N) normalised by a free-stream turbine, ue (T, N) rotor speed /
@@ -93,7 +96,8 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         for k in range(1, n_samples):
             x[k] = phi * x[k - 1] + innov[k]
         wd = (direction_mean_deg + x) % 360.0
-    yaw = rng.normal(yaw_error_mean_deg, yaw_error_sd_deg, (n_samples, n))
+    vane = rng.normal(yaw_error_mean_deg, yaw_error_sd_deg, (n_samples, n))
+    yaw = vane + np.broadcast_to(np.asarray(static_misalignment_deg, float), (n,))[None, :]
     ti = (rng.uniform(turbulence_intensity[0], turbulence_intensity[1], n_samples)
           if turbulence_intensity is not None else None)
     if plant is None:
@@ -112,7 +116,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
     off = np.broadcast_to(np.asarray(northing_offset_deg, float), (n,))
     true_dir = wd[:, None] + rng.normal(0.0, direction_noise_sd_deg, (n_samples, n))
     nacelle = (true_dir - yaw + off) % 360.0
-    logged_dir = (nacelle + yaw) % 360.0
+    logged_dir = (nacelle + vane) % 360.0
     times = pd.date_range(start, periods=n_samples, freq="10min")
     scada = pd.DataFrame({
         "time_utc": np.repeat(times.strftime("%Y-%m-%d %H:%M:%S"), n),
@@ -121,7 +125,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
         "wind_speed_ms": np.round((u[:, None] * ue).ravel(), 2),
         "wind_direction_deg": np.round(logged_dir.ravel(), 2),
         "nacelle_position_deg": np.round(nacelle.ravel(), 2),
-        "yaw_misalignment_deg": np.round(yaw.ravel(), 2),
+        "yaw_misalignment_deg": np.round(vane.ravel(), 2),
         "pitch_deg": 0.0,
     })
     if ti is not None:

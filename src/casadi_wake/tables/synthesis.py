@@ -132,6 +132,16 @@ def _model_farm(t):
         WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"]))))
 
 
+def wake_reaches_a_turbine(model, farm, t: dict, sc: ScenarioSet, tol: float = 1e-6) -> bool:
+    """Whether, in any scenario of the bin at zero yaw, some turbine's rotor speed is below the
+    free stream by more than ``tol`` (relative)."""
+    r = sc.resolve(farm.n_turbines, t["wind_direction_deg"], t["wind_speed_ms"],
+                   np.asarray(t["kw"]), np.asarray(t["sigma0"]))
+    ue = model.evaluate(farm, r["wind_direction_deg"], r["wind_speed_ms"],
+                        np.clip(r["yaw_error_deg"], -89.0, 89.0), r["kw"], r["sigma0"])["ue"]
+    return bool(ue.min() < 1.0 - tol)
+
+
 def solve_task(t: dict) -> list[dict]:
     """Solve one bin; returns tidy rows (one per turbine). Never raises for a failed solve."""
     names = t["names"]
@@ -143,6 +153,17 @@ def solve_task(t: dict) -> list[dict]:
                      success=False, iterations=0) for name in names]
     model, farm = _model_farm(t)
     sc = task_scenarios(t)
+    if not wake_reaches_a_turbine(model, farm, t, sc):
+        # nothing to steer: zero wake-steering set-points and zero gain (a per-bin yaw-error
+        # mean would otherwise be "compensated" and reported as a gain where no wake exists)
+        from ..control.setpoints import expected_power
+
+        p0 = expected_power(model, farm, np.zeros(farm.n_turbines), t["wind_direction_deg"],
+                            t["wind_speed_ms"], np.asarray(t["kw"]), np.asarray(t["sigma0"]),
+                            sc)
+        return [dict(base, turbine=name, yaw_deg=0.0, expected_power=p0, baseline_power=p0,
+                     expected_gain=0.0, status="no wake", success=True, iterations=0,
+                     n_scenarios=sc.n) for name in names]
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
