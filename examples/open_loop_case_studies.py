@@ -119,6 +119,29 @@ def evaluate_in_truth(res, case_dir, test, truth, farm, plant, seed):
     return pd.DataFrame(rows)
 
 
+def truth_reading(results) -> list[str]:
+    """Per FLORIS cluster: does the model's own evaluation agree with the truth's?"""
+    out = []
+    for r in results:
+        if getattr(r, "truth", None) is None:
+            continue
+        t = r.truth.set_index("strategy")
+        m = r.summary.set_index("strategy")
+        for st in ("a0_param", "a5_param"):
+            tr = t.loc[st]
+            sig = ((tr.truth_diff_ci_low_pct > 0 or tr.truth_diff_ci_high_pct < 0)
+                   and tr.truth_diff_pvalue < 0.05)
+            verdict = ("no detectable difference" if not sig else
+                       ("higher" if tr.truth_diff_vs_det_pct > 0 else "lower"))
+            agree = np.sign(tr.truth_diff_vs_det_pct) == np.sign(m.loc[st, "diff_vs_det_pct"])
+            out.append(f"- **{r.name}** in FLORIS: `{st}` vs `a0_det` "
+                       f"{tr.truth_diff_vs_det_pct:+.3f} points [{tr.truth_diff_ci_low_pct:+.3f}, "
+                       f"{tr.truth_diff_ci_high_pct:+.3f}] ({verdict}); the lifting-line "
+                       f"evaluation said {m.loc[st, 'diff_vs_det_pct']:+.3f}"
+                       + ("" if agree else " - **the opposite sign**") + ".")
+    return out
+
+
 def truth_markdown(results) -> list[str]:
     cases = [r for r in results if getattr(r, "truth", None) is not None]
     if not cases:
@@ -198,8 +221,12 @@ def changes(previous, summary) -> list[str]:
     if not both:
         return []
     lines = ["## What changed against the previous run", "",
-             "Previous numbers: the run before this one (footprint rule, statistics and "
-             "clusters as they were then). Power change vs aligned, %:", "",
+             "Previous numbers: the run committed before the fidelity audit (issue 13). Since "
+             "then: the footprint is an overlap test (a `kw < 0` wake no longer vanishes); "
+             "powers are energy-weighted (U³); the tables' yaw error is zero-mean with the bin "
+             "spread shrunk to the pooled one (no compensation of per-bin vane noise); bins no "
+             "wake reaches get zero set-points; the FLORIS clusters are new. Power change vs "
+             "aligned, %:", "",
              "| case | strategy | previous | now |", "|---|---|---|---|"]
     lines += [f"| {c} | {s} | {old[(c, s)]:+.2f} | {new[(c, s)]:+.2f} |" for c, s in both]
     if "ks_significant" in previous:
@@ -265,7 +292,8 @@ def study(args, final: Path, out: Path):
             "p on waked samples.", "",
             table1_markdown(results), "", *truth_markdown(results), "",
             "## Reading (generated from the numbers)", "",
-            *reading(pd.concat([r.summary for r in results], ignore_index=True)), "",
+            *reading(pd.concat([r.summary for r in results], ignore_index=True)),
+            *truth_reading(results), "",
             "**Against the paper.** " + PAPER + " The `*_floris` clusters take their SCADA from "
             "FLORIS (GCH/Gauss, NREL 5 MW rotor, turbulence intensity drawn per sample from the "
             "cluster's range: 5-8 % low, 10-14 % high, 6-10 % Cluster A) through the same QC, "

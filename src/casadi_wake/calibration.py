@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .data.binning import BinSpec, Bins, bin_scada
+from .data.misalignment import static_misalignment
 from .data.prepare import prepare_scada
 from .data.scada import read_layout
 from .estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
@@ -40,6 +41,7 @@ class Calibration:
     skipped: pd.DataFrame
     binned: Bins
     farm: object
+    misalignment: pd.DataFrame = field(default_factory=pd.DataFrame)  # static, per turbine
     timings: dict = field(default_factory=dict)
     config: dict = field(default_factory=dict)
 
@@ -69,6 +71,9 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
     report.add(binned.removed)
     timings["binning_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
+    misalignment = static_misalignment(binned.samples, farm, n_boot=100, seed=seed)
+    timings["misalignment_s"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
     bins, scen, cond, skipped = fit_bins(model, farm, binned, n_scenarios, seed, settings,
                                          progress)
     timings["enkf_s"] = time.perf_counter() - t1
@@ -79,8 +84,8 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
                   seed=seed, northing=northing, level_correction=level_correction,
                   settings=(settings or EnKFSettings()).__dict__, period=period,
                   time_range=time_range, rated_power_kw=rated)
-    return Calibration(bins, scen, cond, offsets, spells, qc, skipped, binned, farm, timings,
-                       config)
+    return Calibration(bins, scen, cond, offsets, spells, qc, skipped, binned, farm,
+                       misalignment, timings, config)
 
 
 def fit_bins(model, farm, binned: Bins, n_scenarios=9, seed=0, settings=None, progress=None):
@@ -150,7 +155,8 @@ def write_calibration(cal: Calibration, out: Path) -> dict:
     paths = {}
     for name, df in (("bins", cal.bins), ("scenarios", cal.scenarios),
                      ("conditions", cal.conditions), ("northing", cal.northing),
-                     ("spells", cal.spells), ("qc", cal.qc), ("skipped", cal.skipped)):
+                     ("spells", cal.spells), ("qc", cal.qc), ("skipped", cal.skipped),
+                     ("misalignment", cal.misalignment)):
         paths[name] = out / f"{name}.csv"
         df.to_csv(paths[name], index=False)
     paths["metadata"] = write_metadata(out, config={**cal.config, "timings": cal.timings},
@@ -199,7 +205,12 @@ def summary_markdown(cal: Calibration) -> str:
              "## Calibrated model vs binned mean power ratio", "",
              "RMSE of the deterministic per-bin fit against the SCADA bin means, downstream "
              "turbine of each aligned pair, bins within 15 deg of alignment at 6-8 m/s:", "",
-             _md_table(rmse, "{:.3f}"), ""]
+             _md_table(rmse, "{:.3f}"), "",
+             "## Static yaw misalignment per turbine (reported, not applied)", "",
+             "OpenOA's method (cosine fit of the power coefficient against the vane, free-stream "
+             "samples, day-block bootstrap; `casadi_wake.data.misalignment`). The tables use a "
+             "zero-mean yaw error: these estimates are not yet validated on real data.", "",
+             _md_table(cal.misalignment, "{:.2f}") if len(cal.misalignment) else "none", ""]
     return "\n".join(lines) + "\n"
 
 

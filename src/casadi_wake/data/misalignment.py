@@ -1,11 +1,15 @@
 """Static yaw misalignment per turbine from the vane (numpy/pandas/scipy; no casadi).
 
 The method of OpenOA's ``StaticYawMisalignment``: for each wind-speed bin below rated, the
-turbine's power coefficient ``P / U^3`` (its own anemometer; normalised by the bin's median,
-which removes the within-bin spread of ``U^3``) is averaged in vane-angle bins and
+turbine's power coefficient ``P / U_ref^3`` (normalised by the bin's median, which removes the
+within-bin spread of ``U^3``) is averaged in vane-angle bins and
 fitted with a cosine-exponent curve ``a cos^p(v - v0)``; ``v0`` is the vane reading at which
 the rotor faces the wind, so the turbine's mean true misalignment is ``mean(v) - v0``. The
-speed bins are combined weighted by their sample counts. Only samples in which the turbine is
+speed bins are combined weighted by their sample counts. ``U_ref`` is the mean of the *other*
+turbines' anemometers: a nacelle anemometer reads differently when its own rotor is misaligned,
+which on La Haute Borne turns the turbine's own power coefficient into a monotone function of
+the vane over +-15 deg (no peak), while against the others' speed every turbine shows a clear
+peak near zero. Only samples in which the turbine is
 free-stream (no other turbine within ``wake_margin_deg`` of upstream) are used, so wakes do not
 bias the power. The interval comes from a bootstrap over calendar days (10-min samples are
 correlated in time); the estimate is **significant** when the interval excludes zero.
@@ -92,7 +96,8 @@ def static_misalignment(samples: pd.DataFrame, farm, speed_bins_ms=(4.0, 5.0, 6.
         free = free_stream_mask(farm, t, wd)
         vane = samples[f"yaw_{t}"].to_numpy(float)[free]
         power = samples[f"P_{t}"].to_numpy(float)[free]
-        speed = samples[f"U_{t}"].to_numpy(float)[free]
+        others = [f"U_{o}" for o in farm.names if o != t] or [f"U_{t}"]
+        speed = samples[others].to_numpy(float).mean(1)[free]
         sb = np.digitize(speed, speed_bins_ms)
         keep = (sb > 0) & (sb < len(speed_bins_ms)) & (power > 0) & (speed > 0)
         vane, sb, d = vane[keep], sb[keep], day[free][keep]

@@ -42,6 +42,25 @@ def directions(cfg) -> np.ndarray:
     return np.arange(0.0, 360.0, b.direction_step_deg)
 
 
+SHRINK_SAMPLES = 50   # prior weight (in samples) of the pooled yaw-error spread
+
+
+def pooled_yaw_sd(conditions: pd.DataFrame) -> float:
+    """The vane spread pooled over all bins (deg), weighted by their samples."""
+    c = conditions[np.isfinite(conditions.yaw_error_sd_deg) & (conditions.n > 1)]
+    if c.empty:
+        return 0.0
+    return float(np.sqrt(np.sum((c.n - 1) * c.yaw_error_sd_deg ** 2) / np.sum(c.n - 1)))
+
+
+def shrunk_sd(sd_bin: float, n: int, sd_pool: float, k: float = SHRINK_SAMPLES) -> float:
+    """A bin's yaw-error spread shrunk toward the pooled one: a bin of ``n`` samples counts
+    ``n`` against the pooled value's ``k``."""
+    if not np.isfinite(sd_bin) or n < 2:
+        return sd_pool
+    return float(np.sqrt(((n - 1) * sd_bin ** 2 + k * sd_pool ** 2) / (n - 1 + k)))
+
+
 def _no_wake_scenarios(t: dict, n_scen: int) -> dict:
     # no wake in this bin: the scenarios would all equal the prior
     return dict(kw_scen=[t["kw"]] * n_scen, sigma0_scen=[t["sigma0"]] * n_scen,
@@ -70,6 +89,7 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
         scen = calibration.scenarios
         scen_groups = {k: g for k, g in scen.groupby(["wind_speed_ms", "wind_direction_deg"])} \
             if len(scen) else {}
+        pooled_sd = pooled_yaw_sd(calibration.conditions)
     common = dict(model=cfg.model.options(), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
                   diameter_m=farm.diameter_m, names=names,
                   yaw_bounds_deg=list(cfg.table.yaw_bounds_deg),
@@ -92,8 +112,8 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
                     t.update(kw=b.kw.tolist(), sigma0=b.sigma0.tolist(), n_samples=int(c.n),
                              fit_status=c.fit_status, wind_direction_mean_deg=float(
                                  c.direction_mean_deg))
-                    t["yaw_error"] = (dict(mean_deg=float(c.yaw_error_mean_deg),
-                                           sd_deg=float(c.yaw_error_sd_deg))
+                    t["yaw_error"] = (dict(mean_deg=0.0, sd_deg=shrunk_sd(
+                        float(c.yaw_error_sd_deg), int(c.n), pooled_sd))
                                       if ye == "from_bins" else ye_plain)
                     if st.parameters:
                         g = scen_groups.get((ws, wd))
