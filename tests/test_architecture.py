@@ -40,7 +40,7 @@ def test_modules_stay_readable():
 
 
 NUMPY_ONLY = ("farm.py", "geometry.py", "scenarios.py", "angles.py", "_validate.py", "data",
-              "cache.py", "config.py", "outputs.py", "interrupts.py",
+              "cache.py", "config.py", "outputs.py", "interrupts.py", "deflection.py",
               "estimation", "flowfield.py")
 
 

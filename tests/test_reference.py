@@ -69,3 +69,25 @@ def test_accurate_quadrature_against_adaptive():
             ref = quad(f, 0, x, epsabs=0, epsrel=1e-13, limit=500, points=[1.0, 4.0]
                        if x > 4 else None)[0]
             assert rel(deflection_integral(np.array([x]), kw), ref) < 1e-10
+
+
+def test_per_kw_deflection_tables_match_the_gauss_rule():
+    """The O(1)-per-pair deflection integral (cached Chebyshev panels per k_w and a closed-form
+    far field) agrees with the per-pair composite Gauss-Legendre rule to 1e-9 relative (issue
+    12's bound; measured about 3e-13), across the 12 D near/far seam, and negative k_w fall
+    back to the per-pair rule."""
+    from casadi_wake.deflection import X_FAR, integral_by_kw
+    from casadi_wake.geometry import deflection_integral
+
+    rng = np.random.default_rng(4)
+    x = np.concatenate([rng.uniform(1e-3, 300.0, 4000), rng.uniform(1e-3, 14.0, 4000),
+                        [X_FAR - 1e-9, X_FAR, X_FAR + 1e-9, 4.0, 1.0]])
+    for kw in (0.0, 0.02, 0.08, 0.25, 0.4):
+        k = np.full(x.shape, kw)
+        ref = deflection_integral(x, k, "gauss")
+        np.testing.assert_allclose(integral_by_kw(x, k), ref, rtol=1e-9, atol=0)
+    k = rng.choice([-0.02, 0.03, 0.1], x.size)
+    fast = deflection_integral(x, k)                  # dispatches: tables for k >= 0
+    ref = deflection_integral(x, k, "gauss", dw_floor=0.05)
+    np.testing.assert_allclose(fast, deflection_integral(x, k, "gauss"), rtol=1e-9)
+    assert np.all(np.isfinite(ref))

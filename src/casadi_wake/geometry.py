@@ -84,18 +84,36 @@ def deflection_integral(x, kw, quadrature="accurate", dw_floor=None):
 
     ``accurate``: composite 12-point Gauss-Legendre, two panels over the ramp ``[0, min(x, 4)]``
     and five geometrically growing panels over ``[4, x]`` (relative error below 1e-10 against
-    adaptive quadrature for x up to 1000 D and k_w in [-0.03, 0.3]).
+    adaptive quadrature for x up to 1000 D and k_w in [-0.03, 0.3]); where few distinct
+    ``k_w >= 0`` serve many points, the same integral from cached per-``k_w`` Chebyshev panels
+    and a closed-form far field (:mod:`casadi_wake.deflection`, within 1e-12 of the Gauss rule).
+    ``gauss`` forces the per-point Gauss-Legendre rule.
     ``paper``: the authors' rule ``h * sum f(s_k)`` over 500 equally spaced points on ``[0, x]``
     (``h`` the point spacing), which over-counts the end points and is kept for reproduction.
     """
     x = np.asarray(x, float)
     kw = np.broadcast_to(np.asarray(kw, float), x.shape)
+    if quadrature == "accurate" and x.size:
+        # O(1) per pair where few distinct k_w >= 0 serve many pairs (casadi_wake.deflection)
+        fast = kw >= 0.0
+        n_kw = np.unique(kw[fast]).size if fast.any() else 0
+        if n_kw and n_kw * 4 <= fast.sum():
+            from .deflection import integral_by_kw
+
+            out = np.empty(x.shape)
+            out[fast] = integral_by_kw(x[fast], kw[fast])
+            if (~fast).any():
+                out[~fast] = deflection_integral(x[~fast], kw[~fast], "gauss", dw_floor)
+            return out
     if quadrature == "paper":
         s = x[..., None] * np.linspace(0.0, 1.0, 500)
         dw = wake_diameter(s, kw[..., None])
         if dw_floor is not None:
             dw = np.maximum(dw, dw_floor)
         return x / 499.0 * (ramp(s) / dw**2).sum(axis=-1)
+    if quadrature not in ("accurate", "gauss"):
+        raise ValueError(f"quadrature must be 'accurate', 'gauss' or 'paper', got "
+                         f"{quadrature!r}")
     a = np.minimum(x, RAMP_END)
     total = np.zeros_like(x)
     for k in range(_RAMP_PANELS):
