@@ -214,3 +214,43 @@ def test_dead_worker_costs_only_its_bins(tmp_path, monkeypatch):
     ref = synthesize_table(PRESCRIBED, tmp_path / "ref", scheduler="inprocess", progress=False)
     pd.testing.assert_frame_equal(got, ref.drop(columns="key"))
     sys.modules.pop("crashy", None)
+
+
+def test_scheduler_file_and_worker_version_check(tmp_path, monkeypatch):
+    """A Dask scheduler file (the SLURM/dask-mpi convention) works like an address, and
+    workers running another casadi-wake are refused before any bin is solved."""
+    from dask.distributed import LocalCluster
+
+    import casadi_wake
+
+    sched = tmp_path / "scheduler.json"
+    tasks = build_tasks(load_config(PRESCRIBED))[:4]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, scheduler_kwargs={"scheduler_file": str(sched)}):
+        counts = run_tasks(tasks, tmp_path / "a", scheduler=f"file:{sched}", progress=False)
+        assert counts["computed"] == 4
+        run_tasks(tasks, tmp_path / "b", scheduler="inprocess", progress=False)
+        a = to_frame(BinStore(tmp_path / "a").rows())
+        b = to_frame(BinStore(tmp_path / "b").rows())
+        pd.testing.assert_frame_equal(a, b)
+        monkeypatch.setattr(casadi_wake, "__version__", "0.0.0-other")   # this client only
+        with pytest.raises(ValueError, match="workers run another casadi-wake"):
+            run_tasks(tasks, tmp_path / "c", scheduler=f"file:{sched}", progress=False)
+    assert not list((tmp_path / "c" / "bins").glob("*.json")) or \
+        [p.name for p in (tmp_path / "c" / "bins").glob("*.json")] == ["manifest.json"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--scheduler", "nonsense"], "--scheduler must be"),
+    (["--scheduler-file", "missing.json"], "not found"),
+    (["--scheduler", "tcp://127.0.0.1:1", "--scheduler-file", "x.json"], "not both"),
+])
+def test_bad_scheduler_is_refused_before_work(tmp_path, capsys, argv, words):
+    from casadi_wake.cli import main
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[data]\nsource = "prescribed"\n[table]\nstrategies = ["a0_det"]\n')
+    rc = main(["table", "--config", str(cfg), "--out", str(tmp_path / "o"), *argv])
+    err = capsys.readouterr().err
+    assert rc == 2 and words in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()

@@ -20,7 +20,7 @@ def _demo(args) -> int:
     from .outputs import check_out_path
 
     check_out_path(args.out)
-    summary = run_demo(Path(args.out), quick=args.quick, scheduler=args.scheduler,
+    summary = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
                        resume=args.resume, restart=args.restart)
     print(summary)
     print(f"results written to {Path(args.out).resolve()} (summary.md)")
@@ -58,7 +58,7 @@ def _table(args) -> int:
     from .tables.run import table_summary
 
     cfg = load_config(args.config)           # strict: fails before any work
-    table = synthesize_table(cfg, Path(args.out), scheduler=args.scheduler, resume=args.resume,
+    table = synthesize_table(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                              restart=args.restart, progress=not args.no_progress)
     print(table_summary(table).to_string())
     print(f"wrote {Path(args.out) / 'table.csv'} and table.parquet ({len(table)} rows)")
@@ -70,7 +70,7 @@ def _case_study(args) -> int:
     from .tables.case_study import case_study, table1_markdown
 
     cfg = load_config(args.config)
-    res = case_study(cfg, Path(args.out), scheduler=args.scheduler, resume=args.resume,
+    res = case_study(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                      restart=args.restart)
     print(table1_markdown([res]))
     return 0
@@ -104,6 +104,25 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpF
     pass
 
 
+def _scheduler(args) -> str:
+    """The scheduler a command runs on, checked before any work."""
+    from .tables.engine import check_scheduler
+
+    if getattr(args, "scheduler_file", None):
+        if args.scheduler not in ("local", None):
+            raise ValueError("give --scheduler or --scheduler-file, not both")
+        return check_scheduler(f"file:{args.scheduler_file}")
+    return check_scheduler(args.scheduler)
+
+
+def _scheduler_flags(p):
+    p.add_argument("--scheduler", default="local",
+                   help="local (Dask local cluster), inprocess, or a Dask scheduler address")
+    p.add_argument("--scheduler-file", default=None,
+                   help="a Dask scheduler file (the SLURM/dask-mpi convention) instead of "
+                   "--scheduler; workers must run this casadi-wake version")
+
+
 def _resume_flags(p):
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted run in OUT.partial (or reuse a finished OUT); "
@@ -125,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="results/demo", help="output folder")
     demo.add_argument("--quick", action="store_true",
                       help="3 strategies, directions near alignments, 300 test samples")
-    demo.add_argument("--scheduler", default="local", help="local, inprocess or an address")
+    _scheduler_flags(demo)
     _resume_flags(demo)
     demo.set_defaults(func=_demo)
     cal = sub.add_parser("calibrate", help="SCADA -> QC -> northing -> bins -> EnKF scenarios",
@@ -153,8 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "metadata.json and bins/ (the store --resume continues).")
     tab.add_argument("--config", required=True, help="TOML or YAML file")
     tab.add_argument("--out", required=True, help="output folder")
-    tab.add_argument("--scheduler", default="local",
-                     help="local (Dask local cluster), inprocess, or a Dask scheduler address")
+    _scheduler_flags(tab)
     _resume_flags(tab)
     tab.add_argument("--no-progress", action="store_true", help="no progress bar")
     tab.set_defaults(func=_table)
@@ -167,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "NAME/per_sample_powers.csv and a figure.")
     cs.add_argument("--config", required=True, help="TOML or YAML file ([case_study] section)")
     cs.add_argument("--out", required=True, help="output folder")
-    cs.add_argument("--scheduler", default="local", help="local, inprocess or an address")
+    _scheduler_flags(cs)
     _resume_flags(cs)
     cs.set_defaults(func=_case_study)
     cl = sub.add_parser("closed-loop", help="closed-loop wake steering (the paper's Tables 2-3)",

@@ -124,6 +124,42 @@ def _progress(total, initial, enabled):
     return tqdm(total=total, initial=initial, unit="bin", desc="lookup table", leave=False)
 
 
+def check_scheduler(scheduler: str) -> str:
+    """``local``, ``inprocess``, ``file:PATH`` (a Dask scheduler file, the SLURM/dask-mpi
+    convention) or a scheduler address (``tcp://host:port``, ``host:port``); else ValueError."""
+    if not isinstance(scheduler, str) or not scheduler:
+        raise ValueError(f"--scheduler must be local, inprocess, an address or file:PATH, got "
+                         f"{scheduler!r}")
+    if scheduler in ("local", "inprocess"):
+        return scheduler
+    if scheduler.startswith("file:"):
+        path = Path(scheduler[5:])
+        if not path.is_file():
+            raise ValueError(f"--scheduler-file {str(path)!r} not found")
+        return scheduler
+    if "://" in scheduler or scheduler.rsplit(":", 1)[-1].isdigit():
+        return scheduler
+    raise ValueError(f"--scheduler must be local, inprocess, a scheduler address "
+                     f"(tcp://host:port) or --scheduler-file PATH, got {scheduler!r}")
+
+
+def _package_version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+def check_worker_versions(client) -> None:
+    """Every worker must run the client's casadi-wake version (a table mixing versions would
+    not be keyed by what determined it)."""
+    mine = _package_version()
+    theirs = client.run(_package_version)
+    bad = {w: v for w, v in theirs.items() if v != mine}
+    if bad:
+        raise ValueError(f"workers run another casadi-wake than this client ({mine}): "
+                         + ", ".join(f"{w} has {v}" for w, v in sorted(bad.items())))
+
+
 def _client(scheduler: str, n_workers: int | None):
     from dask.distributed import Client, LocalCluster
 
@@ -143,7 +179,14 @@ def _client(scheduler: str, n_workers: int | None):
             else:
                 os.environ["DASK_LOGGING__DISTRIBUTED"] = old
         return cluster, Client(cluster)
-    return None, Client(scheduler)
+    client = (Client(scheduler_file=scheduler[5:]) if scheduler.startswith("file:")
+              else Client(scheduler))
+    try:
+        check_worker_versions(client)
+    except Exception:
+        client.close()
+        raise
+    return None, client
 
 
 def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bool = False,
@@ -152,12 +195,14 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
               restart: bool = False) -> dict:
     """Solve every task not yet stored. ``scheduler``: ``"local"`` (a
     ``dask.distributed.LocalCluster`` with one single-threaded worker process per core),
-    ``"inprocess"`` (a plain loop here, for debugging) or a scheduler address. ``description``
+    ``"inprocess"`` (a plain loop here, for debugging), a scheduler address, or
+    ``"file:PATH"`` (a Dask scheduler file; workers must run this casadi-wake). ``description``
     keys the store (see :class:`BinStore`); without ``resume`` an existing store is an error
     (never silently mixed), and under ``resume`` a store with another fingerprint is refused.
     ``solve`` is the per-bin function (an importable, picklable callable; default
     :func:`solve_task`). Returns counts. SIGINT/SIGTERM raise :class:`interrupts.Interrupted`
     with every finished bin kept and no interrupted bin stored."""
+    check_scheduler(scheduler)
     store = BinStore(out, description)
     store.open(resume, restart)
     done = store.done()
