@@ -150,6 +150,10 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
           "integrity")
     r.cli(["table", "--config", base, "--out", "afile/sub"], "`--out` lies under a file",
           "integrity")
+    r.cli(["table", "--config", base, "--out", "s1", "--scheduler", "nonsense"],
+          "`--scheduler nonsense`", "integrity")
+    r.cli(["table", "--config", base, "--out", "s2", "--scheduler-file", "missing.json"],
+          "`--scheduler-file` that does not exist", "integrity")
     # ---------------------------------------------------------------- configuration
     cases = [
         ("bins", 'speeds_ms = "eight"', '`speeds_ms = "eight"`'),
