@@ -129,8 +129,7 @@ def truth_reading(results) -> list[str]:
         m = r.summary.set_index("strategy")
         for st in ("a0_param", "a5_param"):
             tr = t.loc[st]
-            sig = ((tr.truth_diff_ci_low_pct > 0 or tr.truth_diff_ci_high_pct < 0)
-                   and tr.truth_diff_pvalue < 0.05)
+            sig = significant(tr, prefix="truth_")
             verdict = ("no detectable difference" if not sig else
                        ("higher" if tr.truth_diff_vs_det_pct > 0 else "lower"))
             agree = np.sign(tr.truth_diff_vs_det_pct) == np.sign(m.loc[st, "diff_vs_det_pct"])
@@ -159,8 +158,7 @@ def truth_markdown(results) -> list[str]:
             row = r.truth.set_index("strategy").loc[st]
             cell = f"{row.truth_power_change_pct:+.2f} %"
             if st != "a0_det":
-                sig = ((row.truth_diff_ci_low_pct > 0 or row.truth_diff_ci_high_pct < 0)
-                       and row.truth_diff_pvalue < 0.05)
+                sig = significant(row, prefix="truth_")
                 mark = (" **higher**" if row.truth_diff_vs_det_pct > 0 else " **lower**") \
                     if sig else ""
                 cell += (f"; Δ {row.truth_diff_vs_det_pct:+.2f} [{row.truth_diff_ci_low_pct:+.2f}"

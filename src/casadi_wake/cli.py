@@ -17,9 +17,7 @@ from . import __version__
 
 def _demo(args) -> int:
     from .demo import run_demo
-    from .outputs import check_out_path
 
-    check_out_path(args.out)
     summary = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
                        resume=args.resume, restart=args.restart)
     print(summary)

@@ -157,11 +157,11 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
 
 
 def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
-             resume=False, layout_table=None) -> CaseResult:
+             resume=False) -> CaseResult:
     """Train (calibration + tables on ``cfg.case_study.train``) and test (on
     ``cfg.case_study.test``) one case; writes under ``out/name`` (the caller owns the atomic
     output set). ``scada``: path or DataFrame (default ``cfg.data.scada``, else the shipped
-    file); ``layout_table``: the turbine table when the layout is not a file (synthetic)."""
+    file)."""
     from ..data.scada import read_layout
 
     cfg = load_config(cfg)
@@ -175,8 +175,8 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
                             progress=progress)
     model = LiftingLineModel(**cfg.model.options())
     farm = cal.farm
-    lay = layout_table if layout_table is not None else read_layout(layout_source(cfg))[0]
-    samples, ratio, yaw = case_samples(cfg, scada, farm, lay, cs.sector_deg,
+    layout_table = read_layout(layout_source(cfg))[0]
+    samples, ratio, yaw = case_samples(cfg, scada, farm, layout_table, cs.sector_deg,
                                        cs.max_test_samples, cfg.seed, time_range=cs.test)
     if len(samples) < 10:
         raise ValueError(f"case {name}: only {len(samples)} test samples in the conditions of "
@@ -202,11 +202,12 @@ def case_study(cfg, out, scheduler="local", progress=False, resume=False,
     return res
 
 
-def significant(row, alpha: float = 0.05) -> bool:
+def significant(row, alpha: float = 0.05, prefix: str = "") -> bool:
     """A paired difference is claimed when its day-block interval excludes zero and the
-    sign-flip test over days rejects 'no difference' at ``alpha``."""
-    return bool((row.diff_ci_low_pct > 0 or row.diff_ci_high_pct < 0)
-                and row.diff_pvalue < alpha)
+    sign-flip test over days rejects 'no difference' at ``alpha``. ``prefix`` selects the
+    columns (``"truth_"`` for an evaluation in the data's own plant)."""
+    lo, hi = row[f"{prefix}diff_ci_low_pct"], row[f"{prefix}diff_ci_high_pct"]
+    return bool((lo > 0 or hi < 0) and row[f"{prefix}diff_pvalue"] < alpha)
 
 
 def table1_markdown(results: list[CaseResult], notes: dict | None = None) -> str:
