@@ -12,7 +12,8 @@ from casadi_wake.cli import main
 
 def test_help_for_every_command():
     for argv in (["--help"], ["demo", "--help"], ["calibrate", "--help"], ["table", "--help"],
-                 ["case-study", "--help"], ["closed-loop", "--help"]):
+                 ["case-study", "--help"], ["closed-loop", "--help"],
+                 ["validate", "--help"]):
         proc = subprocess.run([sys.executable, "-m", "casadi_wake", *argv], capture_output=True,
                               text=True)
         assert proc.returncode == 0 and "usage" in proc.stdout

@@ -61,3 +61,40 @@ def test_no_wake_bins_get_zero_setpoints_and_zero_gain(tmp_path):
     d = nowake.wind_direction_deg.unique()
     assert np.all(np.abs(d % 180.0 - 90.0) > 10.0)          # >= 10 deg off the E-W row
     assert np.abs(waked.yaw_deg).max() > 1.0
+
+
+def test_injected_bias_becomes_a_correction_column_not_a_setpoint(tmp_path):
+    """A 4 deg static bias on B: the calibration finds it significant, the table carries the
+    correction -s for B only (0 for A and C) beside the wake-steering set-point, no-wake bins
+    keep zero set-points and zero gain, and the vane set-point is set-point + correction."""
+    from casadi_wake.calibration import calibrate
+    from casadi_wake.config import load_config
+    from casadi_wake.tables import synthesize_table
+    from casadi_wake.tables.case_study import write_layout
+    from casadi_wake.tables.run import bin_spec
+
+    scada, _ = samples([0.0, 4.0, 0.0])
+    layout = write_layout(ROW, tmp_path / "turbines.csv")
+    cfg = {"farm": {"layout": str(layout)}, "model": {"power_exponent": 2.0},
+           "data": {"source": "calibration", "northing": False},
+           "bins": {"speeds_ms": [7.0]}, "table": {"strategies": ["a0_det"]}}
+    c = load_config(cfg)
+    cal = calibrate(scada, layout, model=LiftingLineModel(**c.model.options()),
+                    spec=bin_spec(c), northing=False)
+    est = cal.misalignment.set_index("turbine")
+    assert est.loc["B", "significant"] and not est.loc["A", "significant"]
+    tab = synthesize_table(cfg, tmp_path / "t", calibration=cal, scheduler="inprocess",
+                           progress=False)
+    corr = tab.groupby("turbine").static_correction_deg.unique()
+    assert list(corr["A"]) == [0.0] and list(corr["C"]) == [0.0]
+    assert np.isclose(corr["B"][0], -est.loc["B", "static_misalignment_deg"])
+    assert abs(corr["B"][0] + 4.0) < 0.5
+    assert np.allclose(tab.vane_setpoint_deg, tab.yaw_deg + tab.static_correction_deg,
+                       equal_nan=True)
+    nowake = tab[tab.status == "no wake"]
+    assert len(nowake) and (nowake.yaw_deg == 0.0).all() and (nowake.expected_gain == 0).all()
+    # with the correction switched off the column is zero everywhere
+    cfg["data"]["static_misalignment"] = "none"
+    tab2 = synthesize_table(cfg, tmp_path / "t2", calibration=cal, scheduler="inprocess",
+                            progress=False)
+    assert (tab2.static_correction_deg == 0.0).all()

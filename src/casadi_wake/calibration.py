@@ -10,19 +10,33 @@ the run goes on.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from .data.binning import BinSpec, Bins, bin_scada
-from .data.misalignment import static_misalignment
+from .data.misalignment import static_misalignment as estimate_misalignment
 from .data.prepare import prepare_scada
 from .data.scada import read_layout
 from .estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
+from .estimation.pooling import shrink_power_table
 from .metadata import write_metadata
 from .model import LiftingLineModel
+
+
+DEFAULT_SHRINKAGE_SAMPLES = 30.0
+
+
+def apply_misalignment(binned: Bins, misalignment: pd.DataFrame) -> Bins:
+    """``binned`` with the vane means of turbines whose static misalignment is significant
+    shifted by it (``yaw_mean_deg = vane + s``; the vane means stay as ``vane_mean_deg``)."""
+    sig = misalignment[misalignment.significant].set_index("turbine").static_misalignment_deg
+    power = binned.power.copy()
+    power["vane_mean_deg"] = power.yaw_mean_deg
+    power["yaw_mean_deg"] = power.yaw_mean_deg + power.turbine.map(sig).fillna(0.0)
+    return replace(binned, power=power)
 
 
 def utility_model() -> LiftingLineModel:
@@ -51,10 +65,23 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
               northing: bool = True, level_correction: bool = True,
               settings: EnKFSettings | None = None, columns: dict | None = None,
               rated_power_kw: float | None = None, period: str = "MS",
-              time_range=None, progress=None) -> Calibration:
+              time_range=None, progress=None,
+              shrinkage_samples: float | None = DEFAULT_SHRINKAGE_SAMPLES,
+              static_misalignment: str = "significant") -> Calibration:
     """Run the pipeline. ``scada``: path or DataFrame (default: shipped 2014 file);
     ``layout``: turbine table path (default: shipped); ``time_range``: optional
-    ``(start, end)`` UTC strings selecting a period (e.g. a training period)."""
+    ``(start, end)`` UTC strings selecting a period (e.g. a training period).
+
+    ``shrinkage_samples`` ``k``: each bin's mean power ratios are shrunk toward a per-turbine
+    pooled fit with weight ``n / (n + k)`` before the per-bin EnKF
+    (:mod:`casadi_wake.estimation.pooling`); None fits the raw bin means. ``static_misalignment``
+    ``"significant"``: the vane means of turbines whose static misalignment is significant are
+    shifted by it (the realised misalignment is ``vane + s``) before fitting; ``"none"``:
+    not. The defaults are what ``casadi-wake validate`` chose by cross-validation on La Haute
+    Borne (``results/validation/summary.md``)."""
+    if static_misalignment not in ("significant", "none"):
+        raise ValueError(f"static_misalignment must be 'significant' or 'none', got "
+                         f"{static_misalignment!r}")
     t0 = time.perf_counter()
     timings = {}
     table, farm = read_layout(layout)
@@ -71,9 +98,16 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
     report.add(binned.removed)
     timings["binning_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    misalignment = static_misalignment(binned.samples, farm, n_boot=100, seed=seed)
+    misalignment = estimate_misalignment(binned.samples, farm, n_boot=100, seed=seed)
     timings["misalignment_s"] = time.perf_counter() - t1
     t1 = time.perf_counter()
+    pooled = {}
+    if static_misalignment == "significant":
+        binned = apply_misalignment(binned, misalignment)
+    if shrinkage_samples is not None:
+        power, pooled = shrink_power_table(model, farm, binned.power, binned.conditions,
+                                           shrinkage_samples)
+        binned = replace(binned, power=power)
     bins, scen, cond, skipped = fit_bins(model, farm, binned, n_scenarios, seed, settings,
                                          progress)
     timings["enkf_s"] = time.perf_counter() - t1
@@ -83,7 +117,9 @@ def calibrate(scada=None, layout=None, model: LiftingLineModel | None = None,
     config = dict(model=model.options(), spec=spec.__dict__, n_scenarios=n_scenarios,
                   seed=seed, northing=northing, level_correction=level_correction,
                   settings=(settings or EnKFSettings()).__dict__, period=period,
-                  time_range=time_range, rated_power_kw=rated)
+                  time_range=time_range, rated_power_kw=rated,
+                  shrinkage_samples=shrinkage_samples, static_misalignment=static_misalignment,
+                  pooled=pooled)
     return Calibration(bins, scen, cond, offsets, spells, qc, skipped, binned, farm,
                        misalignment, timings, config)
 
@@ -133,8 +169,12 @@ def fit_bins(model, farm, binned: Bins, n_scenarios=9, seed=0, settings=None, pr
             rows.append(dict(wind_speed_ms=ws, wind_direction_deg=wd, turbine=t,
                              reference=g.reference.iloc[0], n=int(g.n.iloc[j]),
                              power_ratio_mean=g.power_ratio_mean.iloc[j],
+                             power_ratio_observed=g.get("power_ratio_observed",
+                                                        g.power_ratio_mean).iloc[j],
                              power_ratio_std=g.power_ratio_std.iloc[j],
-                             yaw_mean_deg=g.yaw_mean_deg.iloc[j], model_power_ratio=pred[j],
+                             yaw_mean_deg=g.yaw_mean_deg.iloc[j],
+                             vane_mean_deg=g.get("vane_mean_deg", g.yaw_mean_deg).iloc[j],
+                             model_power_ratio=pred[j],
                              kw=kw_m[j], sigma0=sg_m[j],
                              estimated=bool(est.estimated[j]) if est is not None else False,
                              fit_status=status))
@@ -206,17 +246,26 @@ def summary_markdown(cal: Calibration) -> str:
              "RMSE of the deterministic per-bin fit against the SCADA bin means, downstream "
              "turbine of each aligned pair, bins within 15 deg of alignment at 6-8 m/s:", "",
              _md_table(rmse, "{:.3f}"), "",
-             "## Static yaw misalignment per turbine (reported, not applied)", "",
+             "## Static yaw misalignment per turbine", "",
              "OpenOA's method (cosine fit of the power coefficient against the vane, free-stream "
-             "samples, day-block bootstrap; `casadi_wake.data.misalignment`). The tables use a "
-             "zero-mean yaw error: these estimates are not yet validated on real data.", "",
+             "samples, day-block bootstrap; `casadi_wake.data.misalignment`). "
+             + ("Applied: the fit's yaw is vane + s for the significant turbines; the tables "
+                "report the correction -s as its own column, never as wake-steering gain."
+                if cal.config.get("static_misalignment") == "significant" else
+                "Not applied (`static_misalignment = 'none'`)."), "",
+             *([f"Bin targets shrunk toward a per-turbine pooled fit (k = "
+                f"{cal.config['shrinkage_samples']:g} samples; pooled kw "
+                + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["kw"]) + "; sigma0 "
+                + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["sigma0"]) + ").", ""]
+               if cal.config.get("pooled") else []),
              _md_table(cal.misalignment, "{:.2f}") if len(cal.misalignment) else "none", ""]
     return "\n".join(lines) + "\n"
 
 
 def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,
                    max_spacing_d=10.5) -> pd.DataFrame:
-    """RMSE of the calibrated model vs the binned mean power ratio, per aligned pair, over
+    """RMSE (in sample) of the calibrated model vs the binned mean power ratio observed (not the
+    shrunk target), per aligned pair, over
     bins within ``window_deg`` of the pair's alignment (downstream turbine, 6-8 m/s); the last
     row (``up == "all"``) pools every pair."""
     from .angles import wrap180
@@ -231,7 +280,7 @@ def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,
                 & (np.abs(wrap180(b.wind_direction_deg - pr.bearing_deg)) <= window_deg)]
         if sel.empty:
             continue
-        err = sel.model_power_ratio - sel.power_ratio_mean
+        err = sel.model_power_ratio - sel.power_ratio_observed
         rows.append(dict(up=pr.up, down=pr.down, bearing_deg=pr.bearing_deg,
                          spacing_d=pr.spacing_d, n_bins=len(sel),
                          rmse=float(np.sqrt(np.mean(err**2))), sq_sum=float(np.sum(err**2))))

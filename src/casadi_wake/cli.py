@@ -36,7 +36,9 @@ def _calibrate(args) -> int:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     with OutputSet(args.out, resumable=False) as work:
         cal = calibrate(args.scada, args.layout, n_scenarios=args.scenarios, seed=args.seed,
-                        northing=not args.no_northing)
+                        northing=not args.no_northing,
+                        shrinkage_samples=_shrinkage(args.shrinkage_samples),
+                        static_misalignment=args.static_misalignment)
         write_calibration(cal, work)
         rmse = alignment_rmse(cal)
         rmse.to_csv(work / "alignment_rmse.csv", index=False)
@@ -49,6 +51,48 @@ def _calibrate(args) -> int:
              if len(rmse) else ""))
     print(f"wrote {args.out} in {cal.timings['total_s']:.1f} s")
     return 0
+
+
+def _validate(args) -> int:
+    from .outputs import OutputSet
+    from .skill import validate, write_validation
+
+    if args.folds < 2:
+        raise ValueError(f"--folds must be >= 2, got {args.folds}")
+    with OutputSet(args.out, resumable=False) as work:
+        val = validate(args.scada, args.layout, train=tuple(args.train), test=tuple(args.test),
+                       methods=[m.strip() for m in args.methods.split(",")] if args.methods
+                       else None,
+                       floris=not args.no_floris, folds=args.folds, seed=args.seed,
+                       northing=not args.no_northing,
+                       progress=lambda msg: print(msg, file=sys.stderr))
+        write_validation(val, work)
+    sc = val.scores[val.scores.up == "all"].set_index("method")
+    print(f"chosen by {args.folds}-fold cross-validation: {val.chosen}")
+    for m in [val.chosen, "persistence", *[m for m in sc.index if m.startswith("floris")]]:
+        print(f"  {m:42s} test RMSE weighted {sc.loc[m, 'rmse_weighted']:.4f}, "
+              f"unweighted {sc.loc[m, 'rmse']:.4f}")
+    print(f"noise floor {val.noise_floor['weighted']:.4f}; wrote {args.out} "
+          f"(summary.md, validation.csv) in {val.timings['total_s']:.0f} s")
+    return 0
+
+
+def _validate_methods():
+    from .skill.methods import METHODS
+
+    return METHODS
+
+
+def _shrinkage(text: str):
+    if text == "none":
+        return None
+    try:
+        k = float(text)
+    except ValueError:
+        k = float("nan")
+    if not k >= 0 or k == float("inf"):
+        raise ValueError(f"--shrinkage-samples must be a number >= 0 or 'none', got {text!r}")
+    return k
 
 
 def _table(args) -> int:
@@ -160,8 +204,40 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--scenarios", type=int, default=9, help="parameter scenarios per bin")
     cal.add_argument("--seed", type=int, default=0, help="EnKF seed")
     cal.add_argument("--no-northing", action="store_true", help="skip northing calibration")
+    cal.add_argument("--shrinkage-samples", default="30",
+                     help="prior weight k (samples) of the per-turbine pooled fit each bin's "
+                     "targets are shrunk toward, or 'none' (chosen by `validate`)")
+    cal.add_argument("--static-misalignment", default="significant",
+                     choices=("significant", "none"),
+                     help="shift the vane means of turbines with a significant static "
+                     "misalignment by it before fitting")
     cal.add_argument("--no-figures", action="store_true", help="do not write figures")
     cal.set_defaults(func=_calibrate)
+    val = sub.add_parser("validate", help="out-of-sample skill of the calibration",
+                         formatter_class=_Help,
+                         description="Calibrate on a training period and predict a test "
+                         "period's binned power ratios: candidate calibrations chosen by "
+                         "cross-validation over training months, scored against persistence, "
+                         "'no wake' and FLORIS defaults (with the floris extra). Writes "
+                         "summary.md, validation.csv, scores.csv, cross_validation.csv, "
+                         "misalignment.csv, predicted_vs_observed.png and metadata.json.")
+    val.add_argument("--scada", default=None, help="SCADA csv (default: the shipped 2014 file)")
+    val.add_argument("--layout", default=None,
+                     help="turbine table csv with latitude/longitude (default: shipped)")
+    val.add_argument("--train", nargs=2, metavar=("START", "END"),
+                     default=["2014-01-01", "2014-09-01"], help="training period [START, END) UTC")
+    val.add_argument("--test", nargs=2, metavar=("START", "END"),
+                     default=["2014-09-01", "2015-01-01"], help="test period [START, END) UTC")
+    val.add_argument("--folds", type=int, default=4,
+                     help="cross-validation blocks of whole training months")
+    val.add_argument("--seed", type=int, default=0, help="EnKF and bootstrap seed")
+    val.add_argument("--methods", default=None,
+                     help="comma-separated methods (default: all the data and installation "
+                     "support): " + ", ".join(_validate_methods()).replace("%", "%%"))
+    val.add_argument("--no-floris", action="store_true", help="skip the FLORIS baselines")
+    val.add_argument("--no-northing", action="store_true", help="skip northing calibration")
+    val.add_argument("--out", default="results/validation", help="output folder")
+    val.set_defaults(func=_validate)
     tab = sub.add_parser("table", help="synthesise robust yaw lookup tables",
                          formatter_class=_Help,
                          description="Synthesise lookup tables (one robust IPOPT solve per "

@@ -146,6 +146,11 @@ class DataConfig(Section):
     time_range: Period | None = None         # [start, end) UTC of the calibration data
     northing: bool = True
     n_scenarios: Annotated[int, Field(ge=1, le=99)] = 9
+    # bin targets shrunk toward a per-turbine pooled fit with weight n / (n + k); "none": raw
+    # bin means (30: chosen by `casadi-wake validate` on La Haute Borne)
+    shrinkage_samples: Union[NonNegative, Literal["none"]] = 30.0
+    # the vane means of turbines with a significant static misalignment shifted by it
+    static_misalignment: Literal["significant", "none"] = "significant"
     kw: Annotated[FiniteFloat, Field(gt=0.0, lt=1.0)] = 0.05       # prescribed only
     sigma0: Annotated[FiniteFloat, Field(gt=0.0, lt=2.0)] = 0.25   # prescribed only
 

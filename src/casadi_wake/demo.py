@@ -44,6 +44,40 @@ def _flow_figures(out: Path) -> list[str]:
     return [head] + lines
 
 
+def _correction_lines(case_dir: Path, cfg) -> list[str]:
+    """The static-misalignment correction, its own line: the training estimate (what the
+    table's ``static_correction_deg`` applies) and the test period's own estimate."""
+    from .data.binning import bin_scada
+    from .data.misalignment import static_misalignment
+    from .data.prepare import prepare_scada
+    from .tables.correction import correction_markdown, correction_table
+    from .tables.run import bin_spec
+
+    train = pd.read_csv(case_dir / "calibration" / "misalignment.csv")
+    table, farm = read_layout()
+    prep = prepare_scada(cfg.data.scada, farm, table, time_range=TEST,
+                         northing=cfg.data.northing, what="case_study.test")
+    b = bin_scada(prep.clean, farm, bin_spec(cfg), direction_column=prep.direction_column,
+                  fit_weibull=False)
+    test = static_misalignment(b.samples, farm, n_boot=100, seed=cfg.seed)
+    corr = correction_table(train, test, cfg.model.power_exponent)
+    corr.to_csv(case_dir / "static_correction.csv", index=False)
+    applied = cfg.data.static_misalignment == "significant"
+    farm_row = corr[corr.turbine == "farm"].iloc[0]
+    return [
+        "Not wake steering: the vane correction `-s` of a significant static misalignment `s` "
+        "(OpenOA's method on free-stream samples; `static_correction_deg` in the table, "
+        + ("applied" if applied else "not applied: `data.static_misalignment = 'none'`")
+        + "). Gains are of each turbine's own power (the farm row averages them).", "",
+        *correction_markdown(corr), "",
+        f"If the training estimate held, the correction would add "
+        f"{farm_row.gain_if_estimate_holds_pct:+.2f} % of power; with the test period's own "
+        f"estimate it would realise {farm_row.gain_in_test_period_pct:+.2f} % there"
+        + (" — the estimate did not carry over to the test period, so this line is not a gain "
+           "to bank on." if farm_row.gain_in_test_period_pct < 0.5 *
+           farm_row.gain_if_estimate_holds_pct else "."), ""]
+
+
 def demo_config(quick: bool = False):
     """The demo's configuration (a :class:`~casadi_wake.config.RunConfig`)."""
     from .config import load_config
@@ -84,14 +118,21 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
             f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
             f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
             "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
-            f"Pooled RMSE of the calibrated model against the binned mean power ratio within 15 "
-            f"deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f}. Details: "
+            f"In-sample pooled RMSE of the calibrated model against the binned mean power ratio "
+            f"within 15 deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f} (bin targets "
+            f"shrunk toward a per-turbine pooled fit, k = {cfg.data.shrinkage_samples} samples; "
+            "out-of-sample skill: `casadi-wake validate`, `results/validation/summary.md`). "
+            "Details: "
             "`la_haute_borne/calibration/summary.md`; Fig. 5-style pair fits: "
             "`la_haute_borne/calibration/pair_*.png`.", "",
             "## 2. Lookup tables (one robust IPOPT solve per bin and strategy)", "",
             "`failed` counts solver failures only; `empty` bins had no training samples.", "",
             "```", table_summary(table).to_string(), "```", "",
-            "Figure: `la_haute_borne/table/setpoints_vs_direction.png`.", "",
+            "Figure: `la_haute_borne/table/setpoints_vs_direction.png`. The expected gains are "
+            "wake steering only: bins where no wake reaches any turbine get zero set-points and "
+            "zero gain.", "",
+            "### Static yaw misalignment correction (reported apart from wake steering)", "",
+            *_correction_lines(case_dir, cfg),
             "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
             table1_markdown([res]), "",
             "Figure: `la_haute_borne/time_averaged_power.png`.", "",

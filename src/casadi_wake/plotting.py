@@ -65,9 +65,13 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
         x = pr.bearing_deg + wrap180(sel.wind_direction_deg.to_numpy() - pr.bearing_deg)
         order = np.argsort(x)
         fig, ax = plt.subplots(figsize=(6, 3.6), constrained_layout=True)
-        ax.errorbar(x[order], sel.power_ratio_mean.to_numpy()[order],
+        observed = sel.get("power_ratio_observed", sel.power_ratio_mean).to_numpy()
+        ax.errorbar(x[order], observed[order],
                     yerr=sel.power_ratio_std.to_numpy()[order], fmt="ko", ms=4, capsize=2,
                     label="SCADA mean ± std")
+        if not np.allclose(observed, sel.power_ratio_mean.to_numpy(), equal_nan=True):
+            ax.plot(x[order], sel.power_ratio_mean.to_numpy()[order], "s", mfc="none",
+                    color="C3", ms=5, label="target shrunk toward the pooled fit")
         ax.plot(x[order], sel.model_power_ratio.to_numpy()[order], "C0-", lw=2,
                 label="EnKF deterministic fit")
         if sc is not None and len(sc):

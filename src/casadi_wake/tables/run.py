@@ -47,7 +47,10 @@ def calibration_for(cfg: RunConfig, out: Path | None = None, scada=None, time_ra
                     n_scenarios=cfg.data.n_scenarios, seed=cfg.seed,
                     northing=cfg.data.northing,
                     time_range=time_range if time_range is not None else cfg.data.time_range,
-                    progress=progress)
+                    progress=progress,
+                    shrinkage_samples=None if cfg.data.shrinkage_samples == "none"
+                    else float(cfg.data.shrinkage_samples),
+                    static_misalignment=cfg.data.static_misalignment)
     if out is not None:
         from ..calibration import alignment_rmse
         from ..plotting import plot_pair_fits

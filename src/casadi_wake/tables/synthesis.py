@@ -61,6 +61,28 @@ def shrunk_sd(sd_bin: float, n: int, sd_pool: float, k: float = SHRINK_SAMPLES) 
     return float(np.sqrt(((n - 1) * sd_bin ** 2 + k * sd_pool ** 2) / (n - 1 + k)))
 
 
+def static_corrections(cfg, calibration, names) -> list[float]:
+    """Per turbine, the vane correction ``-s`` (deg) of a significant static misalignment
+    ``s`` when ``data.static_misalignment = "significant"``, else 0. It is reported beside the
+    wake-steering set-point, never folded into it (nor into its gain)."""
+    mis = getattr(calibration, "misalignment", None)
+    if cfg.data.static_misalignment != "significant" or mis is None or mis.empty:
+        return [0.0] * len(names)
+    m = mis.set_index("turbine").reindex(names)
+    sig = m.significant.fillna(False).to_numpy(bool)
+    return [float(-x) if ok else 0.0 for x, ok in zip(m.static_misalignment_deg, sig)]
+
+
+def with_correction(rows: list[dict], t: dict) -> list[dict]:
+    """Add ``static_correction_deg`` and ``vane_setpoint_deg`` (= set-point + correction: the
+    vane reading that realises the wake-steering set-point) to a bin's rows."""
+    corr = dict(zip(t["names"], t.get("static_correction_deg") or [0.0] * len(t["names"])))
+    for r in rows:
+        r["static_correction_deg"] = corr[r["turbine"]]
+        r["vane_setpoint_deg"] = r["yaw_deg"] + corr[r["turbine"]]
+    return rows
+
+
 def _no_wake_scenarios(t: dict, n_scen: int) -> dict:
     # no wake in this bin: the scenarios would all equal the prior
     return dict(kw_scen=[t["kw"]] * n_scen, sigma0_scen=[t["sigma0"]] * n_scen,
@@ -90,8 +112,11 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
         scen_groups = {k: g for k, g in scen.groupby(["wind_speed_ms", "wind_direction_deg"])} \
             if len(scen) else {}
         pooled_sd = pooled_yaw_sd(calibration.conditions)
+        correction = static_corrections(cfg, calibration, names)
+    if bins is None:
+        correction = [0.0] * n
     common = dict(model=cfg.model.options(), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
-                  diameter_m=farm.diameter_m, names=names,
+                  diameter_m=farm.diameter_m, names=names, static_correction_deg=correction,
                   yaw_bounds_deg=list(cfg.table.yaw_bounds_deg),
                   yaw_error_nodes=cfg.table.yaw_error_nodes)
     for st in strategies:
@@ -168,9 +193,10 @@ def solve_task(t: dict) -> list[dict]:
     base = dict(key=t["key"], strategy=t["strategy"], wind_speed_ms=t["wind_speed_ms"],
                 wind_direction_deg=t["wind_direction_deg"], n_samples=t.get("n_samples"))
     if t["status"] != "ok":
-        return [dict(base, turbine=name, yaw_deg=np.nan, expected_power=np.nan,
-                     baseline_power=np.nan, expected_gain=np.nan, status=t["status"],
-                     success=False, iterations=0) for name in names]
+        return with_correction([dict(base, turbine=name, yaw_deg=np.nan, expected_power=np.nan,
+                                     baseline_power=np.nan, expected_gain=np.nan,
+                                     status=t["status"], success=False, iterations=0)
+                                for name in names], t)
     model, farm = _model_farm(t)
     sc = task_scenarios(t)
     if not wake_reaches_a_turbine(model, farm, t, sc):
@@ -181,17 +207,19 @@ def solve_task(t: dict) -> list[dict]:
         p0 = expected_power(model, farm, np.zeros(farm.n_turbines), t["wind_direction_deg"],
                             t["wind_speed_ms"], np.asarray(t["kw"]), np.asarray(t["sigma0"]),
                             sc)
-        return [dict(base, turbine=name, yaw_deg=0.0, expected_power=p0, baseline_power=p0,
-                     expected_gain=0.0, status="no wake", success=True, iterations=0,
-                     n_scenarios=sc.n) for name in names]
+        return with_correction([dict(base, turbine=name, yaw_deg=0.0, expected_power=p0,
+                                     baseline_power=p0, expected_gain=0.0, status="no wake",
+                                     success=True, iterations=0, n_scenarios=sc.n)
+                                for name in names], t)
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
-    return [dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
-                 expected_power=res.expected_power, baseline_power=res.baseline_power,
-                 expected_gain=res.gain, status=res.status, success=res.success,
-                 iterations=res.iterations, n_scenarios=sc.n)
-            for j, name in enumerate(names)]
+    return with_correction([dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
+                                 expected_power=res.expected_power,
+                                 baseline_power=res.baseline_power, expected_gain=res.gain,
+                                 status=res.status, success=res.success,
+                                 iterations=res.iterations, n_scenarios=sc.n)
+                            for j, name in enumerate(names)], t)
 
 
 def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
@@ -223,16 +251,14 @@ def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
                         dt_s=np.ones(len(ts)), setpoint_step_limit_deg=step_limit_deg)
         for k, t in enumerate(ts):
             base_p = float(res.step_baseline_power[k])
-            for j, name in enumerate(t["names"]):
-                rows.append(dict(key=t["key"] + "|rate", strategy=strategy + "_rate",
-                                 wind_speed_ms=ws, wind_direction_deg=wd[k],
-                                 n_samples=t.get("n_samples"), turbine=name,
-                                 yaw_deg=float(res.yaw_deg[k, j]),
-                                 expected_power=float(res.step_expected_power[k]),
-                                 baseline_power=base_p,
-                                 expected_gain=float(res.step_expected_power[k]) / base_p - 1,
-                                 status=res.status, success=res.success,
-                                 iterations=res.iterations, n_scenarios=sets[k].n))
+            rows += with_correction([dict(
+                key=t["key"] + "|rate", strategy=strategy + "_rate", wind_speed_ms=ws,
+                wind_direction_deg=wd[k], n_samples=t.get("n_samples"), turbine=name,
+                yaw_deg=float(res.yaw_deg[k, j]),
+                expected_power=float(res.step_expected_power[k]), baseline_power=base_p,
+                expected_gain=float(res.step_expected_power[k]) / base_p - 1,
+                status=res.status, success=res.success, iterations=res.iterations,
+                n_scenarios=sets[k].n) for j, name in enumerate(t["names"])], t)
     return rows
 
 
