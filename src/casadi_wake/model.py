@@ -123,13 +123,15 @@ class LiftingLineModel:
     def __repr__(self) -> str:
         return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
 
+    def graph_options(self) -> GraphOptions:
+        return GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
+                            self.power_exponent, self.superposition, self.secondary_steering,
+                            self.jit)
+
     def graph(self, n_turbines: int) -> WakeGraph:
-        """The (cached) CasADi graph for ``n_turbines`` turbines."""
+        """The (cached) dense CasADi graph for ``n_turbines`` turbines."""
         if n_turbines not in self._graphs:
-            opts = GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
-                                self.power_exponent, self.superposition, self.secondary_steering,
-                                self.jit)
-            self._graphs[n_turbines] = WakeGraph(n_turbines, opts)
+            self._graphs[n_turbines] = WakeGraph(n_turbines, self.graph_options())
         return self._graphs[n_turbines]
 
     # ------------------------------------------------------------------ inputs

@@ -24,11 +24,14 @@ from ..cache import CACHE, model_key
 from ..farm import WindFarm
 from ..graph.expectation import StepNumbers
 from ..graph.nlp import SetpointNLP
+from ..graph.wake import WakeGraph
 from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 from .result import SetpointResult
 
 DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
+PAIRS = ("auto", "dense", "pruned")
+PRUNE_MIN_TURBINES = 25
 DEFAULT_RATE_DEG_S = 0.5
 TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
 
@@ -42,6 +45,7 @@ class Problem:
     wind_direction_deg_k: np.ndarray
     resolved: list                  # per step: the ScenarioSet.resolve dict
     n_turbines: int
+    structure: object = None        # the PairStructure of a pruned problem (None: dense)
 
     @property
     def horizon(self) -> int:
@@ -49,11 +53,13 @@ class Problem:
 
 
 def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, wind_speed_ms,
-                  kw, sigma0, scenarios, dt_s=None) -> Problem:
+                  kw, sigma0, scenarios, dt_s=None, pick_structure=None) -> Problem:
     """Resolve nominal conditions and scenario sets into per-step numbers.
 
     ``wind_direction_deg``: float or (K,) deg; ``scenarios``: a ScenarioSet, a list of K sets of
-    one shape, or None (deterministic); ``dt_s``: step lengths (s), also the time weights.
+    one shape, or None (deterministic); ``dt_s``: step lengths (s), also the time weights;
+    ``pick_structure(active_pairs, directions_deg, kw_max)``: for a pruned problem, returns the
+    :class:`~casadi_wake.pairs.PairStructure` covering every interacting pair of every step.
     """
     wd_k = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(0, 1)).reshape(-1)
     k = wd_k.size
@@ -74,21 +80,39 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
         dt = v.positive("dt_s", v.per_scenario("dt_s", dt_s, k))
         tw = dt / dt.sum()
     n = farm.n_turbines
-    steps, resolved = [], []
+    resolved, all_terms = [], []
     for i in range(k):
         r = sets[i].resolve(n, wd_k[i], wind_speed_ms, kw, sigma0)
         cond = model.conditions(farm, r["wind_direction_deg"], r["wind_speed_ms"],
                                 np.zeros((sets[i].n, n)), r["kw"], r["sigma0"])
-        terms = model.pair_terms(farm, cond)
-        s = sets[i].n
-        perm = np.zeros((s, n, n))
-        perm[np.arange(s)[:, None], np.arange(n)[None, :], terms.order_sn] = 1.0
-        err = np.deg2rad(np.take_along_axis(r["yaw_error_deg"], terms.order_sn, 1))
-        weight = r["weights"] * r["speed_weight"] * tw[i] / n
-        steps.append(StepNumbers(perm, err, terms.amp_sp, terms.inv_width_sp,
-                                 terms.integral_sp, terms.y_sp, weight))
+        all_terms.append(model.pair_terms(farm, cond))
         resolved.append(r)
-    return Problem(steps, tw, wd_k, resolved, n)
+    structure = None
+    if pick_structure is not None:
+        from ..pairs import active_pairs
+
+        active = set().union(*(active_pairs(t) for t in all_terms))
+        structure = pick_structure(active, np.concatenate([r["wind_direction_deg"]
+                                                           for r in resolved]),
+                                   float(max(np.max(r["kw"]) for r in resolved)))
+    steps = []
+    for i, (r, terms) in enumerate(zip(resolved, all_terms)):
+        s = sets[i].n
+        weight = r["weights"] * r["speed_weight"] * tw[i] / n
+        if structure is None:
+            perm = np.zeros((s, n, n))
+            perm[np.arange(s)[:, None], np.arange(n)[None, :], terms.order_sn] = 1.0
+            err = np.deg2rad(np.take_along_axis(r["yaw_error_deg"], terms.order_sn, 1))
+            steps.append(StepNumbers(perm, err, terms.amp_sp, terms.inv_width_sp,
+                                     terms.integral_sp, terms.y_sp, weight))
+        else:
+            from ..pairs import gather
+
+            g = gather(terms, structure)
+            err = np.deg2rad(r["yaw_error_deg"][:, structure.order_n])
+            steps.append(StepNumbers(None, err, g.amp_sq, g.inv_width_sq, g.integral_sq,
+                                     g.y_sq, weight))
+    return Problem(steps, tw, wd_k, resolved, n, structure)
 
 
 def _bounds(yaw_bounds_deg, n, k, resolved):
@@ -123,16 +147,64 @@ class SetpointOptimizer:
     soft_bounds : bool, with rate limits: penalised (reported) bound violations instead of
         infeasibility when the wind turns faster than the yaw drive
     hessian : {"exact", "limited-memory"}
+    pairs : {"auto", "dense", "pruned"}
+        ``pruned``: the graph holds only the pairs that can interact in the problem's direction
+        sector (:mod:`casadi_wake.pairs`; one NLP per sector structure, built on first use and
+        kept); ``dense``: every pair, one NLP for all directions; ``auto``: pruned from
+        ``PRUNE_MIN_TURBINES`` turbines on when the model has the footprint. Identical results.
     """
 
     def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,
                  horizon: int = 1, rate_limited: bool = False, soft_bounds: bool = True,
-                 hessian: str = "limited-memory", ipopt_options: dict | None = None):
+                 hessian: str = "limited-memory", ipopt_options: dict | None = None,
+                 pairs: str = "auto"):
         v.choice("hessian", hessian, ("exact", "limited-memory"))
+        v.choice("pairs", pairs, PAIRS)
+        if pairs == "pruned" and not model.footprint:
+            raise ValueError("pairs='pruned' needs a model with footprint=True (without it "
+                             "every downstream pair interacts)")
         self.model, self.farm = model, farm
-        self.nlp = SetpointNLP(model.graph(farm.n_turbines), n_scenarios, horizon, rate_limited,
-                               soft_bounds, hessian, ipopt_options)
+        self.pruned = pairs == "pruned" or (pairs == "auto" and model.footprint
+                                            and farm.n_turbines >= PRUNE_MIN_TURBINES)
+        self._nlp_args = (n_scenarios, horizon, rate_limited, soft_bounds, hessian,
+                          ipopt_options)
+        self._sectors: dict = {}      # sector key -> PairStructure
+        self._nlps: dict = {}         # structure key -> SetpointNLP
+        self.nlp = None if self.pruned else SetpointNLP(model.graph(farm.n_turbines),
+                                                        *self._nlp_args)
         self.n_solves = 0
+
+    @property
+    def n_built(self) -> int:
+        """NLPs built so far (one per sector structure when pruned)."""
+        return len(self._nlps) if self.pruned else 1
+
+    def _pick_structure(self, active: set, directions_deg, kw_max: float):
+        from ..pairs import sector_key, sector_structure
+
+        key = sector_key(directions_deg, kw_max)
+        st = self._sectors.get(key)
+        if st is None or not active <= st.pairs_by_id():
+            extra = active | (st.pairs_by_id() if st is not None else set())
+            st = sector_structure(self.farm.x_m, self.farm.y_m, self.farm.diameter_m, key,
+                                  extra)
+            if st is None:
+                raise ValueError("no turbine order serves every interacting pair of this "
+                                 "problem (turbines closer than a rotor diameter across the "
+                                 "wind?): use pairs='dense'")
+            self._sectors[key] = st
+        return st
+
+    def _nlp_for(self, structure) -> SetpointNLP:
+        if structure is None:
+            return self.nlp
+        nlp = self._nlps.get(structure.key)
+        if nlp is None:
+            graph = CACHE.get("pruned-graph", (model_key(self.model), structure.key),
+                              lambda: WakeGraph(self.farm.n_turbines,
+                                                self.model.graph_options(), structure))
+            nlp = self._nlps[structure.key] = SetpointNLP(graph, *self._nlp_args)
+        return nlp
 
     def solve(self, wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios=None,
               yaw_bounds_deg=DEFAULT_BOUNDS_DEG, dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S,
@@ -144,10 +216,11 @@ class SetpointOptimizer:
         set-point itself between consecutive steps, ``|gamma_k - gamma_{k-1}| <= limit``,
         instead of the nacelle rate: the rate-aware lookup table uses it over neighbouring
         direction bins (the first step is free)."""
-        nlp = self.nlp
-        n, k = nlp.n, nlp.k
         prob = build_problem(self.model, self.farm, wind_direction_deg, wind_speed_ms, kw,
-                             sigma0, scenarios, dt_s)
+                             sigma0, scenarios, dt_s,
+                             self._pick_structure if self.pruned else None)
+        nlp = self.nlp = self._nlp_for(prob.structure)
+        n, k = nlp.n, nlp.k
         if prob.horizon != k or prob.steps[0].weight_s.size != nlp.s:
             raise ValueError(f"problem has K={prob.horizon}, S={prob.steps[0].weight_s.size}; "
                              f"this optimizer was built for K={k}, S={nlp.s}")
@@ -232,7 +305,9 @@ class SetpointOptimizer:
             bound_violation_deg=bound_viol, rate_violation_deg=rate_viol,
             nacelle_deg=wrap360(nacelle), step_expected_power=step_power,
             baseline_power=float(np.dot(step_base, prob.step_weight_k)),
-            step_baseline_power=step_base, info={"build_time_s": self.nlp.build_time_s})
+            step_baseline_power=step_base,
+            info={"build_time_s": self.nlp.build_time_s, "n_pairs": self.nlp.expect.graph.n_pairs,
+                  "pruned": prob.structure is not None})
 
 
 def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direction_deg: float,

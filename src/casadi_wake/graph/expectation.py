@@ -7,6 +7,10 @@ its own upstream-first order as a permutation matrix ``P_s`` (a parameter, so on
 every wind direction), its sorted yaw error ``e_s``, its four packed pair arrays and its weight
 (probability mass x speed factor x normalisation). Everything but ``gamma`` is an NLP parameter:
 the graph is built once per (N, S) and re-used with new numbers.
+
+On a pruned graph (:class:`~casadi_wake.pairs.PairStructure`) the order is the structure's own,
+fixed for every scenario it serves, so there is no permutation parameter: ``gamma`` is
+re-indexed symbolically and the pair arrays hold only the structure's pairs.
 """
 
 from __future__ import annotations
@@ -25,8 +29,9 @@ PAIR_INPUTS = ("amp", "inv_width", "integral", "y")
 class StepNumbers:
     """Numbers of one horizon step, original-order inputs already sorted per scenario.
 
-    ``perm_s_nn`` (S, N, N): ``perm[s, j, i] = 1`` if sorted position j holds turbine i;
-    ``yaw_error_sn`` (S, N) rad, sorted; pair arrays (S, P); ``weight_s`` (S,).
+    ``perm_s_nn`` (S, N, N): ``perm[s, j, i] = 1`` if sorted position j holds turbine i
+    (None on a pruned graph, whose order is fixed); ``yaw_error_sn`` (S, N) rad, sorted; pair
+    arrays (S, P); ``weight_s`` (S,).
     """
 
     perm_snn: np.ndarray
@@ -50,8 +55,10 @@ class ExpectedPower:
         self.n = graph.n
         self.s = n_scenarios
         n, s, p = self.n, self.s, graph.n_pairs
-        self._shapes = [("perm", (n * s, n)), ("yaw_error", (n, s))] + [
-            (name, (p, s)) for name in PAIR_INPUTS] + [("weight", (s, 1))]
+        self.order = None if graph.structure is None else graph.structure.order_n
+        self._shapes = ([("perm", (n * s, n))] if self.order is None else []) + [
+            ("yaw_error", (n, s))] + [(name, (p, s)) for name in PAIR_INPUTS] + [
+            ("weight", (s, 1))]
         self.size = sum(a * b for _, (a, b) in self._shapes)
 
     def split(self, p: ca.MX) -> dict:
@@ -64,7 +71,11 @@ class ExpectedPower:
     def expression(self, gamma: ca.MX, p: ca.MX):
         """``(expected power, per-scenario farm power (S,))``."""
         q = self.split(p)
-        gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), self.n, self.s) + q["yaw_error"]
+        if self.order is None:
+            gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), self.n, self.s)
+        else:
+            gamma_sorted = ca.repmat(gamma[self.order.tolist()], 1, self.s)
+        gamma_sorted = gamma_sorted + q["yaw_error"]
         farm_s = self.graph.mapped_total(self.s)(gamma_sorted, *(q[k] for k in PAIR_INPUTS)).T
         return ca.dot(farm_s, q["weight"]), farm_s
 
@@ -74,9 +85,11 @@ class ExpectedPower:
         if step.weight_s.shape != (s,):
             raise ValueError(f"scenario set has {step.weight_s.shape[0]} scenarios but the "
                              f"problem was built for {s}")
-        perm = step.perm_snn.reshape(s * n, n)
-        parts = [perm, step.yaw_error_sn.T, step.amp_sp.T, step.inv_width_sp.T,
-                 step.integral_sp.T, step.y_sp.T, step.weight_s[:, None]]
+        parts = []
+        if self.order is None:
+            parts.append(step.perm_snn.reshape(s * n, n))
+        parts += [step.yaw_error_sn.T, step.amp_sp.T, step.inv_width_sp.T,
+                  step.integral_sp.T, step.y_sp.T, step.weight_s[:, None]]
         return np.concatenate([np.asarray(a, float).ravel(order="F") for a in parts])
 
     def function(self) -> ca.Function:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from ..geometry import n_pairs
+from ..geometry import pair_index
 
 UE_FLOOR = 1e-6  # smallest rotor speed (in U) used to scale a wake; guards 0/0 in deep arrays
 
@@ -64,9 +64,17 @@ def _thrust(opts: GraphOptions, cos2):
     return 16.0 * opts.ct_prime / (4.0 + opts.ct_prime * cos2) ** 2
 
 
-def build_farm_function(n: int, opts: GraphOptions) -> ca.Function:
-    """Build the single-scenario farm function for ``n`` turbines (upstream-first order)."""
-    p = n_pairs(n)
+def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> ca.Function:
+    """Build the single-scenario farm function for ``n`` turbines (upstream-first order).
+
+    Pairs: every pair in the dense packing, or only ``(up_q, down_q)`` (positions, sorted by
+    downstream then upstream position; a pruned :class:`~casadi_wake.pairs.PairStructure`)."""
+    if up_q is None:
+        i_p, j_p = pair_index(n)
+    else:
+        i_p, j_p = np.asarray(up_q, int), np.asarray(down_q, int)
+    p = i_p.size
+    starts = np.searchsorted(j_p, np.arange(n + 1))
     gamma = ca.SX.sym("gamma", n)
     amp = ca.SX.sym("amp", p)
     inv_width = ca.SX.sym("inv_width", p)
@@ -76,15 +84,18 @@ def build_farm_function(n: int, opts: GraphOptions) -> ca.Function:
 
     du0, dv0, tilt, ue_all = [], [], [], []
     for j in range(n):
-        if j == 0:
+        a0, a1 = int(starts[j]), int(starts[j + 1])
+        if a1 == a0:
             ue_j, v_j = ca.SX(1.0), ca.SX(0.0)
         else:
-            sl = slice(j * (j - 1) // 2, j * (j - 1) // 2 + j)
-            yc = -ca.vertcat(*tilt) * integral[sl]
+            sl = slice(a0, a1)
+            ups = i_p[a0:a1].tolist()
+            yc = -ca.vertcat(*[tilt[i] for i in ups]) * integral[sl]
             arg = inv_width[sl] * (y[sl] - yc)
             w = amp[sl] * (ca.erf(arg + 0.5 * inv_width[sl]) - ca.erf(arg - 0.5 * inv_width[sl]))
-            ue_j = ca.fmax(1.0 - ca.dot(ca.vertcat(*du0), w), 0.0)
-            v_j = ca.dot(ca.vertcat(*dv0), w) if opts.secondary_steering else ca.SX(0.0)
+            ue_j = ca.fmax(1.0 - ca.dot(ca.vertcat(*[du0[i] for i in ups]), w), 0.0)
+            v_j = (ca.dot(ca.vertcat(*[dv0[i] for i in ups]), w) if opts.secondary_steering
+                   else ca.SX(0.0))
         g = gamma[j]
         cos_g = ca.cos(g)
         cos2 = cos_g**2
@@ -112,11 +123,15 @@ class WakeGraph:
     respect to every scenario's yaw vector. Mapped functions are cached per S.
     """
 
-    def __init__(self, n: int, opts: GraphOptions):
+    def __init__(self, n: int, opts: GraphOptions, structure=None):
         self.n = n
-        self.n_pairs = n_pairs(n)
         self.opts = opts
-        self.function = build_farm_function(n, opts)
+        self.structure = structure          # None: dense packing, original order per scenario
+        if structure is None:
+            self.function = build_farm_function(n, opts)
+        else:
+            self.function = build_farm_function(n, opts, structure.up_q, structure.down_q)
+        self.n_pairs = self.function.nnz_in(1)
         self._functions: dict[str, ca.Function] = {"farm": self.function}
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._buffers: dict[tuple[str, int], BufferedCall] = {}

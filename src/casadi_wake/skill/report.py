@@ -105,6 +105,7 @@ def plot_predicted_vs_observed(val, path: Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from ..angles import wrap180
 
@@ -138,6 +139,7 @@ def plot_predicted_vs_observed(val, path: Path) -> Path:
         ax.set_xlabel("wind direction (deg)", fontsize=7)
         ax.set_ylabel(f"P({pr.down}) / P(ref)", fontsize=7)
         ax.tick_params(labelsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(5, integer=True))
     axes.ravel()[0].legend(fontsize=6, loc="lower left")
     fig.suptitle(f"Test period, {speed:g} ± 1 m/s: observed vs predicted", fontsize=9)
     fig.savefig(path, dpi=120)
