@@ -73,6 +73,32 @@ def floris_time(farm, s, repeats):
     return dict(evaluation_s=median_time(fm.run, max(3, repeats // 3)))
 
 
+def pywake_time(farm, s, repeats):
+    """PyWake 2.6 on the same layout and conditions: Bastankhah Gaussian deficit (effective
+    speed) with Jimenez deflection and linear sum, time-series mode with per-sample yaw
+    (its V80 turbine; each tool uses its own model)."""
+    try:
+        from py_wake.deficit_models.gaussian import BastankhahGaussianDeficit
+        from py_wake.deflection_models import JimenezWakeDeflection
+        from py_wake.examples.data.hornsrev1 import V80
+        from py_wake.site import UniformSite
+        from py_wake.superposition_models import LinearSum
+        from py_wake.wind_farm_models import PropagateDownwind
+    except ImportError:
+        return None
+    wd, yaw = problem(farm, s)
+    wfm = PropagateDownwind(UniformSite(ti=0.06), V80(),
+                            BastankhahGaussianDeficit(use_effective_ws=True),
+                            superpositionModel=LinearSum(),
+                            deflectionModel=JimenezWakeDeflection())
+
+    def run():
+        return wfm(farm.x_m, farm.y_m, wd=wd, ws=np.full(s, 8.0), yaw=yaw.T, tilt=0, time=True)
+
+    run()
+    return dict(evaluation_s=median_time(run, max(3, repeats // 3)))
+
+
 def build_time(n):
     side = int(round(np.sqrt(n)))
     farm = WindFarm.grid(side, side, 7.0)
@@ -104,9 +130,13 @@ def main(argv=None):
         mine = ours(farm, s, args.repeats)
         mine_jit = ours(farm, s, args.repeats, jit=True) if farm.n_turbines <= 20 else None
         peer = floris_time(farm, s, args.repeats)
+        pw = pywake_time(farm, s, args.repeats)
         row = dict(n_turbines=farm.n_turbines, n_scenarios=s, target_s=target, ours=mine,
-                   ours_jit=mine_jit, floris=peer,
-                   target_met=mine["objective_gradient_s"] <= target)
+                   ours_jit=mine_jit, floris=peer, pywake=pw,
+                   target_met=mine["objective_gradient_s"] <= target,
+                   fresh_target_met=mine["turbine_powers_api_s"] <= target)
+        if pw:
+            row["pywake_over_ours_fresh"] = pw["evaluation_s"] / mine["turbine_powers_api_s"]
         if peer:
             row["floris_eval_over_ours_eval_plus_grad"] = (peer["evaluation_s"]
                                                            / mine["objective_gradient_s"])
@@ -161,6 +191,29 @@ def main(argv=None):
               "to C. On this shared 2-core machine the default's median varies between about "
               "7.5 and 12 ms between runs (other load on the host); the compiled variant has "
               "the margin."]
+    lines += ["", "## Fresh conditions: the whole evaluation a user pays for", "",
+              "`model.turbine_powers(farm, wd, ws, yaw, kw, sigma0)` with new directions and "
+              "yaws every call: input validation + yaw-independent set-up + graph evaluation. "
+              "PyWake " + meta["versions"].get("py_wake", meta["versions"].get("py-wake", "?"))
+              + " (Bastankhah Gaussian + Jimenez deflection, linear sum, time-series mode with "
+              "per-sample yaw, its V80 turbine) and FLORIS evaluate the same conditions.", "",
+              "| case | ours | ours, jit=True | target (default / jit) | met | PyWake | "
+              "PyWake / ours | FLORIS | FLORIS / ours |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        if name.startswith("C_"):
+            continue
+        o, j, pw, p = r["ours"], r.get("ours_jit"), r.get("pywake"), r["floris"]
+        t = o["turbine_powers_api_s"]
+        tj = j["turbine_powers_api_s"] if j else None
+        met = t <= r["target_s"] and (tj is None or tj <= r["target_s"] / 2)
+        lines.append(
+            f"| {name} | {t * 1e3:.2f} ms | " + (f"{tj * 1e3:.2f} ms" if tj else "–")
+            + f" | {r['target_s'] * 1e3:g} / {r['target_s'] * 5e2:g} ms | "
+            + ("yes" if met else "NO") + " | "
+            + (f"{pw['evaluation_s'] * 1e3:.1f} ms | {pw['evaluation_s'] / t:.1f}x" if pw
+               else "not installed | –") + " | "
+            + (f"{p['evaluation_s'] * 1e3:.1f} ms | {p['evaluation_s'] / t:.0f}x |" if p
+               else "n/a | |"))
     missed = [n for n, r in results.items() if not r["target_met"]]
     if missed:
         lines += ["", f"**Targets missed:** {', '.join(missed)}."]

@@ -126,6 +126,9 @@ def main(argv=None):
     ap.add_argument("--floris-timeout", type=float, default=600.0)
     ap.add_argument("--case-timeout", type=float, default=900.0)
     ap.add_argument("--no-floris", action="store_true")
+    ap.add_argument("--exact-max-n", type=int, default=225,
+                    help="largest N solved with the exact Hessian as well (its symbolic "
+                    "build grows steeply: 225 turbines x 9 scenarios take minutes and GBs)")
     ap.add_argument("--out", default="results/benchmarks")
     ap.add_argument("--case", nargs=3, metavar=("N", "S", "HESSIAN"), help=argparse.SUPPRESS)
     ap.add_argument("--floris-case", type=int, help=argparse.SUPPRESS)
@@ -148,6 +151,10 @@ def main(argv=None):
     for n in args.sizes:
         for s in (1, 9):
             for hessian in ("limited-memory", "exact"):
+                if hessian == "exact" and n > args.exact_max_n:
+                    rows.append(dict(n=n, scenarios=s, hessian=hessian,
+                                     error=f"not run (N > --exact-max-n {args.exact_max_n})"))
+                    continue
                 r = _sub(["--case", str(n), str(s), hessian], args.case_timeout)
                 r.update(n=n, scenarios=s, hessian=hessian)
                 rows.append(r)

@@ -86,6 +86,8 @@ def test_per_kw_deflection_tables_match_the_gauss_rule():
         k = np.full(x.shape, kw)
         ref = deflection_integral(x, k, "gauss")
         np.testing.assert_allclose(integral_by_kw(x, k), ref, rtol=1e-9, atol=0)
+        # few points per k_w take the per-point series, many the per-panel ones
+        np.testing.assert_allclose(integral_by_kw(x[::200], k[::200]), ref[::200], rtol=1e-9)
     k = rng.choice([-0.02, 0.03, 0.1], x.size)
     fast = deflection_integral(x, k)                  # dispatches: tables for k >= 0
     ref = deflection_integral(x, k, "gauss", dw_floor=0.05)

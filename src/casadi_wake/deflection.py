@@ -53,7 +53,13 @@ def _table(kw: float):
     integ = np.stack([C.chebint(c, lbnd=-1.0, scl=0.5) for c in coef])
     panel_total = C.chebval(1.0, integ.T)                          # (panels,)
     start = np.concatenate([[0.0], np.cumsum(panel_total)])
-    out = (integ, start)
+    # per panel, the series without its negligible tail (beyond the ramp the integrand is
+    # smooth and a dozen terms reach machine precision)
+    trimmed = []
+    for c in integ:
+        big = np.flatnonzero(np.abs(c) > 1e-17 * max(np.abs(c).max(), 1e-300))
+        trimmed.append(c[:big[-1] + 1] if big.size else c[:1])
+    out = (integ, start, trimmed)
     _CACHE[kw] = out
     while len(_CACHE) > _CACHE_SIZE:
         _CACHE.popitem(last=False)
@@ -80,9 +86,17 @@ def integral_by_kw(x: np.ndarray, kw: np.ndarray) -> np.ndarray:
     t = 2.0 * (near_x - panel) - 1.0
     for u, k in enumerate(uniq):
         sel = np.flatnonzero(inv == u)
-        integ, start = _table(float(k))
+        integ, start, trimmed = _table(float(k))
         p = panel[sel]
-        out[sel] = start[p] + _clenshaw(integ[p], t[sel])
+        if sel.size > 8 * _PANELS:      # many pairs: one short series per panel
+            order = np.argsort(p, kind="stable")
+            bounds = np.searchsorted(p[order], np.arange(_PANELS + 1))
+            for m in range(_PANELS):
+                idx = sel[order[bounds[m]:bounds[m + 1]]]
+                if idx.size:
+                    out[idx] = start[m] + C.chebval(t[idx], trimmed[m])
+        else:
+            out[sel] = start[p] + _clenshaw(integ[p], t[sel])
     far = x > X_FAR
     if far.any():
         k = kw[far]

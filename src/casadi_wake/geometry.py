@@ -163,19 +163,32 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
     kw_p = kws[:, i_p]
     sig_p = sig[:, i_p]
     downstream = dx > 1e-9
-    dx_pos = np.where(downstream, dx, 1.0)  # placeholder where no interaction
-    dw = wake_diameter(dx_pos, kw_p)
+    # everything below is computed on the downstream pairs only (about half), then on the
+    # pairs inside the footprint; the others get amp = 0 (their inv_width / integral unused)
+    d_idx = np.flatnonzero(downstream)
+    dx_d = dx.ravel()[d_idx]
+    dw_d = wake_diameter(dx_d, kw_p.ravel()[d_idx])
     if dw_floor is not None:
-        dw = np.maximum(dw, dw_floor)
-    mask = downstream
+        dw_d = np.maximum(dw_d, dw_floor)
     if footprint:
         # the rotor overlaps the undeflected wake: |dy| <= (1 + d_w) / 2. Identical to the
         # authors' rule (a rotor edge inside the wake diameter) whenever d_w >= 1, and, unlike
         # it, keeps a wake narrower than the rotor (k_w < 0) acting on a rotor that contains it
-        mask = mask & (np.abs(dy) <= 0.5 * (1.0 + dw))
-    integral = np.zeros_like(dx)
-    if mask.any():
-        integral[mask] = deflection_integral(dx_pos[mask], kw_p[mask], quadrature, dw_floor)
-    amp = np.where(mask, ramp(dx_pos) / dw**2 * SQRT2PI * dw / (16.0 * sig_p), 0.0)
-    inv_width = 1.0 / (SQRT2 * sig_p * dw)
+        keep = np.abs(dy.ravel()[d_idx]) <= 0.5 * (1.0 + dw_d)
+        m_idx, x_m, dw_m = d_idx[keep], dx_d[keep], dw_d[keep]
+    else:
+        m_idx, x_m, dw_m = d_idx, dx_d, dw_d
+    kw_m, sig_m = kw_p.ravel()[m_idx], sig_p.ravel()[m_idx]
+    integral = np.zeros(dx.size)
+    amp = np.zeros(dx.size)
+    inv_width = np.ones(dx.size)
+    if x_m.size:
+        integral[m_idx] = deflection_integral(x_m, kw_m, quadrature, dw_floor)
+        r = np.ones_like(x_m)               # the ramp is 1 to machine precision beyond 4 D
+        near = x_m < RAMP_END
+        r[near] = ramp(x_m[near])
+        amp[m_idx] = r / dw_m * SQRT2PI / (16.0 * sig_m)
+        inv_width[m_idx] = 1.0 / (SQRT2 * sig_m * dw_m)
+    shape = dx.shape
+    integral, amp, inv_width = (a.reshape(shape) for a in (integral, amp, inv_width))
     return PairTerms(order_sn, amp, inv_width, integral, dy)

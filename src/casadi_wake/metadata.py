@@ -10,7 +10,7 @@ from importlib import metadata as _md
 from pathlib import Path
 
 _PACKAGES = ("casadi-wake", "casadi", "numpy", "scipy", "pandas", "matplotlib", "floris",
-             "dask", "distributed")
+             "dask", "distributed", "py_wake", "pydantic")
 
 
 def git_revision(path: Path | None = None) -> str:

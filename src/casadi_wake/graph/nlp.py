@@ -24,6 +24,7 @@ import numpy as np
 from .expectation import ExpectedPower, StepNumbers
 from .wake import WakeGraph
 
+LBFGS_UPDATE = "sr1"
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
 TRAVEL_SMOOTHING = np.deg2rad(0.1)
 CASADI_KEYS = {"jit", "compiler", "jit_options", "jit_cleanup", "jit_temp_suffix", "print_time",
@@ -86,6 +87,11 @@ class SetpointNLP:
                 "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 300,
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.honor_original_bounds": "yes",
                 "ipopt.hessian_approximation": hessian}
+        if hessian == "limited-memory":
+            # SR1 rather than IPOPT's default BFGS update: on wake-steering problems the
+            # curvature is indefinite away from the optimum and BFGS needs 10x the iterations
+            # (10x10 farm, 9 scenarios: 290 -> 24; benchmarks/bench_scaling.py)
+            opts["ipopt.limited_memory_update_type"] = LBFGS_UPDATE
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
         self.solver = ca.nlpsol("setpoints", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
