@@ -34,6 +34,28 @@ GRID = {"farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 5.0, "diameter_m": 
                                   "n_direction": 9}]}}
 
 
+LARGE = {"farm": {"grid": {"rows": 10, "cols": 10, "spacing_d": 7.0, "diameter_m": 126.0}},
+         "model": {"power_exponent": 2.0},
+         "data": {"source": "prescribed", "kw": 0.05, "sigma0": 0.25},
+         "bins": {"speeds_ms": [6.0, 8.0, 10.0]},
+         "table": {"strategies": ["a0_det", {"name": "a3_det", "half_width_deg": 3.0,
+                                              "parameters": False, "n_direction": 9}]}}
+
+
+def large_table(workers: int) -> dict:
+    """The 100-turbine table on a fresh local cluster of ``workers`` processes (cold: worker
+    start-up and every NLP build included)."""
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        dt, table = timed(LARGE, cluster.scheduler_address)
+    bins = table.drop_duplicates("key")
+    return dict(workers=workers, wall_s=dt, bins=int(len(bins)),
+                per_bin_s=dt / len(bins) * workers, failed=int((~bins.success).sum()),
+                mean_gain_pct=float(100 * bins.expected_gain.mean()))
+
+
 def timed(cfg, scheduler, calibration=None):
     tmp = Path(tempfile.mkdtemp())
     t = time.perf_counter()
@@ -69,6 +91,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/benchmarks")
     ap.add_argument("--skip-lhb", action="store_true")
+    ap.add_argument("--skip-large", action="store_true",
+                    help="skip the 100-turbine table on 1 and 2 workers (about 5 minutes)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -92,6 +116,8 @@ def main(argv=None):
             res["lhb_table_s"], lhb = timed(cfg, cluster.scheduler_address, cal)
             res["lhb_bins"] = int(lhb.drop_duplicates("key").shape[0])
             res["lhb_empty_bins"] = int((lhb.drop_duplicates("key").status == "empty bin").sum())
+    if not args.skip_large:
+        res["large"] = [large_table(w) for w in (1, 2)]
     res["floris_uncertain_sr_s"] = floris_table()
     res["grid_bins"] = int(table.drop_duplicates("key").shape[0])
     best = min(res["grid_inprocess_s"], res["grid_local_warm_s"])
@@ -119,6 +145,22 @@ def main(argv=None):
                      f"directions x 7 strategies, {res['lhb_empty_bins']} empty), warm local "
                      f"cluster | {res['lhb_table_s']:.1f} s (+ calibration "
                      f"{res['lhb_calibration_s']:.1f} s) | reported |")
+    if "large" in res:
+        one, two = res["large"]
+        lines += ["", "## A 100-turbine table on the local cluster", "",
+                  "10x10 grid at 7 D (D = 126 m), 72 directions x 3 speeds (6, 8, 10 m/s) x 2 "
+                  "strategies (`a0_det`; `a3_det`: +-3 deg, 9 direction nodes) = "
+                  f"{one['bins']} bins, prescribed kw 0.05 / sigma0 0.25; pruned pair graphs "
+                  "(one NLP per 15-deg sector structure and scenario count, built on first use "
+                  "in each worker). Fresh cluster each time (start-up and builds included).", "",
+                  "| workers | wall time | per bin (worker-seconds) | failed | speed-up |",
+                  "|---|---|---|---|---|",
+                  f"| 1 | {one['wall_s']:.1f} s | {one['per_bin_s']:.3f} s | {one['failed']} | "
+                  "1 |",
+                  f"| 2 | {two['wall_s']:.1f} s | {two['per_bin_s']:.3f} s | {two['failed']} | "
+                  f"{one['wall_s'] / two['wall_s']:.2f}x |", "",
+                  "With constant Ct the normalised set-points do not depend on speed, so the "
+                  "three speeds repeat the same problems (timed, not skipped)."]
     lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "
               f"{best:.2f} s). A cold local cluster spends about a second starting worker "
               "processes and importing CasADi before the first bin; that start-up is paid once "

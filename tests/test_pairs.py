@@ -71,3 +71,14 @@ def test_pruned_needs_the_footprint():
         SetpointOptimizer(LiftingLineModel(footprint=False), GRID, 1, pairs="pruned")
     with pytest.raises(ValueError, match="pairs"):
         SetpointOptimizer(MODEL, GRID, 1, pairs="sparse")
+
+
+def test_a_horizon_over_all_directions_falls_back_to_the_dense_graph():
+    """A rate-aware table solves every direction in one horizon: no single turbine order
+    serves all of them, so the optimizer uses the dense graph (and says so)."""
+    wd = np.arange(0.0, 360.0, 30.0)
+    opt = SetpointOptimizer(MODEL, GRID, 1, horizon=wd.size, rate_limited=True,
+                            soft_bounds=False, pairs="pruned")
+    res = opt.solve(wd, 8.0, 0.06, 0.25, None, dt_s=np.ones(wd.size),
+                    setpoint_step_limit_deg=5.0)
+    assert res.success and not res.info["pruned"] and opt.n_built == 1

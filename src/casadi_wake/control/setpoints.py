@@ -32,6 +32,7 @@ from .result import SetpointResult
 DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
 PAIRS = ("auto", "dense", "pruned")
 PRUNE_MIN_TURBINES = 25
+MAX_SECTOR_DEG = 90.0      # wider problems (a horizon over many directions) use the dense graph
 DEFAULT_RATE_DEG_S = 0.5
 TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
 
@@ -170,34 +171,41 @@ class SetpointOptimizer:
                           ipopt_options)
         self._sectors: dict = {}      # sector key -> PairStructure
         self._nlps: dict = {}         # structure key -> SetpointNLP
-        self.nlp = None if self.pruned else SetpointNLP(model.graph(farm.n_turbines),
-                                                        *self._nlp_args)
+        self._dense = None if self.pruned else SetpointNLP(model.graph(farm.n_turbines),
+                                                           *self._nlp_args)
+        self.nlp = self._dense
         self.n_solves = 0
 
     @property
     def n_built(self) -> int:
         """NLPs built so far (one per sector structure when pruned)."""
-        return len(self._nlps) if self.pruned else 1
+        return len(self._nlps) + (self._dense is not None)
 
     def _pick_structure(self, active: set, directions_deg, kw_max: float):
+        """The cached sector structure covering ``active``, or None (the dense graph) when the
+        problem spans more than ``MAX_SECTOR_DEG`` (a horizon over many directions) or no
+        single turbine order serves all its pairs."""
         from ..pairs import sector_key, sector_structure
 
         key = sector_key(directions_deg, kw_max)
+        if key[1] - key[0] > MAX_SECTOR_DEG:
+            return None
         st = self._sectors.get(key)
         if st is None or not active <= st.pairs_by_id():
             extra = active | (st.pairs_by_id() if st is not None else set())
             st = sector_structure(self.farm.x_m, self.farm.y_m, self.farm.diameter_m, key,
                                   extra)
             if st is None:
-                raise ValueError("no turbine order serves every interacting pair of this "
-                                 "problem (turbines closer than a rotor diameter across the "
-                                 "wind?): use pairs='dense'")
+                return None
             self._sectors[key] = st
         return st
 
     def _nlp_for(self, structure) -> SetpointNLP:
         if structure is None:
-            return self.nlp
+            if self._dense is None:
+                self._dense = SetpointNLP(self.model.graph(self.farm.n_turbines),
+                                          *self._nlp_args)
+            return self._dense
         nlp = self._nlps.get(structure.key)
         if nlp is None:
             graph = CACHE.get("pruned-graph", (model_key(self.model), structure.key),
