@@ -50,9 +50,11 @@ def large_table(workers: int) -> dict:
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         dt, table = timed(LARGE, cluster.scheduler_address)
+        warm, _ = timed(LARGE, cluster.scheduler_address)     # NLPs already built
     bins = table.drop_duplicates("key")
-    return dict(workers=workers, wall_s=dt, bins=int(len(bins)),
-                per_bin_s=dt / len(bins) * workers, failed=int((~bins.success).sum()),
+    return dict(workers=workers, wall_s=dt, warm_s=warm, bins=int(len(bins)),
+                per_bin_s=dt / len(bins) * workers, warm_per_bin_s=warm / len(bins) * workers,
+                failed=int((~bins.success).sum()),
                 mean_gain_pct=float(100 * bins.expected_gain.mean()))
 
 
@@ -152,13 +154,23 @@ def main(argv=None):
                   "strategies (`a0_det`; `a3_det`: +-3 deg, 9 direction nodes) = "
                   f"{one['bins']} bins, prescribed kw 0.05 / sigma0 0.25; pruned pair graphs "
                   "(one NLP per 15-deg sector structure and scenario count, built on first use "
-                  "in each worker). Fresh cluster each time (start-up and builds included).", "",
-                  "| workers | wall time | per bin (worker-seconds) | failed | speed-up |",
-                  "|---|---|---|---|---|",
-                  f"| 1 | {one['wall_s']:.1f} s | {one['per_bin_s']:.3f} s | {one['failed']} | "
-                  "1 |",
-                  f"| 2 | {two['wall_s']:.1f} s | {two['per_bin_s']:.3f} s | {two['failed']} | "
-                  f"{one['wall_s'] / two['wall_s']:.2f}x |", "",
+                  "in each worker). Cold: a fresh cluster (worker start-up and every NLP build "
+                  "included); warm: the same table again on that cluster (its workers' NLPs "
+                  "built).", "",
+                  "| workers | cold wall time | cold per bin (worker-s) | warm wall time | warm "
+                  "per bin (worker-s) | failed | speed-up cold / warm |",
+                  "|---|---|---|---|---|---|---|",
+                  f"| 1 | {one['wall_s']:.1f} s | {one['per_bin_s']:.3f} s | {one['warm_s']:.1f} s "
+                  f"| {one['warm_per_bin_s']:.3f} s | {one['failed']} | 1 / 1 |",
+                  f"| 2 | {two['wall_s']:.1f} s | {two['per_bin_s']:.3f} s | {two['warm_s']:.1f} s "
+                  f"| {two['warm_per_bin_s']:.3f} s | {two['failed']} | "
+                  f"{one['wall_s'] / two['wall_s']:.2f}x / {one['warm_s'] / two['warm_s']:.2f}x |",
+                  "", "Cold, every worker builds the NLP of every 15-deg sector structure it "
+                  "meets (48 here: 24 sectors x 2 scenario counts, about 0.3 s each for 100 "
+                  "turbines), so a second worker repeats most builds; pinning sectors to "
+                  "workers would avoid that but defeats Dask's queuing and its dead-worker "
+                  "accounting (tried: tasks pinned to a worker that dies count as suspicious "
+                  "all at once).",
                   "With constant Ct the normalised set-points do not depend on speed, so the "
                   "three speeds repeat the same problems (timed, not skipped)."]
     lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "

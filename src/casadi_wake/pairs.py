@@ -68,10 +68,15 @@ def active_pairs(terms: PairTerms) -> set:
 def _sector_pairs(x_m, y_m, diameter_m, lo_deg, hi_deg, kw) -> tuple[set, np.ndarray]:
     th = np.radians(np.arange(lo_deg, hi_deg + 1e-9, SAMPLE_DEG))
     xp, yp = wind_frame(x_m, y_m, th, diameter_m)
-    dx = xp[:, None, :] - xp[:, :, None]          # [s, up, down]
-    dy = yp[:, None, :] - yp[:, :, None]
-    inside = (dx > 1e-9) & (np.abs(dy) <= 0.5 * (1.0 + wake_diameter(np.maximum(dx, 0.0), kw)))
-    up, down = np.nonzero(inside.any(axis=0))
+    n = xp.shape[1]
+    inside = np.zeros((n, n), bool)                 # [up, down], OR over the samples
+    for k in range(th.size):                         # one (N, N) slab at a time: O(N^2) memory
+        dx = xp[k][None, :] - xp[k][:, None]
+        dy = yp[k][None, :] - yp[k][:, None]
+        ok = dx > 1e-9
+        ok[ok] = np.abs(dy[ok]) <= 0.5 * (1.0 + wake_diameter(dx[ok], kw))
+        inside |= ok
+    up, down = np.nonzero(inside)
     return set(zip(up.tolist(), down.tolist())), xp.mean(axis=0)
 
 
