@@ -93,11 +93,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="results/benchmarks")
     ap.add_argument("--skip-lhb", action="store_true")
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite tables.md from the numbers in tables.json (no timing)")
     ap.add_argument("--skip-large", action="store_true",
                     help="skip the 100-turbine table on 1 and 2 workers (about 5 minutes)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.report_only:
+        data = json.loads((out / "tables.json").read_text())
+        return write_report(data["results"], data["metadata"], out)
     from dask.distributed import LocalCluster
 
     res = {}
@@ -128,6 +133,11 @@ def main(argv=None):
     meta = run_metadata(config=vars(args))
     (out / "tables.json").write_text(json.dumps({"results": res, "metadata": meta}, indent=2)
                                      + "\n")
+    return write_report(res, meta, out)
+
+
+def write_report(res: dict, meta: dict, out: Path) -> int:
+    best = min(res["grid_inprocess_s"], res["grid_local_warm_s"])
     f = res["floris_uncertain_sr_s"]
     lines = ["# Lookup-table benchmark", "",
              f"`python benchmarks/bench_tables.py` (git {meta['git_revision']}); FLORIS "
@@ -165,12 +175,13 @@ def main(argv=None):
                   f"| 2 | {two['wall_s']:.1f} s | {two['per_bin_s']:.3f} s | {two['warm_s']:.1f} s "
                   f"| {two['warm_per_bin_s']:.3f} s | {two['failed']} | "
                   f"{one['wall_s'] / two['wall_s']:.2f}x / {one['warm_s'] / two['warm_s']:.2f}x |",
-                  "", "Cold, every worker builds the NLP of every 15-deg sector structure it "
-                  "meets (48 here: 24 sectors x 2 scenario counts, about 0.3 s each for 100 "
-                  "turbines), so a second worker repeats most builds; pinning sectors to "
-                  "workers would avoid that but defeats Dask's queuing and its dead-worker "
-                  "accounting (tried: tasks pinned to a worker that dies count as suspicious "
-                  "all at once).",
+                  "", "Why not 2x: one worker already keeps both cores partly busy (the mapped "
+                  "9-scenario evaluations inside its NLPs run on 2 threads), so a second "
+                  "worker adds less than a core; cold, every worker also builds the NLP of "
+                  "each sector structure it meets (up to 48 here: 24 sectors x 2 scenario "
+                  "counts). Pinning sectors to workers would save builds but defeats Dask's "
+                  "queuing and its dead-worker accounting (tried: tasks pinned to a worker "
+                  "that dies all count as suspicious at once), so it is not done.",
                   "With constant Ct the normalised set-points do not depend on speed, so the "
                   "three speeds repeat the same problems (timed, not skipped)."]
     lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "
