@@ -52,21 +52,16 @@ def _case(n: int, scenarios: int, hessian: str) -> dict:
     out["graph_build_pruned_s"] = time.perf_counter() - t
     out["pairs_dense"], out["pairs_pruned"] = n * (n - 1) // 2, st.n_pairs
     yaw = np.full((wd.size, n), 5.0)
-    model.turbine_powers(farm, wd, 8.0, yaw, 0.06, 0.25)          # builds the dense graph
     reps = 5 if n <= 100 else 2
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        model.turbine_powers(farm, wd, 8.0, yaw, 0.06, 0.25)
-        ts.append(time.perf_counter() - t)
-    out["evaluate_s"] = float(np.median(ts))
-    model.farm_power_gradient(farm, wd, 8.0, yaw, 0.06, 0.25)
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        model.farm_power_gradient(farm, wd, 8.0, yaw, 0.06, 0.25)
-        ts.append(time.perf_counter() - t)
-    out["gradient_s"] = float(np.median(ts))
+    for name, fn in (("evaluate_s", model.turbine_powers),
+                     ("gradient_s", model.farm_power_gradient)):
+        fn(farm, wd, 8.0, yaw, 0.06, 0.25)                        # builds the dense graph
+        ts = []
+        for _ in range(reps):
+            t = time.perf_counter()
+            fn(farm, wd, 8.0, yaw, 0.06, 0.25)
+            ts.append(time.perf_counter() - t)
+        out[name] = float(np.median(ts))
     t = time.perf_counter()
     opt = SetpointOptimizer(model, farm, sc.n, hessian=hessian)
     res = opt.solve(270.0, 8.0, 0.06, 0.25, sc)

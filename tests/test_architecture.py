@@ -41,7 +41,7 @@ def test_modules_stay_readable():
 
 NUMPY_ONLY = ("farm.py", "geometry.py", "scenarios.py", "angles.py", "_validate.py", "data",
               "cache.py", "config.py", "outputs.py", "interrupts.py", "deflection.py",
-              "estimation", "flowfield.py")
+              "estimation", "flowfield.py", "pairs.py", "mdtable.py")
 
 
 def test_numpy_layers_do_not_import_solvers_or_controllers():

@@ -22,6 +22,7 @@ from .data.prepare import prepare_scada
 from .data.scada import read_layout
 from .estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
 from .estimation.pooling import shrink_power_table
+from .mdtable import md_table
 from .metadata import write_metadata
 from .model import LiftingLineModel
 
@@ -206,15 +207,6 @@ def write_calibration(cal: Calibration, out: Path) -> dict:
     return paths
 
 
-def _md_table(df: pd.DataFrame, floatfmt="{:.2f}") -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
-    for row in df.itertuples(index=False):
-        lines.append("| " + " | ".join(floatfmt.format(x) if isinstance(x, float) else str(x)
-                                       for x in row) + " |")
-    return "\n".join(lines)
-
-
 def summary_markdown(cal: Calibration) -> str:
     """A readable report of one calibration run."""
     qc = cal.qc.pivot_table(index="reason", columns="turbine", values="n_removed",
@@ -226,7 +218,7 @@ def summary_markdown(cal: Calibration) -> str:
         absd = cal.northing.drop_duplicates("period_start").set_index("period_start")
         off["frame (abs) +- se"] = [f"{a:.1f} +- {e:.1f} ({src})" for a, e, src in zip(
             absd.absolute_deg, absd.offset_se_deg, absd.source)]
-        north = _md_table(off.reset_index().rename(columns={"index": "period"}), "{:.1f}")
+        north = md_table(off.reset_index().rename(columns={"index": "period"}), "{:.1f}")
     else:
         north = "Not calibrated (northing disabled)."
     rmse = alignment_rmse(cal)
@@ -237,15 +229,15 @@ def summary_markdown(cal: Calibration) -> str:
              + ", ".join(f"{k}: {v}" for k, v in status.items())
              + f"; skipped: {len(cal.skipped)}. Time: {cal.timings['total_s']:.1f} s.", "",
              "## Rows removed by quality control (every removed row, by first reason)", "",
-             _md_table(qc.reset_index(), "{:.0f}"), "",
+             md_table(qc.reset_index(), "{:.0f}"), "",
              "## Northing offsets (deg, corrected = logged + offset)", "",
              north, "",
              f"Spells excluded: {len(cal.spells)}"
-             + ("" if cal.spells.empty else "\n\n" + _md_table(cal.spells)), "",
+             + ("" if cal.spells.empty else "\n\n" + md_table(cal.spells)), "",
              "## Calibrated model vs binned mean power ratio", "",
              "RMSE of the deterministic per-bin fit against the SCADA bin means, downstream "
              "turbine of each aligned pair, bins within 15 deg of alignment at 6-8 m/s:", "",
-             _md_table(rmse, "{:.3f}"), "",
+             md_table(rmse, "{:.3f}"), "",
              "## Static yaw misalignment per turbine", "",
              "OpenOA's method (cosine fit of the power coefficient against the vane, free-stream "
              "samples, day-block bootstrap; `casadi_wake.data.misalignment`). "
@@ -258,7 +250,7 @@ def summary_markdown(cal: Calibration) -> str:
                 + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["kw"]) + "; sigma0 "
                 + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["sigma0"]) + ").", ""]
                if cal.config.get("pooled") else []),
-             _md_table(cal.misalignment, "{:.2f}") if len(cal.misalignment) else "none", ""]
+             md_table(cal.misalignment, "{:.2f}") if len(cal.misalignment) else "none", ""]
     return "\n".join(lines) + "\n"
 
 

@@ -7,16 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..mdtable import md_table
 from .methods import make_method
-
-
-def _md(df: pd.DataFrame, fmt="{:.4f}") -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
-    for row in df.itertuples(index=False):
-        lines.append("| " + " | ".join(fmt.format(x) if isinstance(x, float) else str(x)
-                                       for x in row) + " |")
-    return "\n".join(lines)
 
 
 def _kind(name: str) -> str:
@@ -85,11 +77,11 @@ def summary_markdown(val) -> str:
         "misalignment`: every vane mean shifted by the training estimate of turbines whose "
         "interval excludes 0).", "",
         "## All methods (sorted by the cross-validated score)", "",
-        _md(table), "",
+        md_table(table, "{:.4f}"), "",
         *([f"Not run: " + "; ".join(f"{k} ({v})" for k, v in c["not_run"].items()) + ".", ""]
           if c.get("not_run") else []),
         "## Per pair (weighted RMSE on the test period)", "",
-        _md(pp), "",
+        md_table(pp, "{:.4f}"), "",
         "## Fitted on the whole training period", "",
         *[f"- **{k}**: {v}" for k, v in val.descriptions.items() if v], "",
         "## Static yaw misalignment per turbine (deg, 95 % day-block bootstrap interval)", "",
