@@ -257,7 +257,7 @@ def test_a_failing_calibrate_leaves_nothing(tmp_path, monkeypatch, capsys):
 
 @pytest.mark.parametrize("command", [["table", "--config", "CFG"], ["demo"],
                                      ["calibrate"], ["closed-loop", "--hours", "0.1"],
-                                     ["case-study", "--config", "CFG"]])
+                                     ["case-study", "--config", "CFG"], ["validate"]])
 def test_out_path_problems_are_found_before_any_work(tmp_path, capsys, command):
     cfg = tmp_path / "c.toml"
     cfg.write_text(toml_text(TINY))

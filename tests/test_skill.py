@@ -222,3 +222,29 @@ def test_the_chosen_calibration_is_the_default_everywhere():
     assert float(args.shrinkage_samples) == DEFAULT_SHRINKAGE_SAMPLES
     assert RunConfig().data.shrinkage_samples == DEFAULT_SHRINKAGE_SAMPLES
     assert args.static_misalignment == RunConfig().data.static_misalignment == "significant"
+
+
+def test_validate_keeps_nothing_after_a_failure(stationary_world, tmp_path, capsys,
+                                                monkeypatch):
+    """A failure while writing leaves no output folder (atomic output set)."""
+    from casadi_wake.cli import main
+    from casadi_wake.skill import study
+
+    scada, layout = stationary_world
+    path = tmp_path / "scada.csv"
+    scada.to_csv(path, index=False)
+
+    def broken(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(study, "write_validation", broken)
+    import casadi_wake.skill as skill
+    monkeypatch.setattr(skill, "write_validation", broken)
+    out = tmp_path / "val"
+    rc = main(["validate", "--scada", str(path), "--layout", str(layout), "--train",
+               "2014-01-01", "2014-05-01", "--test", "2014-05-01", "2014-07-01", "--folds", "2",
+               "--no-northing", "--methods", "persistence,per-turbine", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()     # progress lines, then the error
+    assert rc == 2 and err[-1] == "casadi-wake validate: error: disk full"
+    assert not any("Traceback" in line for line in err)
+    assert not out.exists() and not (tmp_path / "val.partial").exists()
