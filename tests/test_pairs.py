@@ -25,10 +25,10 @@ def test_sector_structure_covers_every_interacting_pair_and_orders_them():
     assert key == (255.0, 285.0, 0.1)
     st = sector_structure(GRID.x_m, GRID.y_m, GRID.diameter_m, key)
     terms = _terms(GRID, np.arange(256.0, 285.0, 0.5))
-    assert active_pairs(terms) <= st.pairs_by_id()
+    assert active_pairs(terms) <= st.pair_ids
     pos = np.empty(GRID.n_turbines, int)
     pos[st.order_n] = np.arange(GRID.n_turbines)
-    assert all(pos[u] < pos[d] for u, d in st.pairs_by_id())        # upstream first
+    assert all(pos[u] < pos[d] for u, d in st.pair_ids)        # upstream first
     assert st.n_pairs < 0.4 * dense_structure(GRID.n_turbines).n_pairs
     # a direction outside the sector has pairs the structure lacks: gather refuses
     with pytest.raises(ValueError, match="misses"):

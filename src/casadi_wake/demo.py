@@ -44,22 +44,12 @@ def _flow_figures(out: Path) -> list[str]:
     return [head] + lines
 
 
-def _correction_lines(case_dir: Path, cfg) -> list[str]:
+def _correction_lines(case_dir: Path, cfg, test: pd.DataFrame) -> list[str]:
     """The static-misalignment correction, its own line: the training estimate (what the
-    table's ``static_correction_deg`` applies) and the test period's own estimate."""
-    from .data.binning import bin_scada
-    from .data.misalignment import static_misalignment
-    from .data.prepare import prepare_scada
+    table's ``static_correction_deg`` applies) and ``test``, the test period's own estimate."""
     from .tables.correction import correction_markdown, correction_table
-    from .tables.run import bin_spec
 
     train = pd.read_csv(case_dir / "calibration" / "misalignment.csv")
-    table, farm = read_layout()
-    prep = prepare_scada(cfg.data.scada, farm, table, time_range=TEST,
-                         northing=cfg.data.northing, what="case_study.test")
-    b = bin_scada(prep.clean, farm, bin_spec(cfg), direction_column=prep.direction_column,
-                  fit_weibull=False)
-    test = static_misalignment(b.samples, farm, n_boot=100, seed=cfg.seed)
     corr = correction_table(train, test, cfg.model.power_exponent)
     corr.to_csv(case_dir / "static_correction.csv", index=False)
     applied = cfg.data.static_misalignment == "significant"
@@ -108,7 +98,8 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
     cfg = demo_config(quick)
     with OutputSet(out, resume=resume, restart=restart) as work:
         flow = _flow_figures(work)
-        res = run_case("la_haute_borne", cfg, work, scheduler=scheduler, resume=resume)
+        res = run_case("la_haute_borne", cfg, work, scheduler=scheduler, resume=resume,
+                       test_misalignment=True)
         case_dir = work / "la_haute_borne"
         table = pd.read_csv(case_dir / "table" / "table.csv")
         rmse = pd.read_csv(case_dir / "calibration" / "alignment_rmse.csv")
@@ -132,7 +123,7 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
             "wake steering only: bins where no wake reaches any turbine get zero set-points and "
             "zero gain.", "",
             "### Static yaw misalignment correction (reported apart from wake steering)", "",
-            *_correction_lines(case_dir, cfg),
+            *_correction_lines(case_dir, cfg, res.test_misalignment),
             "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
             table1_markdown([res]), "",
             "Figure: `la_haute_borne/time_averaged_power.png`.", "",

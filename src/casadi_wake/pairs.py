@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -42,13 +43,16 @@ class PairStructure:
     def n_pairs(self) -> int:
         return int(self.up_q.size)
 
-    @property
+    @cached_property
     def key(self) -> tuple:
         return (tuple(self.order_n.tolist()), tuple(self.up_q.tolist()),
                 tuple(self.down_q.tolist()))
 
-    def pairs_by_id(self) -> set:
-        return set(zip(self.order_n[self.up_q].tolist(), self.order_n[self.down_q].tolist()))
+    @cached_property
+    def pair_ids(self) -> frozenset:
+        """``(up, down)`` original turbine indices of the structure's pairs."""
+        return frozenset(zip(self.order_n[self.up_q].tolist(),
+                             self.order_n[self.down_q].tolist()))
 
 
 def dense_structure(n: int) -> PairStructure:

@@ -191,8 +191,8 @@ class SetpointOptimizer:
         if key[1] - key[0] > MAX_SECTOR_DEG:
             return None
         st = self._sectors.get(key)
-        if st is None or not active <= st.pairs_by_id():
-            extra = active | (st.pairs_by_id() if st is not None else set())
+        if st is None or not active <= st.pair_ids:
+            extra = active | (st.pair_ids if st is not None else set())
             st = sector_structure(self.farm.x_m, self.farm.y_m, self.farm.diameter_m, key,
                                   extra)
             if st is None:

@@ -32,13 +32,15 @@ direction, mean speed, vane means) where it can (:meth:`Method.predict`):
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cache import model_key
 from ..estimation.pooling import fit_pooled, reference_ratios, shrink_weights
 from ..model import LiftingLineModel
 from .bintable import BinTable
+
 FLORIS_TI_GRID = (0.04, 0.06, 0.08, 0.10, 0.12, 0.15, 0.20, 0.25)
 
 
@@ -49,6 +51,7 @@ class PeriodData:
     all: BinTable
     day: BinTable | None = None
     night: BinTable | None = None
+    fits: dict = field(default_factory=dict, repr=False)   # pooled fits made on these bins
 
 
 def model_ratios(model: LiftingLineModel, farm, table: BinTable, kw, sigma0,
@@ -97,9 +100,13 @@ class Pooled(Method):
         self.name = "shared" if shared else "per-turbine"
 
     def fit(self, train, model, farm):
-        t = train.all
-        self.kw, self.sigma0 = fit_pooled(model, farm, t.direction_deg, t.speed_ms, t.yaw_deg,
-                                          t.ref, t.obs, t.n, self.shared, t.direction_sd_deg)
+        # per-turbine and every shrunk k share one pooled fit of the same bins
+        key = ("pooled", self.shared, model_key(model))
+        if key not in train.fits:
+            t = train.all
+            train.fits[key] = fit_pooled(model, farm, t.direction_deg, t.speed_ms, t.yaw_deg,
+                                         t.ref, t.obs, t.n, self.shared, t.direction_sd_deg)
+        self.kw, self.sigma0 = train.fits[key]
         return self
 
     def predict(self, test, model, farm):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -99,13 +100,21 @@ def _predict_all(names, train: PeriodData, test: PeriodData, model, farm, seed,
     return out
 
 
+def _errors(pred, table: BinTable, mask):
+    """Errors (K,) of the scored cells and their weights (the bins' test samples)."""
+    return (pred - table.obs)[mask], np.broadcast_to(table.n[:, None], mask.shape)[mask]
+
+
+def _stats(e: np.ndarray, w: np.ndarray) -> dict:
+    if not e.size:
+        return dict(n_cells=0, n_samples=0, rmse_weighted=np.nan, rmse=np.nan, bias=np.nan)
+    return dict(n_cells=int(e.size), n_samples=int(w.sum()),
+                rmse_weighted=float(np.sqrt(np.sum(w * e ** 2) / w.sum())),
+                rmse=float(np.sqrt(np.mean(e ** 2))), bias=float(np.mean(e)))
+
+
 def _score(pred, table: BinTable, mask) -> dict:
-    e = (pred - table.obs)[mask]
-    w = np.broadcast_to(table.n[:, None], mask.shape)[mask]
-    return dict(n_cells=int(mask.sum()), n_samples=int(w.sum()),
-                rmse_weighted=float(np.sqrt(np.sum(w * e ** 2) / w.sum())) if w.size else np.nan,
-                rmse=float(np.sqrt(np.mean(e ** 2))) if e.size else np.nan,
-                bias=float(np.mean(e)) if e.size else np.nan)
+    return _stats(*_errors(pred, table, mask))
 
 
 def _scored_mask(preds: dict, test: BinTable, mask) -> np.ndarray:
@@ -190,7 +199,7 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     # --- choose by cross-validation over blocks of training months
     t1 = time.perf_counter()
     candidates = [m for m in methods if make_method(m).kind == "calibration"]
-    cv_rows, cv_preds, cv_tables = [], {m: [] for m in methods}, []
+    cv_rows, cv_preds = [], {m: [] for m in methods}
     blocks = _month_blocks(pd.to_datetime(clean_tr.time, utc=True), folds)
     fold_data = []
     for k, held in enumerate(blocks):
@@ -241,11 +250,8 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     mask, pairs = evaluation_cells(data_te.all, farm, eval_speeds_ms, window_deg)
     ok = _scored_mask(preds, data_te.all, mask)
     te = data_te.all
-    se = te.std / np.sqrt(te.n[:, None])
-    w = np.broadcast_to(te.n[:, None], ok.shape)[ok]
-    noise = dict(weighted=float(np.sqrt(np.sum(w * se[ok] ** 2) / w.sum())) if w.size
-                 else np.nan, unweighted=float(np.sqrt(np.mean(se[ok] ** 2))) if w.size
-                 else np.nan)
+    floor = _stats(*_errors(te.obs + te.std / np.sqrt(te.n[:, None]), te, ok))
+    noise = dict(weighted=floor["rmse_weighted"], unweighted=floor["rmse"])
     rows = []
     for name in names:
         for pr in pairs.itertuples():
@@ -272,11 +278,9 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
 def _pooled_cv(cv_preds: dict) -> pd.DataFrame:
     rows = {}
     for name, parts in cv_preds.items():
-        e = np.concatenate([(p - t.obs)[m] for p, t, m in parts])
-        w = np.concatenate([np.broadcast_to(t.n[:, None], m.shape)[m] for _, t, m in parts])
-        rows[name] = dict(n_cells=int(e.size),
-                          rmse_weighted=float(np.sqrt(np.sum(w * e ** 2) / w.sum())),
-                          rmse=float(np.sqrt(np.mean(e ** 2))), bias=float(np.mean(e)))
+        ew = [_errors(*part) for part in parts]
+        rows[name] = _stats(np.concatenate([e for e, _ in ew]),
+                            np.concatenate([w for _, w in ew]))
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("method")
 
 
@@ -302,7 +306,7 @@ def write_validation(val: Validation, out) -> None:
     from ..metadata import write_metadata
     from .report import plot_predicted_vs_observed, summary_markdown
 
-    out = __import__("pathlib").Path(out)
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     val.cells.to_csv(out / "validation.csv", index=False)
     val.scores.to_csv(out / "scores.csv", index=False)

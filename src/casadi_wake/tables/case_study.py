@@ -42,6 +42,7 @@ class CaseResult:
     samples: pd.DataFrame      # per test sample and strategy: farm power
     n_samples: int
     truth: pd.DataFrame | None = None   # evaluation in the data's own plant, where known
+    test_misalignment: pd.DataFrame | None = None   # static misalignment on the test period
 
 
 def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=None, seed=0,
@@ -51,7 +52,9 @@ def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=No
     ratios ``P_j / P_ref``.
 
     Keeps samples in the configured speed bins and, if given, within the direction ``sector_deg``
-    ``(lo, hi)`` (deg, may wrap through north); else within 20 deg of an aligned-pair bearing."""
+    ``(lo, hi)`` (deg, may wrap through north); else within 20 deg of an aligned-pair bearing.
+    Returns ``(samples, ratio, yaw, all_samples)``: the kept wide samples, their ratios and vane
+    readings (K, N), and every binned sample of the period (for free-stream statistics)."""
     from .run import bin_spec
 
     spec = bin_spec(cfg)
@@ -84,7 +87,7 @@ def case_samples(cfg, scada, farm, layout_table, sector_deg=None, max_samples=No
         ratio[k] = s.iloc[k][[f"P_{t}" for t in names]].to_numpy(float) / s.iloc[k][
             f"P_{ref}"] / level
     yaw = s[[f"yaw_{t}" for t in names]].to_numpy(float)
-    return s, ratio, yaw
+    return s, ratio, yaw, binned.samples
 
 
 WAKED_LOSS = 0.005   # a sample is waked when wakes cost at least 0.5 % of the farm's power
@@ -157,11 +160,12 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
 
 
 def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
-             resume=False) -> CaseResult:
+             resume=False, test_misalignment=False) -> CaseResult:
     """Train (calibration + tables on ``cfg.case_study.train``) and test (on
     ``cfg.case_study.test``) one case; writes under ``out/name`` (the caller owns the atomic
     output set). ``scada``: path or DataFrame (default ``cfg.data.scada``, else the shipped
-    file)."""
+    file); ``test_misalignment``: also estimate the static misalignment on the test period
+    (``test_misalignment.csv``; the check of the training estimate's correction)."""
     from ..data.scada import read_layout
 
     cfg = load_config(cfg)
@@ -176,12 +180,19 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
     model = LiftingLineModel(**cfg.model.options())
     farm = cal.farm
     layout_table = read_layout(layout_source(cfg))[0]
-    samples, ratio, yaw = case_samples(cfg, scada, farm, layout_table, cs.sector_deg,
-                                       cs.max_test_samples, cfg.seed, time_range=cs.test)
+    samples, ratio, yaw, all_samples = case_samples(cfg, scada, farm, layout_table,
+                                                    cs.sector_deg, cs.max_test_samples,
+                                                    cfg.seed, time_range=cs.test)
     if len(samples) < 10:
         raise ValueError(f"case {name}: only {len(samples)} test samples in the conditions of "
                          f"interest")
     res = evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, cfg.seed)
+    if test_misalignment:
+        from ..data.misalignment import static_misalignment
+
+        res.test_misalignment = static_misalignment(all_samples, farm, n_boot=100,
+                                                    seed=cfg.seed)
+        res.test_misalignment.to_csv(out / "test_misalignment.csv", index=False)
     res.samples.to_csv(out / "per_sample_powers.csv", index=False)
     res.summary.to_csv(out / "summary.csv", index=False)
     from ..plotting import plot_case_powers

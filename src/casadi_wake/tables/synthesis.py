@@ -188,15 +188,19 @@ def wake_reaches_a_turbine(model, farm, t: dict, sc: ScenarioSet, tol: float = 1
 
 
 def solve_task(t: dict) -> list[dict]:
-    """Solve one bin; returns tidy rows (one per turbine). Never raises for a failed solve."""
+    """Solve one bin; returns tidy rows (one per turbine), each with the bin's static
+    correction beside its set-point. Never raises for a failed solve."""
+    return with_correction(_solve_bin(t), t)
+
+
+def _solve_bin(t: dict) -> list[dict]:
     names = t["names"]
     base = dict(key=t["key"], strategy=t["strategy"], wind_speed_ms=t["wind_speed_ms"],
                 wind_direction_deg=t["wind_direction_deg"], n_samples=t.get("n_samples"))
     if t["status"] != "ok":
-        return with_correction([dict(base, turbine=name, yaw_deg=np.nan, expected_power=np.nan,
-                                     baseline_power=np.nan, expected_gain=np.nan,
-                                     status=t["status"], success=False, iterations=0)
-                                for name in names], t)
+        return [dict(base, turbine=name, yaw_deg=np.nan, expected_power=np.nan,
+                     baseline_power=np.nan, expected_gain=np.nan, status=t["status"],
+                     success=False, iterations=0) for name in names]
     model, farm = _model_farm(t)
     sc = task_scenarios(t)
     if not wake_reaches_a_turbine(model, farm, t, sc):
@@ -207,19 +211,17 @@ def solve_task(t: dict) -> list[dict]:
         p0 = expected_power(model, farm, np.zeros(farm.n_turbines), t["wind_direction_deg"],
                             t["wind_speed_ms"], np.asarray(t["kw"]), np.asarray(t["sigma0"]),
                             sc)
-        return with_correction([dict(base, turbine=name, yaw_deg=0.0, expected_power=p0,
-                                     baseline_power=p0, expected_gain=0.0, status="no wake",
-                                     success=True, iterations=0, n_scenarios=sc.n)
-                                for name in names], t)
+        return [dict(base, turbine=name, yaw_deg=0.0, expected_power=p0, baseline_power=p0,
+                     expected_gain=0.0, status="no wake", success=True, iterations=0,
+                     n_scenarios=sc.n) for name in names]
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
-    return with_correction([dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
-                                 expected_power=res.expected_power,
-                                 baseline_power=res.baseline_power, expected_gain=res.gain,
-                                 status=res.status, success=res.success,
-                                 iterations=res.iterations, n_scenarios=sc.n)
-                            for j, name in enumerate(names)], t)
+    return [dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
+                 expected_power=res.expected_power, baseline_power=res.baseline_power,
+                 expected_gain=res.gain, status=res.status, success=res.success,
+                 iterations=res.iterations, n_scenarios=sc.n)
+            for j, name in enumerate(names)]
 
 
 def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
