@@ -41,7 +41,8 @@ def test_modules_stay_readable():
 
 NUMPY_ONLY = ("farm.py", "geometry.py", "scenarios.py", "angles.py", "_validate.py", "data",
               "cache.py", "config.py", "outputs.py", "interrupts.py", "deflection.py",
-              "estimation", "flowfield.py", "pairs.py", "mdtable.py")
+              "estimation", "flowfield.py", "pairs.py", "mdtable.py", "turbine.py", "energy",
+              "progress.py", "config_errors.py")
 
 
 def test_numpy_layers_do_not_import_solvers_or_controllers():

@@ -132,8 +132,32 @@ def test_demo_quick(tmp_path):
     assert "Table 1 analogue" in text and "a0_param" in text
     for name in ("flow_aligned.png", "flow_optimised.png", "metadata.json",
                  "la_haute_borne/time_averaged_power.png",
-                 "la_haute_borne/table/table.parquet"):
+                 "la_haute_borne/table/table.parquet", "energy/aep.csv", "energy/table.csv"):
         assert (tmp_path / name).exists()
+    # the energy section reports the AEP gain in MWh/yr, from the energy table's own file
+    aep = pd.read_csv(tmp_path / "energy" / "aep.csv")
+    assert "MWh/yr" in text and set(aep.strategy) == {"a0_det", "a0_param"}
+    assert (aep.aep_baseline_mwh > 0).all() and np.isfinite(aep.aep_gain_mwh).all()
+    best = aep.loc[aep.aep_gain_mwh.idxmax()]
+    assert f"{best.aep_gain_mwh:+,.0f} MWh/yr" in text
+
+
+def test_verbosity_flags(tmp_path, capsys):
+    """-q: no result text and no messages; -v: debug messages with timings on stderr."""
+    cfg = tmp_path / "t.toml"
+    cfg.write_text('[farm]\ngrid = { rows = 1, cols = 2, spacing_d = 7.0 }\n[data]\n'
+                   'source = "prescribed"\n[bins]\nspeeds_ms = [8.0]\n'
+                   'directions_deg = [270.0]\n[table]\nstrategies = ["a0_det"]\n')
+    assert main(["table", "-q", "--config", str(cfg), "--out", str(tmp_path / "q"),
+                 "--scheduler", "inprocess"]) == 0
+    out = capsys.readouterr()
+    assert out.out == "" and "wrote" not in out.err
+    assert main(["-v", "table", "--config", str(cfg), "--out", str(tmp_path / "v"),
+                 "--scheduler", "inprocess"]) == 0
+    out = capsys.readouterr()
+    assert "a0_det" in out.out and "ms]: wrote" in out.err
+    with pytest.raises(SystemExit):
+        main(["table", "-q", "-v", "--config", str(cfg), "--out", str(tmp_path / "x")])
 
 
 def test_closed_loop_command(tmp_path):
@@ -144,3 +168,25 @@ def test_closed_loop_command(tmp_path):
                                   "stochastic_parameters"}
     assert len(er) == 12 and (tmp_path / "setpoints_deterministic.png").exists()
     assert len(pd.read_csv(tmp_path / "robustness.csv")) == 9
+
+
+def test_aep_study_quick(tmp_path):
+    """Smoke run of the AEP study: both farms, both evaluating models, one row each."""
+    import importlib.util
+    from pathlib import Path
+
+    pytest.importorskip("floris")
+    path = Path(__file__).resolve().parents[1] / "examples" / "aep_study.py"
+    spec = importlib.util.spec_from_file_location("aep_study", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--quick", "--out", str(tmp_path), "--scheduler", "inprocess"]) == 0
+    res = pd.read_csv(tmp_path / "aep.csv")
+    assert set(res.farm) == {"La Haute Borne", "3x3 NREL 5 MW, 7 D"}
+    assert res.groupby(["farm", "strategy"]).model.nunique().eq(2).all()
+    assert "floris_sr" in set(res.strategy)
+    # the zero-yaw AEP is the same set-points in both models: they agree within 10 %
+    res["side"] = np.where(res.model == "casadi-wake", "ours", "floris")
+    base = res.groupby(["farm", "side"]).aep_baseline_mwh.first().unstack()
+    assert ((base.ours / base.floris - 1).abs() < 0.1).all()
+    assert "side by side" in (tmp_path / "summary.md").read_text()

@@ -9,10 +9,19 @@ the user. Outputs are written atomically (into ``OUT.partial``, renamed to ``OUT
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
 from . import __version__
+
+log = logging.getLogger("casadi_wake.cli")
+
+
+def _say(args, text: str) -> None:
+    """A command's result text on stdout (silent with ``-q``)."""
+    if getattr(args, "verbosity", 0) >= 0:
+        print(text)
 
 
 def _demo(args) -> int:
@@ -20,8 +29,9 @@ def _demo(args) -> int:
 
     summary = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
                        resume=args.resume, restart=args.restart)
-    print(summary)
-    print(f"results written to {Path(args.out).resolve()} (summary.md)")
+    _say(args, summary)
+    log.info("results written to %s (summary.md, figures, la_haute_borne/)",
+             Path(args.out).resolve())
     return 0
 
 
@@ -34,22 +44,26 @@ def _calibrate(args) -> int:
         raise ValueError(f"--scenarios must be >= 1, got {args.scenarios}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    from .progress import counter
+
     with OutputSet(args.out, resumable=False) as work:
+        update, close = counter(0, "EnKF bins", "bin")
         cal = calibrate(args.scada, args.layout, n_scenarios=args.scenarios, seed=args.seed,
                         northing=not args.no_northing,
                         shrinkage_samples=_shrinkage(args.shrinkage_samples),
-                        static_misalignment=args.static_misalignment)
+                        static_misalignment=args.static_misalignment, progress=update)
+        close()
         write_calibration(cal, work)
         rmse = alignment_rmse(cal)
         rmse.to_csv(work / "alignment_rmse.csv", index=False)
         if not args.no_figures:
             plot_pair_fits(cal, work)
     n_fit = int((cal.conditions.fit_status == "fitted").sum())
-    print(f"{len(cal.conditions)} bins ({n_fit} fitted, {len(cal.skipped)} skipped), "
-          f"{int(cal.qc.n_removed.sum())} rows removed by QC"
-          + (f"; pooled RMSE within 15 deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.4f}"
-             if len(rmse) else ""))
-    print(f"wrote {args.out} in {cal.timings['total_s']:.1f} s")
+    _say(args, f"{len(cal.conditions)} bins ({n_fit} fitted, {len(cal.skipped)} skipped), "
+               f"{int(cal.qc.n_removed.sum())} rows removed by QC"
+               + (f"; pooled RMSE (power ratio, dimensionless) within 15 deg of alignment at "
+                  f"6-8 m/s: {rmse.rmse.iloc[-1]:.4f}" if len(rmse) else ""))
+    log.info("wrote %s in %.1f s", args.out, cal.timings["total_s"])
     return 0
 
 
@@ -65,15 +79,16 @@ def _validate(args) -> int:
                        else None,
                        floris=not args.no_floris, folds=args.folds, seed=args.seed,
                        northing=not args.no_northing,
-                       progress=lambda msg: print(msg, file=sys.stderr))
+                       progress=log.info)
         write_validation(val, work)
     sc = val.scores[val.scores.up == "all"].set_index("method")
-    print(f"chosen by {args.folds}-fold cross-validation: {val.chosen}")
+    lines = [f"chosen by {args.folds}-fold cross-validation: {val.chosen}"]
     for m in [val.chosen, "persistence", *[m for m in sc.index if m.startswith("floris")]]:
-        print(f"  {m:42s} test RMSE weighted {sc.loc[m, 'rmse_weighted']:.4f}, "
-              f"unweighted {sc.loc[m, 'rmse']:.4f}")
-    print(f"noise floor {val.noise_floor['weighted']:.4f}; wrote {args.out} "
-          f"(summary.md, validation.csv) in {val.timings['total_s']:.0f} s")
+        lines.append(f"  {m:42s} test RMSE of P_down/P_ref weighted "
+                     f"{sc.loc[m, 'rmse_weighted']:.4f}, unweighted {sc.loc[m, 'rmse']:.4f}")
+    _say(args, "\n".join(lines))
+    log.info("noise floor %.4f; wrote %s (summary.md, validation.csv) in %.0f s",
+             val.noise_floor["weighted"], args.out, val.timings["total_s"])
     return 0
 
 
@@ -102,8 +117,13 @@ def _table(args) -> int:
     cfg = load_config(args.config)           # strict: fails before any work
     table = synthesize_table(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                              restart=args.restart, progress=not args.no_progress)
-    print(table_summary(table).to_string())
-    print(f"wrote {Path(args.out) / 'table.csv'} and table.parquet ({len(table)} rows)")
+    text = table_summary(table).to_string()
+    aep = Path(args.out) / "aep.md"
+    if aep.exists():
+        text += "\n\n" + aep.read_text()
+    _say(args, text)
+    log.info("wrote %s and table.parquet (%d rows)%s", Path(args.out) / "table.csv", len(table),
+             ", aep.csv, aep.md" if aep.exists() else "")
     return 0
 
 
@@ -113,8 +133,9 @@ def _case_study(args) -> int:
 
     cfg = load_config(args.config)
     res = case_study(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
-                     restart=args.restart)
-    print(table1_markdown([res]))
+                     restart=args.restart, progress=True)
+    _say(args, table1_markdown([res]))
+    log.info("wrote %s", Path(args.out) / cfg.case_study.name)
     return 0
 
 
@@ -124,26 +145,35 @@ def _closed_loop(args) -> int:
 
     cfg = load_config(args.config) if args.config else load_config({})
     flags = {k: v for k, v in dict(hours=args.hours, seeds=args.seeds, first_seed=args.seed,
-                                   plant=args.plant).items() if v is not None}
+                                   plant=args.plant, floris=args.floris).items()
+             if v is not None}
     try:
         cfg = cfg.replace(closed_loop=flags)  # flags override the file; validated again
     except ValueError as exc:                # name the flag the user typed
         msg = str(exc)
         for key, flag in (("first_seed", "--seed"), ("seeds", "--seeds"), ("hours", "--hours"),
-                          ("plant", "--plant")):
+                          ("plant", "--plant"), ("floris", "--floris")):
             if key in flags:
                 msg = msg.replace(f"closed_loop.{key} =", f"{flag} =")
         raise ValueError(msg.replace("config: ", "", 1)) from None
     cl = cfg.closed_loop
     res = run_study(Path(args.out), hours=cl.hours, seeds=cl.seed_list,
                     periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,
-                    progress=not args.no_progress)
-    print(res["summary"])
+                    progress=not args.no_progress, floris_config=cl.floris)
+    _say(args, res["summary"])
+    log.info("wrote %s (summary.md, runs.csv)", args.out)
     return 0
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    pass
+    """Defaults shown after every help text, except ``None`` (the help then says what the
+    option falls back to) and flags."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or \
+                action.default is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
 
 
 def _scheduler(args) -> str:
@@ -173,11 +203,29 @@ def _resume_flags(p):
                    help="discard an interrupted run in OUT.partial and start over")
 
 
+def _verbosity_parent() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=1,
+                   default=argparse.SUPPRESS, help="debug messages (timings, every stage)")
+    g.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1,
+                   default=argparse.SUPPRESS,
+                   help="only warnings and errors: no progress bars, no result text")
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
+    common = _verbosity_parent()
     parser = argparse.ArgumentParser(prog="casadi-wake", description=__doc__,
-                                     formatter_class=_Help)
+                                     formatter_class=_Help, parents=[common])
     parser.add_argument("--version", action="version", version=f"casadi-wake {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add = sub.add_parser
+
+    def add_parser(*a, **k):
+        return _add(*a, parents=[common], **k)
+
+    sub.add_parser = add_parser
     demo = sub.add_parser("demo", help="the main job on the embedded La Haute Borne data",
                           formatter_class=_Help,
                           description="QC -> northing -> bins -> EnKF scenarios (Jan-Aug 2014) "
@@ -243,7 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Synthesise lookup tables (one robust IPOPT solve per "
                          "bin and strategy) from a TOML/YAML config; unknown keys are errors. "
                          "Writes table.csv, table.parquet, setpoints_vs_direction.png, "
-                         "metadata.json and bins/ (the store --resume continues).")
+                         "metadata.json, bins/ (the store --resume continues) and, with "
+                         "[energy] wind_rose and a farm.turbine, aep.csv, aep.md and "
+                         "wind_rose.csv (AEP per strategy in MWh/yr).")
     tab.add_argument("--config", required=True, help="TOML or YAML file")
     tab.add_argument("--out", required=True, help="output folder")
     _scheduler_flags(tab)
@@ -273,13 +323,18 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--config", default=None, help="TOML or YAML file ([closed_loop] section)")
     cl.add_argument("--out", default="results/closed_loop", help="output folder")
     cl.add_argument("--hours", type=float, default=None,
-                    help="simulated hours per seed (default 9)")
-    cl.add_argument("--seeds", type=int, default=None, help="number of inflow seeds (default 1)")
-    cl.add_argument("--seed", type=int, default=None, help="first seed (default 0)")
+                    help="simulated hours per seed (default: the config's, else 9)")
+    cl.add_argument("--seeds", type=int, default=None,
+                    help="number of inflow seeds (default: the config's, else 1)")
+    cl.add_argument("--seed", type=int, default=None,
+                    help="first seed (default: the config's, else 0)")
     cl.add_argument("--plant", default=None, choices=("floris", "model"),
                     help="FLORIS 4.x (independent, needs the floris extra) or the own model "
                     "(default floris)")
-    cl.add_argument("--no-progress", action="store_true")
+    cl.add_argument("--floris", default=None,
+                    help="the FLORIS plant's input YAML (default: FLORIS's defaults, GCH wake "
+                    "model and NREL 5 MW)")
+    cl.add_argument("--no-progress", action="store_true", help="no progress bars")
     cl.set_defaults(func=_closed_loop)
     return parser
 
@@ -297,6 +352,11 @@ def main(argv=None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not hasattr(args, "verbosity"):
+        args.verbosity = 0
+    from .progress import configure
+
+    configure(args.verbosity)
     try:
         with interruptible():
             return args.func(args)

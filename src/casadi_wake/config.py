@@ -29,6 +29,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+from .config_errors import format_errors, value_text
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, FiniteFloat,
                       PlainSerializer, ValidationError, model_validator)
 
@@ -112,15 +113,47 @@ class InlineLayout(Section):
     names: Annotated[list[str], AfterValidator(tuple), _AS_LIST] = ()
 
 
+def _turbine_source(x: str) -> str:
+    if x in ("none", "empirical") or x.startswith("floris:"):
+        return x
+    if Path(x).suffix.lower() not in (".yaml", ".yml", ".csv"):
+        raise ValueError(f"must be 'none', 'empirical', 'floris:<library name>' or a FLORIS "
+                         f"turbine .yaml / .csv file, got {x!r}")
+    if not Path(x).is_file():
+        raise ValueError(f"turbine file not found: {x!r}")
+    return x
+
+
 class FarmConfig(Section):
     layout: Union[str, InlineLayout] = "la_haute_borne"   # name, turbine csv, or inline table
     grid: GridSpec | None = None
+    # power/thrust curves: "none" (constant Ct, normalised powers: the paper's mode),
+    # "empirical" (method of bins on the configured SCADA; thrust assumed, see
+    # casadi_wake.data.power_curve), "floris:nrel_5MW" (FLORIS's library), a FLORIS turbine
+    # YAML or a csv (wind_speed_ms, power_kw, thrust_coefficient, rotor_diameter_m, hub_height_m)
+    turbine: Annotated[str, AfterValidator(_turbine_source)] = "none"
 
     @model_validator(mode="after")
     def _layout_exists(self):
         if self.grid is None and isinstance(self.layout, str) and \
                 self.layout != "la_haute_borne" and not Path(self.layout).is_file():
             raise ValueError(f"layout file not found: {self.layout!r}")
+        return self
+
+
+class EnergyConfig(Section):
+    # wind rose for the AEP of a table (needs farm.turbine): "none", "scada" (the configured
+    # SCADA over energy.time_range, default data.time_range), or a long csv
+    # (wind_direction_deg, wind_speed_ms, frequency)
+    wind_rose: str = "none"
+    time_range: Period | None = None
+    bootstrap: Annotated[int, Field(ge=0, le=10000)] = 200
+
+    @model_validator(mode="after")
+    def _rose_exists(self):
+        w = self.wind_rose
+        if w not in ("none", "scada") and not Path(w).is_file():
+            raise ValueError(f"wind_rose must be 'none', 'scada' or a csv file, got {w!r}")
         return self
 
 
@@ -162,8 +195,10 @@ class DataConfig(Section):
 
 
 class BinsConfig(Section):
-    speeds_ms: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
-        5.0, 7.0, 9.0)
+    # speed-bin centres (m/s), or "turbine": cut-in to cut-out of farm.turbine in steps of
+    # 2 x speed_half_width_ms
+    speeds_ms: Union[Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST],
+                     Literal["turbine"]] = (5.0, 7.0, 9.0)
     speed_half_width_ms: Positive = 1.0
     direction_step_deg: Annotated[FiniteFloat, Field(gt=0.0, le=180.0)] = 5.0
     direction_half_width_deg: Positive = 2.5
@@ -172,7 +207,7 @@ class BinsConfig(Section):
 
     @model_validator(mode="after")
     def _speed_bins_positive(self):
-        if min(self.speeds_ms) - self.speed_half_width_ms < 0:
+        if self.speeds_ms != "turbine" and min(self.speeds_ms) - self.speed_half_width_ms < 0:
             raise ValueError(f"speed bins must lie above 0 m/s, got centres "
                              f"{list(self.speeds_ms)} +- {self.speed_half_width_ms}")
         return self
@@ -250,6 +285,12 @@ class CaseStudyConfig(Section):
         return self
 
 
+def _floris_input(x: str) -> str:
+    if x != "defaults" and not Path(x).is_file():
+        raise ValueError(f"FLORIS input file not found: {x!r}")
+    return x
+
+
 class ClosedLoopConfig(Section):
     hours: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = 9.0
     seeds: Annotated[int, Field(ge=1, le=1000)] = 1
@@ -257,6 +298,8 @@ class ClosedLoopConfig(Section):
     periods_min: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
         12.5, 18.75, 25.0)
     plant: Literal["floris", "model"] = "floris"
+    # the FLORIS plant's input: "defaults" (FLORIS's GCH model, NREL 5 MW) or a FLORIS YAML
+    floris: Annotated[str, AfterValidator(_floris_input)] = "defaults"
     controllers: Annotated[list[Literal[CONTROLLERS]],  # type: ignore[valid-type]
                            AfterValidator(_non_empty_unique), _AS_LIST] = CONTROLLERS
 
@@ -280,10 +323,17 @@ class RunConfig(Section):
     table: TableConfig = TableConfig()
     case_study: CaseStudyConfig = CaseStudyConfig()
     closed_loop: ClosedLoopConfig = ClosedLoopConfig()
+    energy: EnergyConfig = EnergyConfig()
     seed: Annotated[int, Field(ge=0)] = 0
 
     @model_validator(mode="after")
     def _cross(self):
+        if self.farm.turbine == "none":
+            if self.bins.speeds_ms == "turbine":
+                raise ValueError("bins.speeds_ms = 'turbine' needs farm.turbine")
+            if self.energy.wind_rose != "none":
+                raise ValueError("energy.wind_rose needs farm.turbine (AEP in MWh needs "
+                                 "power curves)")
         if self.data.source == "prescribed":
             par = [n for n, _, p, _ in self.table.strategy_specs() if p]
             if par:
@@ -324,73 +374,11 @@ class RunConfig(Section):
 
 # --------------------------------------------------------------------------- loading
 def _value(v: Any) -> str:
-    s = repr(v)
-    return s if len(s) <= 60 else s[:57] + "..."
-
-
-def _is_branch(seg) -> bool:
-    """A union-branch tag in an error location (not a config key)."""
-    s = str(seg)
-    return s in _BRANCHES or s.startswith(("literal[", "function-", "list[", "union["))
+    return value_text(v)
 
 
 def _format(exc: ValidationError, where: str) -> str:
-    chosen: dict[str, list[str]] = {}
-    for err in exc.errors():
-        loc = list(err["loc"])
-        cut = next((i for i, seg in enumerate(loc) if _is_branch(seg)), len(loc))
-        path, branch = loc[:cut], [seg for seg in loc[cut:] if not _is_branch(seg)]
-        tag = str(loc[cut]) if cut < len(loc) else ""
-        key = ".".join(map(str, path)) or "(top level)"
-        if tag:  # a union: keep the branch that matches the input's kind
-            full = ".".join(map(str, path + branch))
-            wants_model = isinstance(_input_at(exc, path), dict)
-            if wants_model != (tag in _MODELS):
-                chosen.setdefault(key, [])
-                continue
-            key = full or key
-        msg = err["msg"].removeprefix("Value error, ")
-        if err["type"] == "extra_forbidden":
-            allowed = _allowed_keys(path + branch[:-1] if tag else loc[:-1], tag)
-            msg = "unknown key" + (f"; allowed {allowed}" if allowed else "")
-        val = err.get("input")
-        text = f"{key}: {msg}" if isinstance(val, dict) else f"{key} = {_value(val)}: {msg}"
-        chosen.setdefault(key, []).append(text)
-    parts = [t for texts in chosen.values() for t in texts[:1]]
-    return f"{where}: " + "; ".join(parts or ["invalid configuration"])
-
-
-def _allowed_keys(path, tag: str = "") -> list[str]:
-    """The keys allowed at ``path`` (a list of keys/indices), or [] if unknown."""
-    import typing
-
-    model: Any = RunConfig
-    for seg in [p for p in path if not isinstance(p, int)] + ([tag] if tag else []):
-        if seg == tag and tag:
-            model = _SECTION_BY_NAME.get(tag, model)
-            continue
-        field = getattr(model, "model_fields", {}).get(seg)
-        if field is None:
-            return []
-        todo, found = [field.annotation], None
-        while todo and found is None:
-            a = todo.pop()
-            if isinstance(a, type) and issubclass(a, Section):
-                found = a
-            else:
-                todo.extend(typing.get_args(a))
-        if found is None:
-            return []
-        model = found
-    return sorted(getattr(model, "model_fields", {}))
-
-
-def _input_at(exc: ValidationError, path: list):
-    for err in exc.errors():
-        if list(err["loc"][:len(path)]) == path and len(err["loc"]) > len(path) and \
-                _is_branch(err["loc"][len(path)]):
-            return err.get("input")
-    return None
+    return format_errors(exc, where, RunConfig, _SECTION_BY_NAME, _MODELS, _BRANCHES)
 
 
 def parse(data: dict, where: str = "config") -> RunConfig:

@@ -37,9 +37,11 @@ def _flow_figures(out: Path) -> list[str]:
     for case, yaw in (("aligned", np.zeros(farm.n_turbines)), ("optimised", res.yaw_deg)):
         p = model.turbine_powers(farm, 270.0, 8.0, yaw, 0.07, 0.25)
         plot_flow_field(model, farm, 270.0, yaw, out / f"flow_{case}.png", 0.07, 0.25,
-                        title=f"LES layout, {case}: farm power {p.sum():.3f}")
+                        title=f"LES layout, {case}: farm power {p.sum():.3f} free-stream "
+                              f"turbine powers")
         lines.append(f"| {case} | " + " | ".join(f"{g:.1f}" for g in yaw) + f" | {p.sum():.4f} |")
-    head = ("| LES layout, 270 deg | " + " | ".join(farm.names) + " | farm power |\n|---|"
+    head = ("| LES layout, 270 deg: yaw (deg) | " + " | ".join(farm.names)
+            + " | farm power (free-stream turbine powers) |\n|---|"
             + "---|" * (farm.n_turbines + 1))
     return [head] + lines
 
@@ -86,6 +88,51 @@ def demo_config(quick: bool = False):
     return load_config(cfg)
 
 
+ENERGY_STRATEGIES = ["a0_det", "a0_param"]
+
+
+def energy_config(quick: bool = False):
+    """The demo's energy table: La Haute Borne's empirical MM82 curve, calibrated on the
+    training period at 5-15 m/s (the MM82 reaches rated at about 14 m/s; above, steering has
+    zero set-points and the energy estimate runs the bins at zero yaw), two strategies, the
+    SCADA wind rose of the training period."""
+    from .config import load_config
+
+    cfg = demo_config(quick)
+    bins = {"speeds_ms": [5.0, 7.0, 9.0, 11.0, 13.0, 15.0], "speed_half_width_ms": 1.0}
+    if quick:
+        bins["directions_deg"] = list(cfg.bins.directions_deg)
+    return load_config({**cfg.section_dump(["model", "seed"]),
+                        "farm": {"layout": "la_haute_borne", "turbine": "empirical"},
+                        "data": {"source": "calibration", "time_range": list(TRAIN)},
+                        "bins": bins, "table": {"strategies": ENERGY_STRATEGIES},
+                        "energy": {"wind_rose": "scada", "bootstrap": 200}})
+
+
+def _energy_lines(work: Path, cfg, calibration, quick: bool, resume: bool) -> list[str]:
+    from .progress import log
+    from .tables.run import synthesize_into
+
+    log.info("demo: energy table (%s, 5-15 m/s) and AEP", ", ".join(ENERGY_STRATEGIES))
+    # a small table: solved in this process (a few seconds of solves; a Dask cluster would
+    # take longer to start)
+    synthesize_into(cfg, work / "energy", calibration=calibration, scheduler="inprocess",
+                    resume=resume, progress=True)
+    aep = pd.read_csv(work / "energy" / "aep.csv")
+    best = aep.loc[aep.aep_gain_mwh.idxmax()]
+    return [f"AEP of wake steering over the training period's wind rose, from tables over "
+            f"5-15 m/s for {', '.join(ENERGY_STRATEGIES)} (calibrated at every speed bin; "
+            "higher speeds at zero yaw). Best: "
+            f"**{best.strategy}, {best.aep_gain_mwh:+,.0f} MWh/yr "
+            f"[{best.aep_gain_low_mwh:+,.0f}, {best.aep_gain_high_mwh:+,.0f}]** "
+            f"({best.aep_gain_pct:+.2f} % of {best.aep_baseline_mwh:,.0f} MWh/yr).", "",
+            (work / "energy" / "aep.md").read_text().strip(), "",
+            "The interval resamples the days of the wind record (its sampling), not the "
+            "model; `python examples/aep_study.py` sets this model beside FLORIS "
+            "(`results/aep/summary.md`). Files: `energy/aep.csv`, `energy/table.csv`, "
+            "`energy/wind_rose.csv`.", ""]
+
+
 def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: bool = False,
              restart: bool = False) -> str:
     """Run the demo into ``out`` (atomically); returns the summary text (also written to
@@ -94,14 +141,25 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
     from .tables.case_study import run_case, table1_markdown
     from .tables.run import table_summary
 
+    from .progress import counter, log
+    from .tables.run import calibration_for
+
     t0 = time.perf_counter()
     cfg = demo_config(quick)
+    ecfg = energy_config(quick)
     with OutputSet(out, resume=resume, restart=restart) as work:
         flow = _flow_figures(work)
+        # one calibration of the training period at 5-15 m/s serves the 7 m/s case-study
+        # tables and the energy table
+        log.info("demo: calibrating on %s to %s at 5-15 m/s", *TRAIN)
+        update, close = counter(0, "EnKF bins", "bin")
+        cal = calibration_for(ecfg, progress=update)
+        close()
         res = run_case("la_haute_borne", cfg, work, scheduler=scheduler, resume=resume,
-                       test_misalignment=True)
+                       test_misalignment=True, progress=True, calibration=cal)
         case_dir = work / "la_haute_borne"
         table = pd.read_csv(case_dir / "table" / "table.csv")
+        energy = _energy_lines(work, ecfg, cal, quick, resume)
         rmse = pd.read_csv(case_dir / "calibration" / "alignment_rmse.csv")
         elapsed = time.perf_counter() - t0
         lines = [
@@ -109,6 +167,8 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
             f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
             f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
             "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
+            "Bins of 5-15 m/s (+-1 m/s) and 5 deg; the case-study tables use its 7 m/s bins, "
+            "the energy table all of them.", "",
             f"In-sample pooled RMSE of the calibrated model against the binned mean power ratio "
             f"within 15 deg of alignment at 6-8 m/s: {rmse.rmse.iloc[-1]:.3f} (bin targets "
             f"shrunk toward a per-turbine pooled fit, k = {cfg.data.shrinkage_samples} samples; "
@@ -126,8 +186,10 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
             *_correction_lines(case_dir, cfg, res.test_misalignment),
             "## 3. Open-loop case study on the test period (Table 1 analogue)", "",
             table1_markdown([res]), "",
-            "Figure: `la_haute_borne/time_averaged_power.png`.", "",
-            "## 4. Flow field of the paper's LES layout (deterministic optimum)", "", *flow, "",
+            "Figure: `la_haute_borne/time_averaged_power.png` (paired changes against "
+            "aligned operation with day-block intervals).", "",
+            "## 4. Energy: AEP gain in MWh/yr", "", *energy,
+            "## 5. Flow field of the paper's LES layout (deterministic optimum)", "", *flow, "",
             "Figures: `flow_aligned.png`, `flow_optimised.png`.", ""]
         summary = "\n".join(lines)
         (work / "summary.md").write_text(summary)

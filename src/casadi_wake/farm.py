@@ -21,12 +21,18 @@ class WindFarm:
         Rotor diameter (the same for every turbine).
     names : sequence of str, optional
         Turbine labels (default ``T0 ... T{N-1}``).
+    turbines : Turbine, or sequence of N Turbines, optional
+        Power and thrust curves (:class:`~casadi_wake.turbine.Turbine`). Without them the farm
+        is abstract: constant ``Ct`` and powers normalised by a free-stream turbine (the
+        paper's mode). Types may be mixed if they share the rotor diameter (the lifting-line
+        geometry is normalised by one D); it must equal ``diameter_m``.
     """
 
     x_m: np.ndarray
     y_m: np.ndarray
     diameter_m: float
     names: tuple[str, ...] = field(default=())
+    turbines: tuple = field(default=())
 
     def __post_init__(self):
         x = v.finite_array("x_m", self.x_m, ndim=(0, 1)).reshape(-1)
@@ -50,6 +56,8 @@ class WindFarm:
                 raise ValueError(
                     f"turbines {names[i]} and {names[j]} are {dist[i, j]:.3g} m apart, closer "
                     f"than half a diameter ({0.5 * float(d):.3g} m)")
+        turbines = _turbines(self.turbines, x.size, float(d), names)
+        object.__setattr__(self, "turbines", turbines)
         x.flags.writeable = False
         y.flags.writeable = False
         object.__setattr__(self, "x_m", x)
@@ -61,9 +69,44 @@ class WindFarm:
     def n_turbines(self) -> int:
         return int(self.x_m.size)
 
+    @property
+    def has_turbines(self) -> bool:
+        """Whether the farm carries power/thrust curves (else: the abstract, normalised mode)."""
+        return bool(self.turbines)
+
+    @property
+    def turbine_types(self) -> tuple:
+        """The distinct turbine types, in order of first appearance (empty if abstract)."""
+        out = []
+        for t in self.turbines:
+            if t not in out:
+                out.append(t)
+        return tuple(out)
+
+    @property
+    def type_index(self) -> np.ndarray:
+        """(N,) index into :attr:`turbine_types` of each turbine (empty if abstract)."""
+        types = self.turbine_types
+        return np.array([types.index(t) for t in self.turbines], int)
+
+    @property
+    def power_scale_kw(self) -> float:
+        """The graph's power unit in kW: the largest rated power (1.0 for an abstract farm,
+        whose powers are normalised by a free-stream turbine)."""
+        return max((t.rated_power_kw for t in self.turbine_types), default=1.0)
+
+    @property
+    def turbine_key(self) -> tuple:
+        """What a graph built for this farm depends on beyond its size."""
+        return (tuple(t.key for t in self.turbine_types), tuple(self.type_index.tolist()))
+
+    def with_turbines(self, turbines) -> "WindFarm":
+        """The same layout with ``turbines`` (one Turbine, or N of them)."""
+        return WindFarm(self.x_m, self.y_m, self.diameter_m, self.names, turbines)
+
     @classmethod
     def grid(cls, n_rows: int, n_cols: int, spacing_d: float, diameter_m: float = 126.0,
-             spacing_cross_d: float | None = None) -> "WindFarm":
+             spacing_cross_d: float | None = None, turbine=None) -> "WindFarm":
         """A rectangular grid: ``n_cols`` turbines along easting, ``n_rows`` along northing.
 
         ``spacing_d`` (rotor diameters) is the easting spacing, ``spacing_cross_d`` the northing
@@ -72,8 +115,11 @@ class WindFarm:
         if n_rows < 1 or n_cols < 1:
             raise ValueError(f"n_rows and n_cols must be >= 1, got {n_rows}, {n_cols}")
         sy = spacing_d if spacing_cross_d is None else spacing_cross_d
+        if turbine is not None:
+            diameter_m = turbine.rotor_diameter_m
         ex, ny = np.meshgrid(np.arange(n_cols) * spacing_d, np.arange(n_rows) * sy)
-        return cls(ex.ravel() * diameter_m, ny.ravel() * diameter_m, diameter_m)
+        return cls(ex.ravel() * diameter_m, ny.ravel() * diameter_m, diameter_m,
+                   turbines=() if turbine is None else turbine)
 
     @classmethod
     def les_layout(cls, diameter_m: float = 126.0) -> "WindFarm":
@@ -85,3 +131,24 @@ class WindFarm:
         y = np.concatenate([np.zeros(4), np.full(4, 3.0), [9.0]])
         names = tuple(f"T{i + 1}" for i in range(8)) + ("R",)
         return cls(x * diameter_m, y * diameter_m, diameter_m, names)
+
+
+def _turbines(turbines, n: int, diameter_m: float, names) -> tuple:
+    from .turbine import Turbine
+
+    if turbines is None or (isinstance(turbines, (tuple, list)) and len(turbines) == 0):
+        return ()
+    if isinstance(turbines, Turbine):
+        turbines = (turbines,) * n
+    turbines = tuple(turbines)
+    if len(turbines) != n:
+        raise ValueError(f"turbines has {len(turbines)} entries but the farm has {n} turbines")
+    for name, t in zip(names, turbines):
+        if not isinstance(t, Turbine):
+            raise ValueError(f"turbines: entry for {name} is {type(t).__name__}, not a Turbine")
+        if abs(t.rotor_diameter_m - diameter_m) > 1e-9 * diameter_m:
+            raise ValueError(
+                f"turbine {name} ({t.name}) has rotor diameter {t.rotor_diameter_m:g} m but the "
+                f"farm's diameter_m is {diameter_m:g} m: mixed rotor diameters are not "
+                f"supported (the lifting-line geometry is normalised by one D)")
+    return turbines

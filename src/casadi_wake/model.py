@@ -14,7 +14,7 @@ import numpy as np
 from . import _validate as v
 from .farm import WindFarm
 from .geometry import DW_FLOOR, PairTerms, pair_terms
-from .graph.wake import GraphOptions, WakeGraph
+from .graph.wake import GraphOptions, TurbineCurves, WakeGraph
 
 SUPERPOSITIONS = ("modified-linear", "linear")
 YAW_MODES = ("ct", "ct-prime")
@@ -110,7 +110,7 @@ class LiftingLineModel:
         self.quadrature = quadrature
         self.negative_kw = negative_kw
         self.jit = bool(jit)
-        self._graphs: dict[int, WakeGraph] = {}
+        self._graphs: dict[tuple, WakeGraph] = {}
 
     # ------------------------------------------------------------------ configuration
     def options(self) -> dict:
@@ -123,16 +123,34 @@ class LiftingLineModel:
     def __repr__(self) -> str:
         return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
 
-    def graph_options(self) -> GraphOptions:
+    def graph_options(self, farm: WindFarm | None = None) -> GraphOptions:
+        """The graph's options: this model's, plus the turbine curves of ``farm`` if it has
+        them (then ``ct`` is replaced by each turbine's ``Ct(U)``)."""
+        curves = ()
+        if farm is not None and farm.has_turbines:
+            scale = farm.power_scale_kw
+            curves = tuple(TurbineCurves(t.thrust_curve.knots, t.thrust_curve.coefficients,
+                                         t.power_curve.knots, t.power_curve.coefficients, scale)
+                           for t in farm.turbine_types)
         return GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
                             self.power_exponent, self.superposition, self.secondary_steering,
-                            self.jit)
+                            self.jit, curves)
 
-    def graph(self, n_turbines: int) -> WakeGraph:
-        """The (cached) dense CasADi graph for ``n_turbines`` turbines."""
-        if n_turbines not in self._graphs:
-            self._graphs[n_turbines] = WakeGraph(n_turbines, self.graph_options())
-        return self._graphs[n_turbines]
+    def graph(self, n_turbines: int, farm: WindFarm | None = None) -> WakeGraph:
+        """The (cached) dense CasADi graph for ``n_turbines`` turbines (with ``farm``'s
+        turbine curves, if any)."""
+        key = (n_turbines, None if farm is None else farm.turbine_key)
+        if key not in self._graphs:
+            self._graphs[key] = WakeGraph(n_turbines, self.graph_options(farm))
+        return self._graphs[key]
+
+    @staticmethod
+    def sorted_kinds(farm: WindFarm, order_sn: np.ndarray):
+        """(S, N, T) one-hot turbine types of sorted positions (None unless T > 1)."""
+        types = farm.turbine_types
+        if len(types) < 2:
+            return None
+        return np.eye(len(types))[farm.type_index[order_sn]]
 
     # ------------------------------------------------------------------ inputs
     def conditions(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw,
@@ -172,22 +190,25 @@ class LiftingLineModel:
     def evaluate(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw=0.1,
                  sigma0=0.25) -> dict:
         """Per-turbine outputs, each (S, N) in original order: ``power`` (as
-        :meth:`turbine_powers`), ``ue`` rotor-averaged speed / U, ``du0`` initial wake deficit / U,
+        :meth:`turbine_powers`: kW with turbine curves), ``ue`` rotor-averaged speed / U, ``du0`` initial wake deficit / U,
         ``tilt`` initial lateral velocity / wake speed scale; plus ``single`` (bool). Inputs as in
         :meth:`turbine_powers`; the arrays keep the scenario axis even for one condition.
         """
         cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
         terms = self.pair_terms(farm, cond)
         gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        out = self.graph(farm.n_turbines).evaluate(
-            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
+        out = self.graph(farm.n_turbines, farm).evaluate(
+            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
+            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
         res = {name: _unsort(a, terms.order_sn) for name, a in out.items()}
+        res["power"] = res["power"] * farm.power_scale_kw
         res["single"] = cond.single
         return res
 
     def turbine_powers(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
                        kw=0.1, sigma0=0.25) -> np.ndarray:
-        """Turbine powers normalised by a free-stream turbine's zero-yaw power.
+        """Turbine powers: in kW for a farm with turbine curves, else normalised by a
+        free-stream turbine's zero-yaw power (the paper's constant-``Ct`` mode).
 
         Parameters
         ----------
@@ -195,8 +216,9 @@ class LiftingLineModel:
         wind_direction_deg : float or array (S,), degrees
             Meteorological direction the wind comes from (270 = westerly).
         wind_speed_ms : float or array (S,), m/s
-            Free-stream speed (> 0). With constant ``ct`` the normalised powers do not depend on
-            it; it is validated and kept for speed-dependent scenario weighting.
+            Free-stream speed (> 0). With turbine curves it sets every turbine's rotor speed,
+            Ct and power. With constant ``ct`` the normalised powers do not depend on it; it is
+            validated and kept for speed-dependent scenario weighting.
         yaw_deg : array (N,) or (S, N), degrees
             Yaw misalignment of each turbine, positive counter-clockwise seen from above
             (|yaw| < 90).
@@ -215,17 +237,19 @@ class LiftingLineModel:
         """Total (weighted) farm power and its exact gradient with respect to yaw.
 
         Returns ``(value, grad)`` with ``value = sum_s w_s sum_j P_sj`` and ``grad`` of shape
-        (N,) or (S, N), in power per degree of yaw. ``weights`` (S,) default to one each.
+        (N,) or (S, N), in power per degree of yaw (kW and kW/deg with turbine curves). ``weights`` (S,) default to one each.
         """
         cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
         terms = self.pair_terms(farm, cond)
         s = cond.yaw_rad_sn.shape[0]
         w = np.ones(s) if weights is None else v.per_scenario("weights", weights, s)
         gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        val, grad = self.graph(farm.n_turbines).objective_gradient(
-            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp, w)
-        grad = _unsort(grad, terms.order_sn) * (np.pi / 180.0)
-        return val, (grad[0] if cond.single else grad)
+        val, grad = self.graph(farm.n_turbines, farm).objective_gradient(
+            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp, w,
+            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
+        scale = farm.power_scale_kw
+        grad = _unsort(grad, terms.order_sn) * (np.pi / 180.0) * scale
+        return val * scale, (grad[0] if cond.single else grad)
 
 
 def _unsort(a_sn: np.ndarray, order_sn: np.ndarray) -> np.ndarray:

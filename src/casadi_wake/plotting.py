@@ -32,7 +32,8 @@ def plot_flow_field(model, farm, wind_direction_deg, yaw_deg, path, kw=0.1, sigm
         de, dn = np.cos(heading), -np.sin(heading)
         xe, yn = farm.x_m[i] / d, farm.y_m[i] / d
         ax.plot([xe - 0.5 * de, xe + 0.5 * de], [yn - 0.5 * dn, yn + 0.5 * dn], "w-", lw=2.5)
-        ax.annotate(f"{farm.names[i]}\nP={out['power'][0, i]:.3f}", (xe, yn),
+        unit = " kW" if farm.has_turbines else " P/P_free"
+        ax.annotate(f"{farm.names[i]}\n{out['power'][0, i]:.3f}{unit}", (xe, yn),
                     textcoords="offset points", xytext=(4, 6), color="w", fontsize=7)
     ax.set_aspect("equal")
     ax.set_xlabel("easting / D")
@@ -96,8 +97,10 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
 
 
 def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
-    """Paper Figs. 6-7 analogue: set-point against direction for every strategy, for the
-    turbine with the largest set-points (or ``turbine``) at one speed."""
+    """Paper Figs. 6-7 analogue as small multiples: one panel per strategy with the set-point
+    of one turbine (the one with the largest set-points, or ``turbine``) against direction at
+    one speed (default: the middle table speed); the first strategy is drawn in grey in every
+    other panel for reference."""
     t = table[table.status != "empty bin"]
     if t.empty:
         return Path(path)
@@ -109,16 +112,31 @@ def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
     t = t[t.wind_speed_ms == speed_ms]
     turbine = turbine or t.groupby("turbine").yaw_deg.apply(lambda y: np.nanmax(np.abs(y))
                                                             ).idxmax()
-    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
-    for i, (name, g) in enumerate(t[t.turbine == turbine].groupby("strategy")):
-        g = g.sort_values("wind_direction_deg")
+    groups = [(name, g.sort_values("wind_direction_deg"))
+              for name, g in t[t.turbine == turbine].groupby("strategy", sort=False)]
+    n = len(groups)
+    cols = min(n, 4)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.4 * rows), sharex=True,
+                             sharey=True, constrained_layout=True, squeeze=False)
+    ref_name, ref = groups[0]
+    for k, (name, g) in enumerate(groups):
+        ax = axes[k // cols, k % cols]
+        if k:
+            ax.plot(ref.wind_direction_deg, ref.yaw_deg, "-", color="0.75", lw=1,
+                    label=ref_name)
+            ax.legend(fontsize=6, loc="upper right", frameon=False)
         ax.plot(g.wind_direction_deg, g.yaw_deg, "-o" if name.endswith("_rate") else "-",
-                ms=3, lw=1.5, label=name, color=f"C{i % 10}")
-    ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel("wind direction (deg)")
-    ax.set_ylabel(f"yaw set-point of {turbine} (deg)")
-    ax.set_title(f"lookup table at {speed_ms:g} m/s", fontsize=9)
-    ax.legend(fontsize=7, ncol=2)
+                ms=2, lw=1.3, color=f"C{k % 10}")
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_title(name, fontsize=8)
+    for k in range(n, rows * cols):
+        axes[k // cols, k % cols].axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("wind direction (deg)", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"{turbine} yaw (deg)", fontsize=8)
+    fig.suptitle(f"lookup tables at {speed_ms:g} m/s: set-point of {turbine}", fontsize=9)
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -126,20 +144,31 @@ def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
 
 
 def plot_case_powers(res, path) -> Path:
-    """Paper Fig. 9 analogue: time-averaged farm power per strategy (mean +- std of the test
-    samples), normalised by the yaw-aligned mean."""
-    cols = [c for c in res.samples.columns if c.startswith("P_")]
-    base = res.samples["P_aligned"].mean()
-    means = [res.samples[c].mean() / base for c in cols]
-    sds = [res.samples[c].std() / base for c in cols]
+    """Paper Fig. 9 analogue with paired intervals: each strategy's change of the farm power
+    against yaw-aligned operation on the same test samples (%), with the 95 % interval of a
+    block bootstrap over calendar days (10-min samples are correlated in time)."""
+    import pandas as pd
+
+    from .statistics import block_bootstrap
+
+    cols = [c for c in res.samples.columns if c.startswith("P_") and c != "P_aligned"]
+    base = res.samples["P_aligned"].to_numpy(float)
+    if "time" in res.samples:
+        day = pd.to_datetime(res.samples["time"], utc=True).dt.floor("D").astype("int64")
+    else:
+        day = np.arange(base.size)
+    stats = [block_bootstrap(res.samples[c].to_numpy(float) - base, np.asarray(day),
+                             n_boot=1000, seed=0, scale=100.0 / base.mean()) for c in cols]
+    means = np.array([s["mean"] for s in stats])
+    lo = means - np.array([s["ci_low"] for s in stats])
+    hi = np.array([s["ci_high"] for s in stats]) - means
     fig, ax = plt.subplots(figsize=(7, 3.6), constrained_layout=True)
-    ax.bar(range(len(cols)), means, yerr=sds, color=["0.6"] + [f"C{i}" for i in
-                                                               range(len(cols) - 1)], capsize=3)
+    ax.errorbar(range(len(cols)), means, yerr=[lo, hi], fmt="o", color="C0", capsize=4)
+    ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xticks(range(len(cols)), [c[2:] for c in cols], rotation=30, fontsize=7)
-    lo = min(m - s for m, s in zip(means, sds))
-    ax.set_ylim(max(0.0, lo - 0.05), max(m + s for m, s in zip(means, sds)) + 0.02)
-    ax.set_ylabel("farm power / aligned mean")
-    ax.set_title(f"{res.name}: time-averaged power, n = {res.n_samples}", fontsize=9)
+    ax.set_ylabel("farm power change vs aligned (%)")
+    ax.set_title(f"{res.name}: paired change on the same {res.n_samples} test samples, "
+                 f"95 % day-block bootstrap", fontsize=9)
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)

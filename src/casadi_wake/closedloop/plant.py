@@ -62,17 +62,21 @@ class ModelPlant:
 def floris_rotor_diameter(config="defaults") -> float:
     """Rotor diameter (m) of a FLORIS configuration's turbine (125.88 m for its NREL 5 MW)."""
     try:
-        from floris import FlorisModel
+        from ..floris import floris_model
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
                          ) from exc
-    return float(FlorisModel(config).core.farm.turbine_definitions[0]["rotor_diameter"])
+    return float(floris_model(config).core.farm.turbine_definitions[0]["rotor_diameter"])
 
 
 class FlorisPlant:
-    """FLORIS 4.x (its default GCH/Gauss model) on the same layout (install the ``floris``
-    extra), set up like the world it simulates: the inflow's turbulence intensity and a turbine
-    whose rotor is the farm's (an error otherwise).
+    """FLORIS 4.x on the same layout (install the ``floris`` extra), set up like the world it
+    simulates: the inflow's turbulence intensity and the farm's turbines.
+
+    ``config``: a ``FlorisModel``, a FLORIS input YAML or ``"defaults"`` (its GCH/Gauss wake
+    model). A farm with turbine curves puts its own turbines into the FLORIS model
+    (:func:`casadi_wake.floris.floris_model_for`); an abstract farm uses the configuration's
+    turbine, whose rotor must be the farm's (an error otherwise).
 
     ``yaw_loss_exponent`` is the plant's true ``cos^p`` yaw loss (FLORIS's
     ``cosine_loss_exponent_yaw`` of its turbine: 1.88 for the NREL 5 MW)."""
@@ -81,7 +85,7 @@ class FlorisPlant:
 
     def __init__(self, farm: WindFarm, turbulence_intensity: float, config="defaults"):
         try:
-            from floris import FlorisModel
+            from ..floris import floris_model_for
         except ImportError as exc:  # pragma: no cover - depends on the environment
             raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
                              ) from exc
@@ -89,8 +93,13 @@ class FlorisPlant:
             raise ValueError(f"turbulence_intensity must lie in (0, 1), got "
                              f"{turbulence_intensity!r}")
         self.farm = farm
-        self.fm = FlorisModel(config)
-        self.fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
+        if farm.has_turbines:
+            self.fm = floris_model_for(farm, config, turbulence_intensity)
+        else:
+            from ..floris import floris_model
+
+            self.fm = floris_model(config)
+            self.fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
         turbine = self.fm.core.farm.turbine_definitions[0]
         d = float(turbine["rotor_diameter"])
         if abs(d - farm.diameter_m) > 1e-6 * d:

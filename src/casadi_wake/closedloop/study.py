@@ -31,10 +31,12 @@ PERIODS_MIN = (12.5, 18.75, 25.0)
 
 
 def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
-               sigma0: float = 0.25):
-    """The plant, set up like the inflow it is driven by (its turbulence intensity)."""
+               sigma0: float = 0.25, floris_config="defaults"):
+    """The plant, set up like the inflow it is driven by (its turbulence intensity);
+    ``floris_config``: a FLORIS input YAML, a ``FlorisModel`` or ``"defaults"``."""
     if name == "floris":
-        return FlorisPlant(farm, turbulence_intensity=spec.turbulence_intensity)
+        return FlorisPlant(farm, turbulence_intensity=spec.turbulence_intensity,
+                           config=floris_config)
     if name == "model":
         return ModelPlant(farm, LiftingLineModel(), kw=lambda t: kw * (1 + 0.2 * np.sin(
             2 * np.pi * t / 5400.0)), sigma0=sigma0)
@@ -43,8 +45,8 @@ def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
 
 def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               controllers=CONTROLLERS, plant: str = "floris", progress=True,
-              advection_delay: bool = False, controller_power_exponent: float | None = None
-              ) -> dict:
+              advection_delay: bool = False, controller_power_exponent: float | None = None,
+              floris_config="defaults") -> dict:
     """Run the study into ``out`` (atomically: written to ``out.partial``, renamed at the end;
     an interrupted study leaves no ``out``). Returns the tables and the summary text.
 
@@ -52,6 +54,8 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     default: the plant's own (FLORIS turbine's ``cosine_loss_exponent_yaw``), a deliberate
     choice: the operator knows its turbine's yaw loss, the structural error left is the wake
     model. ``advection_delay``: the plant's wakes carry upstream yaw changes at the mean speed.
+    ``floris_config``: the FLORIS plant's input (a FLORIS YAML, a ``FlorisModel`` or
+    ``"defaults"``); the layout is the paper's with that turbine's rotor.
     """
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
@@ -62,16 +66,18 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         raise ValueError(f"hours must be > 0, got {hours!r}")
     with OutputSet(out, resumable=False) as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
-                          progress, advection_delay, controller_power_exponent)
+                          progress, advection_delay, controller_power_exponent, floris_config)
 
 
 def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progress,
-               advection_delay=False, controller_power_exponent=None) -> dict:
+               advection_delay=False, controller_power_exponent=None,
+               floris_config="defaults") -> dict:
     # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
-    farm = WindFarm.les_layout(floris_rotor_diameter() if plant == "floris" else 126.0)
+    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant == "floris"
+                               else 126.0)
     ref = farm.names.index("R")
     spec = InflowSpec(duration_s=int(round(hours * 3600)))
-    plant_obj = make_plant(plant, farm, spec)
+    plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
     pp = (plant_obj.yaw_loss_exponent if controller_power_exponent is None
           else float(controller_power_exponent))
     model = LiftingLineModel(negative_kw="allow", power_exponent=pp)
@@ -82,12 +88,11 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
                            "wind); yaw drive 0.5 deg/s")
     runs, results = [], {}
     t_all = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    from ..progress import bar as make_bar
+    from ..progress import log
 
-        bar = tqdm(total=len(seeds) * len(periods_min) * len(controllers), unit="run",
-                   desc="closed loop", leave=False)
+    bar = make_bar(len(seeds) * len(periods_min) * len(controllers), "closed loop", "run",
+                   enabled=progress, position=0)
     for seed in seeds:
         inflow = generate_inflow(farm, spec, seed)
         pl = plant_obj
@@ -97,16 +102,20 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
             plot_inflow(inflow, farm, out / "inflow.png")
         for period, kind in itertools.product(periods_min, controllers):
             ctl = Controller(kind, farm, model, ref, seed=seed)
-            res = simulate(inflow, pl, ctl, period, advection_delay=advection_delay)
+            inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
+                             "s", enabled=progress, position=1)
+            res = simulate(inflow, pl, ctl, period, advection_delay=advection_delay,
+                           progress=lambda k, n, b=inner: b.update(max(0, k - b.n)))
+            inner.close()
+            log.debug("closed loop %s, %g min, seed %d: energy ratio %.4f (%.1f s)", kind,
+                      period, seed, res.energy_ratio(), res.wall_time_s)
             results[(seed, period, kind)] = res
             runs.append(dict(seed=seed, period_min=period, controller=kind,
                              energy_ratio=res.energy_ratio(), yaw_travel_deg=res.yaw_travel_deg(),
                              rate_saturation=res.saturation_fraction(ctl.rate_deg_s),
                              updates=len(res.update_time_s), wall_time_s=res.wall_time_s))
-            if bar:
-                bar.update()
-    if bar:
-        bar.close()
+            bar.update()
+    bar.close()
     wall = time.perf_counter() - t_all
     runs = pd.DataFrame(runs)
     runs.to_csv(out / "runs.csv", index=False)

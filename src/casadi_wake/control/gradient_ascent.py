@@ -24,15 +24,17 @@ from ..graph.expectation import ExpectedPower
 from ..graph.wake import BufferedCall
 from ..model import LiftingLineModel
 from .result import SetpointResult
-from .setpoints import DEFAULT_BOUNDS_DEG, TIE_BREAK_DEG, _bounds, build_problem
+from .setpoints import DEFAULT_BOUNDS_DEG, TIE_BREAK_DEG, _bounds, build_problem, speed_factor
 
 
-def _expected_function(model: LiftingLineModel, n: int, s: int):
+def _expected_function(model: LiftingLineModel, farm: WindFarm, s: int):
+    n = farm.n_turbines
+
     def build():
-        expect = ExpectedPower(model.graph(n), s)
+        expect = ExpectedPower(model.graph(n, farm), s)
         return expect, BufferedCall(expect.function())
 
-    return CACHE.get("expected", (model_key(model), n, s), build)
+    return CACHE.get("expected", (model_key(model), n, farm.turbine_key, s), build)
 
 
 def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg: float,
@@ -53,7 +55,7 @@ def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg:
     prob = build_problem(model, farm, wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios)
     n = farm.n_turbines
     lo, hi = (np.deg2rad(b[0]) for b in _bounds(yaw_bounds_deg, n, 1, prob.resolved))
-    expect, fn = _expected_function(model, n, prob.steps[0].weight_s.size)
+    expect, fn = _expected_function(model, farm, prob.steps[0].weight_s.size)
     p = expect.pack(prob.steps[0])
     b1, b2 = betas
     t0 = time.perf_counter()
@@ -94,12 +96,13 @@ def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg:
     wall = time.perf_counter() - t0
     yaw = np.rad2deg(best[1])
     lo_d, hi_d = np.rad2deg(lo), np.rad2deg(hi)
-    speed = prob.resolved[0]["speed_weight"]
+    unit = farm.power_scale_kw
+    speed = speed_factor(farm, prob.resolved[0]) * unit
     return SetpointResult(
-        yaw_deg=yaw, expected_power=best[0] * n, scenario_power=best[2] * speed,
+        yaw_deg=yaw, expected_power=best[0] * n * unit, scenario_power=best[2] * speed,
         success=status == "converged", status=status,
         method="adam-clipped" if clip_to_bounds else "adam", iterations=it, n_evals_f=evals,
         n_evals_grad=evals, wall_time_s=wall,
         bound_violation_deg=float(max(np.max(lo_d - yaw), np.max(yaw - hi_d), 0.0)),
         nacelle_deg=np.mod(prob.wind_direction_deg_k[:, None] - yaw[None, :], 360.0),
-        step_expected_power=np.array([best[0] * n]), info={"tie_break": tie})
+        step_expected_power=np.array([best[0] * n * unit]), info={"tie_break": tie})

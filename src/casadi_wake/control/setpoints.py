@@ -99,21 +99,34 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
     steps = []
     for i, (r, terms) in enumerate(zip(resolved, all_terms)):
         s = sets[i].n
-        weight = r["weights"] * r["speed_weight"] * tw[i] / n
+        weight = r["weights"] * speed_factor(farm, r) * tw[i] / n
         if structure is None:
             perm = np.zeros((s, n, n))
             perm[np.arange(s)[:, None], np.arange(n)[None, :], terms.order_sn] = 1.0
             err = np.deg2rad(np.take_along_axis(r["yaw_error_deg"], terms.order_sn, 1))
             steps.append(StepNumbers(perm, err, terms.amp_sp, terms.inv_width_sp,
-                                     terms.integral_sp, terms.y_sp, weight))
+                                     terms.integral_sp, terms.y_sp, weight,
+                                     r["wind_speed_ms"], model.sorted_kinds(farm,
+                                                                            terms.order_sn)))
         else:
             from ..pairs import gather
 
             g = gather(terms, structure)
             err = np.deg2rad(r["yaw_error_deg"][:, structure.order_n])
+            order = np.broadcast_to(structure.order_n, (s, n))
             steps.append(StepNumbers(None, err, g.amp_sq, g.inv_width_sq, g.integral_sq,
-                                     g.y_sq, weight))
+                                     g.y_sq, weight, r["wind_speed_ms"],
+                                     model.sorted_kinds(farm, order)))
     return Problem(steps, tw, wd_k, resolved, n, structure)
+
+
+def speed_factor(farm: WindFarm, resolved: dict) -> np.ndarray:
+    """(S,) factor turning a scenario's graph power into the result's unit: ``(U_s / U)^3``
+    for an abstract farm (powers normalised at each scenario's own speed, results in units of
+    the nominal free-stream power); 1 with turbine curves (the graph sees each speed)."""
+    if farm.has_turbines:
+        return np.ones_like(resolved["speed_weight"])
+    return resolved["speed_weight"]
 
 
 def _bounds(yaw_bounds_deg, n, k, resolved):
@@ -171,8 +184,8 @@ class SetpointOptimizer:
                           ipopt_options)
         self._sectors: dict = {}      # sector key -> PairStructure
         self._nlps: dict = {}         # structure key -> SetpointNLP
-        self._dense = None if self.pruned else SetpointNLP(model.graph(farm.n_turbines),
-                                                           *self._nlp_args)
+        self._dense = None if self.pruned else SetpointNLP(
+            model.graph(farm.n_turbines, farm), *self._nlp_args)
         self.nlp = self._dense
         self.n_solves = 0
 
@@ -203,14 +216,15 @@ class SetpointOptimizer:
     def _nlp_for(self, structure) -> SetpointNLP:
         if structure is None:
             if self._dense is None:
-                self._dense = SetpointNLP(self.model.graph(self.farm.n_turbines),
+                self._dense = SetpointNLP(self.model.graph(self.farm.n_turbines, self.farm),
                                           *self._nlp_args)
             return self._dense
         nlp = self._nlps.get(structure.key)
         if nlp is None:
-            graph = CACHE.get("pruned-graph", (model_key(self.model), structure.key),
+            graph = CACHE.get("pruned-graph", (model_key(self.model), self.farm.turbine_key,
+                                               structure.key),
                               lambda: WakeGraph(self.farm.n_turbines,
-                                                self.model.graph_options(), structure))
+                                                self.model.graph_options(self.farm), structure))
             nlp = self._nlps[structure.key] = SetpointNLP(graph, *self._nlp_args)
         return nlp
 
@@ -290,8 +304,9 @@ class SetpointOptimizer:
                         np.broadcast_to(v.finite_array("yaw_prev_deg", yaw_prev_deg), (k, n)))
             gamma = np.array(fallback, float)
             raw["step_values"], raw["farm_ks"] = at(gamma)
-        step_power = raw["step_values"] * n / prob.step_weight_k
-        step_base = at(np.zeros((k, n)))[0] * n / prob.step_weight_k
+        unit = self.farm.power_scale_kw
+        step_power = raw["step_values"] * n / prob.step_weight_k * unit
+        step_base = at(np.zeros((k, n)))[0] * n / prob.step_weight_k * unit
         expected = float(np.dot(step_power, prob.step_weight_k))
         bound_viol = float(max(np.max(lo - gamma), np.max(gamma - hi), 0.0))
         nacelle = prob.wind_direction_deg_k[:, None] - gamma
@@ -300,8 +315,9 @@ class SetpointOptimizer:
             prev = np.vstack([np.zeros((1, n)), gamma[:-1]])
             dphi = c - gamma + prev
             rate_viol = float(max(np.max(np.abs(dphi) - allowed), 0.0))
-        # per-scenario farm power in nominal-speed units: (U_s / U)^3 sum_j P_sj
-        scen = raw["farm_ks"] * np.array([r["speed_weight"] for r in prob.resolved])
+        # per-scenario farm power in the result's unit (nominal free-stream power, or kW)
+        scen = raw["farm_ks"] * np.array([speed_factor(self.farm, r)
+                                          for r in prob.resolved]) * unit
         if success and bound_viol > 1e-6:
             status += f" (soft yaw bounds exceeded by {bound_viol:.3g} deg: rate limit)"
         return SetpointResult(
@@ -327,12 +343,12 @@ def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direct
     yaw = np.asarray(yaw_deg, float)[None, :] + r["yaw_error_deg"]
     p = model.turbine_powers(farm, r["wind_direction_deg"], r["wind_speed_ms"], yaw, r["kw"],
                              r["sigma0"])
-    return float(np.dot(r["weights"] * r["speed_weight"], p.sum(1)))
+    return float(np.dot(r["weights"] * speed_factor(farm, r), p.sum(1)))
 
 
 def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):
     key = (model_key(model), farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m,
-           n_scenarios, horizon, rate_limited, soft_bounds, hessian)
+           farm.turbine_key, n_scenarios, horizon, rate_limited, soft_bounds, hessian)
     return CACHE.get("optimizer", key, lambda: SetpointOptimizer(
         model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian))
 

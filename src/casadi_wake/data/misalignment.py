@@ -28,18 +28,38 @@ from scipy.optimize import least_squares
 from ..angles import wrap180
 
 
-def _cos_fit(v: np.ndarray, p: np.ndarray, w: np.ndarray) -> float:
-    """Peak location ``v0`` (deg) of ``a cos^q(v - v0)`` fitted to binned powers."""
-    def resid(x):
+_LO, _HI = np.array([0.0, -20.0, 0.5]), np.array([10.0, 20.0, 8.0])
+
+
+def _cos_fit(v: np.ndarray, p: np.ndarray, w: np.ndarray, x0=None) -> np.ndarray:
+    """``(a, v0, q)`` of ``a cos^q(v - v0)`` fitted to binned powers (``v0`` the peak, deg),
+    with the analytic Jacobian; ``x0`` a start (default: from the data's peak)."""
+    sw = np.sqrt(w)
+
+    def parts(x):
         a, v0, q = x
-        return np.sqrt(w) * (a * np.cos(np.radians(v - v0)) ** q - p)
+        r = np.radians(v - v0)
+        c = np.cos(r)
+        return a, q, r, c, c ** q
 
-    x0 = [float(p.max()), float(v[np.argmax(p)]), 2.0]
-    res = least_squares(resid, x0, bounds=([0.0, -20.0, 0.5], [10.0, 20.0, 8.0]))
-    return float(res.x[1])
+    def resid(x):
+        a, _, _, _, cq = parts(x)
+        return sw * (a * cq - p)
+
+    def jac(x):
+        a, q, r, c, cq = parts(x)
+        return np.column_stack([sw * cq, sw * a * q * cq * np.tan(r) * (np.pi / 180.0),
+                                sw * a * cq * np.log(c)])
+
+    if x0 is None:
+        x0 = [float(p.max()), float(v[np.argmax(p)]), 2.0]
+    x0 = np.clip(np.asarray(x0, float), _LO + 1e-9, _HI - 1e-9)
+    return least_squares(resid, x0, jac=jac, bounds=(_LO, _HI)).x
 
 
-def _estimate(vane, power, speed_bin, vane_edges) -> float:
+def _estimate(vane, power, speed_bin, vane_edges, starts: dict | None = None) -> float:
+    """The count-weighted misalignment over speed bins; ``starts`` (speed bin -> fit) is
+    used as the fits' initial guesses when given, and filled with the fits when empty."""
     centres = 0.5 * (vane_edges[1:] + vane_edges[:-1])
     num = den = 0.0
     for b in np.unique(speed_bin):
@@ -54,8 +74,11 @@ def _estimate(vane, power, speed_bin, vane_edges) -> float:
         use = cnt >= 5
         if use.sum() < 5:
             continue
-        v0 = _cos_fit(centres[use], mean[use], cnt[use].astype(float))
-        num += m.sum() * (vane[m].mean() - v0)
+        x0 = None if starts is None else starts.get(b)
+        x = _cos_fit(centres[use], mean[use], cnt[use].astype(float), x0)
+        if starts is not None and b not in starts:
+            starts[b] = x
+        num += m.sum() * (vane[m].mean() - x[1])
         den += m.sum()
     return num / den if den else np.nan
 
@@ -102,14 +125,15 @@ def static_misalignment(samples: pd.DataFrame, farm, speed_bins_ms=(4.0, 5.0, 6.
         keep = (sb > 0) & (sb < len(speed_bins_ms)) & (power > 0) & (speed > 0)
         vane, sb, d = vane[keep], sb[keep], day[free][keep]
         power = power[keep] / speed[keep] ** 3                     # power coefficient, unscaled
-        est = _estimate(vane, power, sb, edges) if vane.size else np.nan
+        starts: dict = {}   # the full sample's fits start the bootstrap replicates' fits
+        est = _estimate(vane, power, sb, edges, starts) if vane.size else np.nan
         boot = []
         labels, inv = np.unique(d, return_inverse=True)
         groups = [np.flatnonzero(inv == k) for k in range(labels.size)]
         for _ in range(n_boot if np.isfinite(est) and labels.size > 1 else 0):
             pick = np.concatenate([groups[k] for k in rng.integers(0, labels.size,
                                                                     labels.size)])
-            boot.append(_estimate(vane[pick], power[pick], sb[pick], edges))
+            boot.append(_estimate(vane[pick], power[pick], sb[pick], edges, starts))
         boot = np.asarray(boot, float)
         boot = boot[np.isfinite(boot)]
         lo, hi = (np.quantile(boot, [0.5 - confidence / 2, 0.5 + confidence / 2])

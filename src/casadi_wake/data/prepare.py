@@ -79,12 +79,60 @@ def select_period(raw: pd.DataFrame, time_range, what: str = "time_range") -> pd
     return out
 
 
+_CACHE: dict = {}
+_CACHE_SIZE = 6
+
+
+def _cache_key(source, farm, layout_table, time_range, northing, columns, rated_power, period):
+    """A key for a file source (path, size, mtime) and the settings; None (no caching) for
+    DataFrame sources."""
+    if isinstance(source, pd.DataFrame):
+        return None
+    path = Path(shipped_path() if source is None else source)
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return (str(path.resolve()), st.st_size, st.st_mtime_ns, tuple(farm.names),
+            farm.x_m.tobytes(), farm.y_m.tobytes(),
+            pd.util.hash_pandas_object(layout_table, index=False).sum(),
+            None if time_range is None else tuple(map(str, time_range)), bool(northing),
+            None if columns is None else tuple(sorted(columns.items())), rated_power, period)
+
+
 def prepare_scada(source, farm, layout_table: pd.DataFrame, time_range=None,
                   northing: bool = True, columns: dict | None = None,
                   rated_power: float | None = None, period: str = "MS",
                   what: str = "time_range") -> PreparedScada:
     """Read (``source``: path, DataFrame or None for the shipped file), select
-    ``time_range`` ``(start, end)`` UTC, quality-filter and northing-correct."""
+    ``time_range`` ``(start, end)`` UTC, quality-filter and northing-correct.
+
+    Results of file sources are kept per process (keyed by the file's path, size and
+    modification time and every setting; the last few), so the stages of one run that need
+    the same period (calibration, wind rose, power curve) prepare it once; each caller gets
+    its own copy of the tables."""
+    key = _cache_key(source, farm, layout_table, time_range, northing, columns, rated_power,
+                     period)
+    if key is not None and key in _CACHE:
+        return _copy(_CACHE[key])
+    prep = _prepare(source, farm, layout_table, time_range, northing, columns, rated_power,
+                    period, what)
+    if key is not None:
+        _CACHE[key] = prep
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        return _copy(prep)
+    return prep
+
+
+def _copy(p: PreparedScada) -> PreparedScada:
+    report = QualityReport(p.report.table.copy(), p.report.n_input, p.report.n_kept)
+    return PreparedScada(p.clean.copy(), report, p.offsets.copy(), p.spells.copy(),
+                         p.direction_column, p.rated_power_kw)
+
+
+def _prepare(source, farm, layout_table, time_range, northing, columns, rated_power, period,
+             what) -> PreparedScada:
     rated = rated_power_kw(layout_table, rated_power)
     raw = read_scada(load_scada_table(source), columns=columns, turbines=farm.names)
     raw = select_period(raw, time_range, what)

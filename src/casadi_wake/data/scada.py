@@ -6,7 +6,7 @@
 Standard columns: ``time`` (UTC, tz-aware), ``turbine``, ``power_kw``, ``wind_speed_ms``,
 ``wind_direction_deg`` (absolute, as logged), ``nacelle_deg``, ``vane_deg`` (wind relative to
 the nacelle, = the yaw misalignment gamma), ``pitch_deg``; optionally ``speed_std_ms``,
-``status`` and ``curtailment``.
+``status``, ``curtailment`` and ``ambient_temp_c`` (deg C, for air-density normalisation).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pandas as pd
 
 STANDARD = ("time", "turbine", "power_kw", "wind_speed_ms", "wind_direction_deg", "nacelle_deg",
             "vane_deg", "pitch_deg")
-OPTIONAL = ("speed_std_ms", "status", "curtailment")
+OPTIONAL = ("speed_std_ms", "status", "curtailment", "ambient_temp_c")
 VALUES = ("power_kw", "wind_speed_ms", "wind_direction_deg", "nacelle_deg", "vane_deg",
           "pitch_deg")
 
@@ -30,6 +30,8 @@ LA_HAUTE_BORNE_COLUMNS = {"time": "time_utc", "turbine": "turbine", "power_kw": 
                           "wind_direction_deg": "wind_direction_deg",
                           "nacelle_deg": "nacelle_position_deg",
                           "vane_deg": "yaw_misalignment_deg", "pitch_deg": "pitch_deg"}
+#: Optional columns of the shipped files, read when present under the default mapping.
+LA_HAUTE_BORNE_OPTIONAL = {"ambient_temp_c": "ambient_temp_c"}
 
 
 def shipped_path(name: str = "scada_10min_2014.csv.gz") -> Path:
@@ -76,6 +78,8 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
     """
     raw = source.copy() if isinstance(source, pd.DataFrame) else pd.read_csv(source)
     cols = dict(LA_HAUTE_BORNE_COLUMNS if columns is None else columns)
+    if columns is None:   # the default mapping's optional columns are used only if present
+        cols.update({k: c for k, c in LA_HAUTE_BORNE_OPTIONAL.items() if c in raw.columns})
     for name in cols:
         if name not in STANDARD + OPTIONAL:
             raise ValueError(f"unknown standard column {name!r}; allowed {STANDARD + OPTIONAL}")
@@ -90,7 +94,7 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
     df = pd.DataFrame({std: raw[src].to_numpy() for std, src in cols.items()})
     df["time"] = _parse_times(df["time"], timezone)
     df["turbine"] = df["turbine"].astype(str)
-    for c in VALUES + ("speed_std_ms",):
+    for c in VALUES + ("speed_std_ms", "ambient_temp_c"):
         if c in df:
             df[c] = pd.to_numeric(df[c], errors="coerce")
     dup = df.duplicated(["turbine", "time"], keep=False)

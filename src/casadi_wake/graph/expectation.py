@@ -31,7 +31,8 @@ class StepNumbers:
 
     ``perm_s_nn`` (S, N, N): ``perm[s, j, i] = 1`` if sorted position j holds turbine i
     (None on a pruned graph, whose order is fixed); ``yaw_error_sn`` (S, N) rad, sorted; pair
-    arrays (S, P); ``weight_s`` (S,).
+    arrays (S, P); ``weight_s`` (S,); with turbine curves ``speed_s`` (S,) m/s free-stream
+    speeds (and ``kind_snt`` (S, N, T) with several turbine types).
     """
 
     perm_snn: np.ndarray
@@ -41,6 +42,8 @@ class StepNumbers:
     integral_sp: np.ndarray
     y_sp: np.ndarray
     weight_s: np.ndarray
+    speed_s: np.ndarray | None = None      # (S,) m/s, graphs with turbine curves
+    kind_snt: np.ndarray | None = None     # (S, N, T) one-hot sorted types, T > 1 only
 
 
 class ExpectedPower:
@@ -56,9 +59,11 @@ class ExpectedPower:
         self.s = n_scenarios
         n, s, p = self.n, self.s, graph.n_pairs
         self.order = None if graph.structure is None else graph.structure.order_n
+        self.extra = graph.opts.extra_inputs
+        widths = {"speed": 1, "kind": n * graph.opts.n_types}
         self._shapes = ([("perm", (n * s, n))] if self.order is None else []) + [
             ("yaw_error", (n, s))] + [(name, (p, s)) for name in PAIR_INPUTS] + [
-            ("weight", (s, 1))]
+            (name, (widths[name], s)) for name in self.extra] + [("weight", (s, 1))]
         self.size = sum(a * b for _, (a, b) in self._shapes)
 
     def split(self, p: ca.MX) -> dict:
@@ -76,7 +81,8 @@ class ExpectedPower:
         else:
             gamma_sorted = ca.repmat(gamma[self.order.tolist()], 1, self.s)
         gamma_sorted = gamma_sorted + q["yaw_error"]
-        farm_s = self.graph.mapped_total(self.s)(gamma_sorted, *(q[k] for k in PAIR_INPUTS)).T
+        farm_s = self.graph.mapped_total(self.s)(
+            gamma_sorted, *(q[k] for k in PAIR_INPUTS + self.extra)).T
         return ca.dot(farm_s, q["weight"]), farm_s
 
     def pack(self, step: StepNumbers) -> np.ndarray:
@@ -89,7 +95,9 @@ class ExpectedPower:
         if self.order is None:
             parts.append(step.perm_snn.reshape(s * n, n))
         parts += [step.yaw_error_sn.T, step.amp_sp.T, step.inv_width_sp.T,
-                  step.integral_sp.T, step.y_sp.T, step.weight_s[:, None]]
+                  step.integral_sp.T, step.y_sp.T]
+        parts += [a.T for a in self.graph.extras(step.speed_s, step.kind_snt)]
+        parts.append(step.weight_s[:, None])
         return np.concatenate([np.asarray(a, float).ravel(order="F") for a in parts])
 
     def function(self) -> ca.Function:

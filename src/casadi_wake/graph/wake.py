@@ -8,6 +8,13 @@ packing). Inputs, all in normalised units (lengths in D, speeds in U, angles in 
 ``inv_width``(P,)  1 / (sqrt(2) sigma0 d_w)
 ``integral`` (P,)  deflection integral int_0^x r/d_w^2
 ``y``        (P,)  lateral offset of the downstream turbine
+``speed``    (1,)  free-stream speed U in m/s (only with turbine curves)
+``kind``     (N*T,) one-hot turbine type of each sorted position (only with T > 1 types)
+
+With turbine curves (:class:`TurbineCurves`, one per type), each turbine's thrust coefficient is
+``Ct(u_j)`` and its power ``P(u_j) cos^Pp(gamma_j)`` at its rotor speed ``u_j = ue_j U`` (m/s),
+through the PCHIP interpolants of :mod:`casadi_wake.turbine`, and ``power`` is in units of the
+farm's largest rated power (``TurbineCurves.power_scale``) instead of a free-stream turbine's.
 
 Outputs (N,) each: ``power`` normalised by the free-stream zero-yaw power, ``ue`` rotor-averaged
 speed / U, ``du0`` initial wake deficit / U, ``tilt`` = total initial lateral velocity / the speed
@@ -30,6 +37,18 @@ UE_FLOOR = 1e-6  # smallest rotor speed (in U) used to scale a wake; guards 0/0 
 
 
 @dataclass(frozen=True)
+class TurbineCurves:
+    """One turbine type's curves as the graph needs them: PCHIP ``knots`` (K,) m/s and
+    ``coefficients`` (K-1, 4) of thrust and power, the power divided by ``power_scale`` (kW)."""
+
+    ct_knots: tuple
+    ct_coefficients: tuple
+    power_knots: tuple
+    power_coefficients: tuple
+    power_scale: float
+
+
+@dataclass(frozen=True)
 class GraphOptions:
     ct: float
     ct_prime: float | None
@@ -37,6 +56,16 @@ class GraphOptions:
     superposition: str
     secondary_steering: bool
     jit: bool = False
+    curves: tuple = ()           # TurbineCurves per type; empty: constant Ct, normalised power
+
+    @property
+    def n_types(self) -> int:
+        return len(self.curves)
+
+    @property
+    def extra_inputs(self) -> tuple[str, ...]:
+        """Graph inputs beyond the five of every graph."""
+        return (("speed",) if self.curves else ()) + (("kind",) if len(self.curves) > 1 else ())
 
 
 JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O2"]}}
@@ -58,10 +87,49 @@ def function_options(opts: GraphOptions) -> dict:
     return dict(JIT_OPTIONS)
 
 
-def _thrust(opts: GraphOptions, cos2):
-    if opts.ct_prime is None:
-        return opts.ct
-    return 16.0 * opts.ct_prime / (4.0 + opts.ct_prime * cos2) ** 2
+def _thrust(opts: GraphOptions, cos2, ct_zero=None):
+    """Ct(gamma): constant (``ct`` mode) or from a constant local Ct' (``ct-prime`` mode);
+    ``ct_zero`` (SX) the zero-yaw value of a thrust curve, else the model's constant."""
+    if ct_zero is None:
+        if opts.ct_prime is None:
+            return opts.ct
+        ct_prime = opts.ct_prime
+    else:
+        if opts.ct_prime is None:
+            return ct_zero
+        a0 = 0.5 * (1.0 - ca.sqrt(1.0 - ct_zero))
+        ct_prime = ct_zero / (1.0 - a0) ** 2
+    return 16.0 * ct_prime / (4.0 + ct_prime * cos2) ** 2
+
+
+def pchip_sx(knots, coefficients, u):
+    """A PCHIP interpolant (:class:`casadi_wake.turbine.Curve` data) of an SX speed ``u``:
+    C1, exact at the knots, end values outside them."""
+    k = list(knots)
+    c = list(coefficients)
+    uc = ca.fmin(ca.fmax(u, k[0]), k[-1])
+
+    def seg(i):
+        t = uc - k[i]
+        c0, c1, c2, c3 = c[i]
+        return c0 + t * (c1 + t * (c2 + t * c3))
+
+    out = seg(0)
+    for i in range(1, len(c)):
+        out = ca.if_else(uc >= k[i], seg(i), out)
+    return out
+
+
+def _curve_values(opts: GraphOptions, u, onehot):
+    """(Ct, power / power_scale) at rotor speed ``u`` (m/s) for a position whose type is given
+    by ``onehot`` (T SX entries; None with one type)."""
+    cts, pws = [], []
+    for tc in opts.curves:
+        cts.append(pchip_sx(tc.ct_knots, tc.ct_coefficients, u))
+        pws.append(pchip_sx(tc.power_knots, tc.power_coefficients, u) / tc.power_scale)
+    if onehot is None:
+        return cts[0], pws[0]
+    return (sum(h * x for h, x in zip(onehot, cts)), sum(h * x for h, x in zip(onehot, pws)))
 
 
 def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> ca.Function:
@@ -81,6 +149,10 @@ def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> c
     integral = ca.SX.sym("integral", p)
     y = ca.SX.sym("y", p)
     modified = opts.superposition == "modified-linear"
+    n_types = opts.n_types
+    speed = ca.SX.sym("speed", 1) if n_types else None
+    kind = ca.SX.sym("kind", n * n_types) if n_types > 1 else None
+    power_j = []
 
     du0, dv0, tilt, ue_all = [], [], [], []
     for j in range(n):
@@ -99,7 +171,13 @@ def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> c
         g = gamma[j]
         cos_g = ca.cos(g)
         cos2 = cos_g**2
-        ct = _thrust(opts, cos2)
+        if n_types:
+            onehot = None if kind is None else [kind[j * n_types + t] for t in range(n_types)]
+            ct0, p0 = _curve_values(opts, ue_j * speed, onehot)
+            ct = _thrust(opts, cos2, ct0)
+            power_j.append(p0 * cos_g**opts.power_exponent)
+        else:
+            ct = _thrust(opts, cos2)
         a = 0.5 * (1.0 - ca.sqrt(1.0 - ct * cos2))
         scale = ca.fmax(ue_j, UE_FLOOR) if modified else ca.SX(1.0)
         du0.append(2.0 * a * scale)
@@ -108,10 +186,12 @@ def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> c
         tilt.append((dv_prim + v_j) / scale)
         ue_all.append(ue_j)
     ue = ca.vertcat(*ue_all)
-    power = ca.cos(gamma) ** opts.power_exponent * ue**3
-    return ca.Function("farm", [gamma, amp, inv_width, integral, y],
+    power = (ca.vertcat(*power_j) if n_types else
+             ca.cos(gamma) ** opts.power_exponent * ue**3)
+    extra = [a for a in (speed, kind) if a is not None]
+    return ca.Function("farm", [gamma, amp, inv_width, integral, y] + extra,
                        [power, ue, ca.vertcat(*du0), ca.vertcat(*tilt)],
-                       ["gamma", "amp", "inv_width", "integral", "y"],
+                       ["gamma", "amp", "inv_width", "integral", "y", *opts.extra_inputs],
                        ["power", "ue", "du0", "tilt"], function_options(opts))
 
 
@@ -182,22 +262,37 @@ class WakeGraph:
     def mapped_gradient(self, s: int) -> ca.Function:
         return self._mapped("grad", s)
 
-    def evaluate(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp):
+    def extras(self, speed_s=None, kind_snt=None) -> list:
+        """The extra numeric inputs: ``speed_s`` (S,) m/s and ``kind_snt`` (S, N, T) one-hot
+        types of the sorted positions, as the graph's options need them."""
+        out = []
+        for name in self.opts.extra_inputs:
+            val = speed_s if name == "speed" else kind_snt
+            if val is None:
+                raise ValueError(f"this graph (turbine curves) needs the input {name!r}")
+            out.append(np.asarray(val, float).reshape(np.shape(val)[0], -1))
+        return out
+
+    def evaluate(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, speed_s=None,
+                 kind_snt=None):
         """Numeric evaluation for S scenarios (numpy in, numpy out; upstream-first order).
 
-        ``gamma_sn`` (S, N) rad; pair arrays (S, P). Returns a dict of (S, N) arrays ``power``,
-        ``ue``, ``du0``, ``tilt`` (see the module docstring).
+        ``gamma_sn`` (S, N) rad; pair arrays (S, P); with turbine curves ``speed_s`` (S,) m/s
+        (and ``kind_snt`` (S, N, T) with several types). Returns a dict of (S, N) arrays
+        ``power``, ``ue``, ``du0``, ``tilt`` (see the module docstring).
         """
         s = gamma_sn.shape[0]
-        outs = self._buffered("eval", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp)
+        outs = self._buffered("eval", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp,
+                                         *self.extras(speed_s, kind_snt))
         return {name: o.reshape(s, self.n) for name, o in zip(self.function.name_out(), outs)}
 
-    def objective_gradient(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, weight_s):
+    def objective_gradient(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, weight_s,
+                           speed_s=None, kind_snt=None):
         """Weighted total power ``sum_s w_s sum_j P_sj`` and its gradient (S, N) with respect to
         each scenario's yaw vector (upstream-first order, per radian)."""
         s = gamma_sn.shape[0]
         total_s, grad = self._buffered("grad", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp,
-                                                  y_sp)
+                                                  y_sp, *self.extras(speed_s, kind_snt))
         return float(total_s @ weight_s), grad.reshape(s, self.n) * weight_s[:, None]
 
     def _buffered(self, kind: str, s: int) -> "BufferedCall":

@@ -160,12 +160,14 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
 
 
 def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
-             resume=False, test_misalignment=False) -> CaseResult:
+             resume=False, test_misalignment=False, calibration=None) -> CaseResult:
     """Train (calibration + tables on ``cfg.case_study.train``) and test (on
     ``cfg.case_study.test``) one case; writes under ``out/name`` (the caller owns the atomic
     output set). ``scada``: path or DataFrame (default ``cfg.data.scada``, else the shipped
     file); ``test_misalignment``: also estimate the static misalignment on the test period
-    (``test_misalignment.csv``; the check of the training estimate's correction)."""
+    (``test_misalignment.csv``; the check of the training estimate's correction);
+    ``calibration``: a calibration of the training period to use instead of running one (it
+    must hold the table's speed bins; its settings join the table store's key)."""
     from ..data.scada import read_layout
 
     cfg = load_config(cfg)
@@ -173,7 +175,27 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
     out = Path(out) / name
     out.mkdir(parents=True, exist_ok=True)
     scada = scada if scada is not None else cfg.data.scada
-    cal = calibration_for(cfg, out / "calibration", scada=scada, time_range=cs.train)
+    from ..progress import counter, log
+
+    if calibration is None:
+        log.info("case %s: calibrating on %s to %s", name, *cs.train)
+        update, close = counter(0, "EnKF bins", "bin", enabled=progress)
+        cal = calibration_for(cfg, out / "calibration", scada=scada, time_range=cs.train,
+                              progress=update)
+        close()
+    else:
+        from .run import write_calibration_outputs
+
+        cal = calibration
+        have = set(map(float, cal.config.get("spec", {}).get("speed_centres_ms", ())))
+        from .synthesis import speed_centres
+
+        missing = sorted(set(speed_centres(cfg)) - have)
+        if missing:
+            raise ValueError(f"case {name}: the calibration passed in has no speed bins "
+                             f"{missing} m/s (it bins {sorted(have)})")
+        write_calibration_outputs(cal, out / "calibration")
+    log.info("case %s: lookup tables", name)
     table = synthesize_into(cfg, out / "table", calibration=cal, scada=scada,
                             time_range=cs.train, scheduler=scheduler, resume=resume,
                             progress=progress)
@@ -186,6 +208,7 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
     if len(samples) < 10:
         raise ValueError(f"case {name}: only {len(samples)} test samples in the conditions of "
                          f"interest")
+    log.info("case %s: testing on %d samples of %s to %s", name, len(samples), *cs.test)
     res = evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, cfg.seed)
     if test_misalignment:
         from ..data.misalignment import static_misalignment

@@ -117,11 +117,9 @@ def _store(store: BinStore, key: str, rows: list[dict]):
 
 
 def _progress(total, initial, enabled):
-    if not enabled:
-        return None
-    from tqdm.auto import tqdm
+    from ..progress import bar
 
-    return tqdm(total=total, initial=initial, unit="bin", desc="lookup table", leave=False)
+    return bar(total, "lookup table", "bin", initial, enabled)
 
 
 def check_scheduler(scheduler: str) -> str:
@@ -165,9 +163,11 @@ def _client(scheduler: str, n_workers: int | None):
 
     if scheduler == "local":
         # workers inherit 'ignore SIGINT' and, through the environment, a logging level that
-        # keeps their warnings about tasks cancelled at an interrupt's shutdown quiet
+        # keeps their messages about an interrupt's shutdown quiet (cancelled tasks, and the
+        # occasional ERROR of a heartbeat racing the closing scheduler); a task's own failure
+        # still reaches the client as its exception
         old = os.environ.get("DASK_LOGGING__DISTRIBUTED")
-        os.environ["DASK_LOGGING__DISTRIBUTED"] = "error"
+        os.environ["DASK_LOGGING__DISTRIBUTED"] = "critical"
         try:
             with interrupts.signals_ignored():
                 cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,

@@ -16,13 +16,18 @@ from .synthesis import build_tasks, rate_aware_rows, to_frame
 
 #: The configuration sections that determine a table's bins.
 TABLE_SECTIONS = ("farm", "model", "data", "bins", "table", "seed")
+#: ... and those that determine its energy report
+ENERGY_SECTIONS = TABLE_SECTIONS + ("energy",)
 
 
 def bin_spec(cfg: RunConfig):
     from ..data.binning import BinSpec
 
+    from .synthesis import speed_centres
+
     b = cfg.bins
-    return BinSpec(speed_centres_ms=tuple(b.speeds_ms), speed_half_width_ms=b.speed_half_width_ms,
+    return BinSpec(speed_centres_ms=tuple(speed_centres(cfg)),
+                   speed_half_width_ms=b.speed_half_width_ms,
                    direction_step_deg=b.direction_step_deg,
                    direction_half_width_deg=b.direction_half_width_deg)
 
@@ -52,21 +57,30 @@ def calibration_for(cfg: RunConfig, out: Path | None = None, scada=None, time_ra
                     else float(cfg.data.shrinkage_samples),
                     static_misalignment=cfg.data.static_misalignment)
     if out is not None:
-        from ..calibration import alignment_rmse
-        from ..plotting import plot_pair_fits
-
-        write_calibration(cal, Path(out))
-        alignment_rmse(cal).to_csv(Path(out) / "alignment_rmse.csv", index=False)
-        plot_pair_fits(cal, Path(out))
+        write_calibration_outputs(cal, Path(out))
     return cal
 
 
-def store_description(cfg: RunConfig, scada=None, time_range=None) -> dict:
+def write_calibration_outputs(cal, out: Path) -> None:
+    """The calibration's tables, ``alignment_rmse.csv`` and its pair figures in ``out``."""
+    from ..calibration import alignment_rmse, write_calibration
+    from ..plotting import plot_pair_fits
+
+    write_calibration(cal, Path(out))
+    alignment_rmse(cal).to_csv(Path(out) / "alignment_rmse.csv", index=False)
+    plot_pair_fits(cal, Path(out))
+
+
+def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=None) -> dict:
     """Everything that determines a table's bins: the resolved configuration sections, the
-    digest of the input SCADA (calibrated tables only), the calibration period and the
+    digest of the input SCADA (calibrated tables only), the calibration period, the settings
+    of a calibration passed in (which may bin other speeds than the table's) and the
     versions of this package and of the numerical libraries."""
     v = versions()
+    from .synthesis import farm_from_config
+
     desc = {"config": cfg.section_dump(TABLE_SECTIONS),
+            "turbines": [t.to_dict() for t in farm_from_config(cfg).turbine_types],
             "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")}}
     if cfg.data.source == "calibration":
         from ..data.scada import shipped_path
@@ -74,6 +88,12 @@ def store_description(cfg: RunConfig, scada=None, time_range=None) -> dict:
         src = scada if scada is not None else (cfg.data.scada or shipped_path())
         desc["data"] = {"scada_sha256": data_digest(src),
                         "time_range": list(time_range or cfg.data.time_range or ["all"])}
+        if calibration is not None:
+            c = calibration.config
+            desc["calibration"] = json.loads(json.dumps(
+                {k: c.get(k) for k in ("spec", "time_range", "shrinkage_samples",
+                                       "static_misalignment", "n_scenarios", "seed",
+                                       "northing")}, default=str))
     return desc
 
 
@@ -83,7 +103,7 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     """Write a table's files into the folder ``work`` (no atomic rename: the caller owns
     the output set). The bin store is checked against the fingerprint before any work."""
     work = Path(work)
-    desc = store_description(cfg, scada, time_range)
+    desc = store_description(cfg, scada, time_range, calibration)
     BinStore(work, desc).open(resume, restart)        # refuses a stale store up front
     if cfg.data.source == "calibration" and calibration is None:
         calibration = calibration_for(cfg, work / "calibration", scada, time_range)
@@ -98,12 +118,16 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     table = to_frame(rows)
     table.to_csv(work / "table.csv", index=False)
     table.to_parquet(work / "table.parquet", index=False)
-    write_metadata(work, config={**cfg.section_dump(TABLE_SECTIONS), "store": desc},
+    write_metadata(work, config={**cfg.section_dump(ENERGY_SECTIONS), "store": desc},
                    seeds={"enkf": cfg.seed}, name="metadata.json")
     (work / "run.json").write_text(json.dumps(counts) + "\n")
     from ..plotting import plot_table
 
     plot_table(table, work / "setpoints_vs_direction.png")
+    if cfg.energy.wind_rose != "none":
+        from .energy import write_energy_report
+
+        write_energy_report(cfg, table, tasks, work, seed=cfg.seed)
     return table
 
 

@@ -7,6 +7,8 @@ its built solvers per process so thousands of bins do not rebuild anything.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pandas as pd
 
@@ -19,16 +21,72 @@ from ..scenarios import ScenarioSet
 from .config import strategy_list
 
 def farm_from_config(cfg) -> WindFarm:
+    """The configured layout, with the configured turbine's curves (``farm.turbine``)."""
     f = cfg.farm
     if f.grid is not None:
         g = f.grid
-        return WindFarm.grid(g.rows, g.cols, g.spacing_d, g.diameter_m)
-    if f.layout == "la_haute_borne":
-        return read_layout()[1]
-    if not isinstance(f.layout, str):
+        farm = WindFarm.grid(g.rows, g.cols, g.spacing_d, g.diameter_m)
+    elif f.layout == "la_haute_borne":
+        farm = read_layout()[1]
+    elif not isinstance(f.layout, str):
         lay = f.layout
-        return WindFarm(lay.x_m, lay.y_m, lay.diameter_m, tuple(lay.names))
-    return read_layout(f.layout)[1]
+        farm = WindFarm(lay.x_m, lay.y_m, lay.diameter_m, tuple(lay.names))
+    else:
+        farm = read_layout(f.layout)[1]
+    turbine = turbine_from_config(cfg)
+    if turbine is None:
+        return farm
+    if abs(turbine.rotor_diameter_m - farm.diameter_m) > 1e-9 * farm.diameter_m:
+        if f.grid is None:
+            raise ValueError(f"farm.turbine {turbine.name!r} has rotor diameter "
+                             f"{turbine.rotor_diameter_m:g} m but the layout's is "
+                             f"{farm.diameter_m:g} m")
+        # a grid is laid out in diameters: lay it out with the turbine's own
+        g = f.grid
+        return WindFarm.grid(g.rows, g.cols, g.spacing_d, turbine=turbine)
+    return farm.with_turbines(turbine)
+
+
+def turbine_from_config(cfg):
+    """The :class:`~casadi_wake.turbine.Turbine` of ``farm.turbine`` (None for ``"none"``)."""
+    src = cfg.farm.turbine
+    if src == "none":
+        return None
+    return _turbine(src, cfg.data.scada, tuple(cfg.data.time_range or ()) or None,
+                    None if cfg.farm.layout == "la_haute_borne" or
+                    not isinstance(cfg.farm.layout, str) else cfg.farm.layout)
+
+
+@functools.lru_cache(maxsize=8)
+def _turbine(src, scada, time_range, layout):
+    from ..turbine import Turbine, floris_library_yaml
+
+    if src == "empirical":
+        from ..data.power_curve import scada_turbine
+
+        return scada_turbine(time_range, scada, layout)[0]
+    if src.startswith("floris:"):
+        return Turbine.from_floris_yaml(floris_library_yaml(src.split(":", 1)[1]))
+    if src.lower().endswith(".csv"):
+        return Turbine.from_csv(src)
+    return Turbine.from_floris_yaml(src)
+
+
+def speed_centres(cfg, farm=None) -> list[float]:
+    """The speed-bin centres (m/s): ``bins.speeds_ms``, or for ``"turbine"`` the centres on
+    the grid of step ``2 h`` (h the half-width) from the first covering the turbine's cut-in
+    to the last within its cut-out."""
+    b = cfg.bins
+    if b.speeds_ms != "turbine":
+        return [float(x) for x in b.speeds_ms]
+    farm = farm or farm_from_config(cfg)
+    types = farm.turbine_types
+    lo = min(t.cut_in_ms for t in types)
+    hi = max(t.cut_out_ms for t in types)
+    step = 2.0 * b.speed_half_width_ms
+    first = np.ceil((lo - b.speed_half_width_ms) / step) * step
+    first = max(first, step)
+    return [float(x) for x in np.arange(first, hi + 1e-9, step)]
 
 
 def bin_key(ws, wd, strategy) -> str:
@@ -117,10 +175,12 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
         correction = [0.0] * n
     common = dict(model=cfg.model.options(), x_m=farm.x_m.tolist(), y_m=farm.y_m.tolist(),
                   diameter_m=farm.diameter_m, names=names, static_correction_deg=correction,
+                  turbines=[t.to_dict() for t in farm.turbine_types],
+                  turbine_index=farm.type_index.tolist() if farm.has_turbines else [],
                   yaw_bounds_deg=list(cfg.table.yaw_bounds_deg),
                   yaw_error_nodes=cfg.table.yaw_error_nodes)
     for st in strategies:
-        for ws in cfg.bins.speeds_ms:
+        for ws in speed_centres(cfg, farm):
             for wd in directions(cfg):
                 t = dict(common, key=bin_key(ws, wd, st.name), strategy=st.name,
                          half_width_deg=st.half_width_deg, n_direction=st.n_direction,
@@ -170,11 +230,19 @@ def task_scenarios(t: dict) -> ScenarioSet:
 
 
 def _model_farm(t):
+    turbines = t.get("turbines") or []
     key = (tuple(sorted(t["model"].items())), tuple(t["x_m"]), tuple(t["y_m"]), t["diameter_m"],
-           tuple(t["names"]))
-    return CACHE.get("task-model-farm", key, lambda: (
-        LiftingLineModel(**t["model"]),
-        WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"]))))
+           tuple(t["names"]), repr(turbines), tuple(t.get("turbine_index") or ()))
+
+    def build():
+        from ..turbine import Turbine
+
+        types = [Turbine.from_dict(d) for d in turbines]
+        per = [types[i] for i in t.get("turbine_index") or []]
+        return (LiftingLineModel(**t["model"]),
+                WindFarm(t["x_m"], t["y_m"], t["diameter_m"], tuple(t["names"]), per))
+
+    return CACHE.get("task-model-farm", key, build)
 
 
 def wake_reaches_a_turbine(model, farm, t: dict, sc: ScenarioSet, tol: float = 1e-6) -> bool:

@@ -1,0 +1,121 @@
+"""Annual energy production of set-point strategies over a wind rose.
+
+``AEP = H sum_b f_b <P_farm>_b`` with ``H = 8766 h/yr`` (365.25 days), ``f_b`` the rose's bin
+frequencies and ``<P_farm>_b`` the farm power (kW, turbine curves required) averaged over the
+bin: uniform in direction over its width and in speed over its width (Gauss-Legendre nodes),
+with the bin's set-points held (a lookup table applies one set-point per bin). Every strategy
+and the zero-yaw baseline are evaluated with the same model, parameters and nodes, so their
+difference is the AEP gain. Bins without a set-point (no table entry, an empty or failed bin)
+run at zero yaw and are reported.
+
+The interval is paired: each bootstrap replicate of the rose (:meth:`WindRose.bootstrap`, whole
+days resampled) re-weights strategy and baseline alike; it states how much the gain depends on
+which days the record happened to hold, not model error (the validation study measures that).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .windrose import WindRose
+
+HOURS_PER_YEAR = 8766.0
+
+
+def _per_bin(name: str, value, d: int, u: int, n: int) -> np.ndarray:
+    arr = np.asarray(value, float)
+    if arr.ndim == 0 or arr.shape == (n,):
+        return np.broadcast_to(arr, (d, u, n)).copy()
+    if arr.shape != (d, u, n):
+        raise ValueError(f"{name} has shape {arr.shape}; expected a scalar, ({n},) or "
+                         f"({d}, {u}, {n}) (directions x speeds x turbines)")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} has non-finite values")
+    return arr
+
+
+def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
+                   nodes: tuple[int, int] = (5, 3), mask_dv=None) -> np.ndarray:
+    """(D, V) farm power (kW) averaged over each bin of ``rose`` with set-points ``yaw_dvn``
+    (D, V, N) deg held; ``kw``, ``sigma0`` scalars, (N,) or (D, V, N). ``mask_dv`` (D, V) bool
+    limits the bins evaluated (others are 0)."""
+    if not farm.has_turbines:
+        raise ValueError("energy in kWh needs turbine curves: build the WindFarm with "
+                         "turbines=Turbine(...) (the abstract farm's powers are normalised)")
+    d, u = rose.freq_dv.shape
+    n = farm.n_turbines
+    yaw = np.asarray(yaw_dvn, float)
+    if yaw.shape != (d, u, n):
+        raise ValueError(f"yaw_dvn has shape {yaw.shape}, expected ({d}, {u}, {n})")
+    kw_b, sg_b = _per_bin("kw", kw, d, u, n), _per_bin("sigma0", sigma0, d, u, n)
+    mask = rose.freq_dv > 0 if mask_dv is None else np.asarray(mask_dv, bool)
+    xd, wdw = np.polynomial.legendre.leggauss(nodes[0])
+    xs, wsw = np.polynomial.legendre.leggauss(nodes[1])
+    di, ui = np.nonzero(mask)
+    out = np.zeros((d, u))
+    if di.size == 0:
+        return out
+    nd, ns = nodes
+    wd = (rose.wind_direction_deg[di][:, None, None]
+          + rose.direction_half_width_deg * xd[None, :, None]) + 0 * xs[None, None, :]
+    ws = (rose.wind_speed_ms[ui][:, None, None]
+          + rose.speed_half_width_ms * xs[None, None, :]) + 0 * xd[None, :, None]
+    ws = np.maximum(ws, 0.05)
+    rep = nd * ns
+    yaw_s = np.repeat(yaw[di, ui], rep, 0)
+    p = model.turbine_powers(farm, wd.ravel(), ws.ravel(), yaw_s,
+                             np.repeat(kw_b[di, ui], rep, 0), np.repeat(sg_b[di, ui], rep, 0))
+    w = (wdw[:, None] * wsw[None, :]).ravel() / 4.0
+    out[di, ui] = (p.sum(1).reshape(di.size, rep) * w).sum(1)
+    return out
+
+
+def setpoints_from_table(table: pd.DataFrame, rose: WindRose, names) -> tuple[dict, dict]:
+    """Per strategy, (D, V, N) set-points (deg) on the rose's bins from a tidy table (rows
+    ``strategy, wind_speed_ms, wind_direction_deg, turbine, yaw_deg``); bins the table lacks or
+    holds as NaN (empty/failed) are zero yaw, and their share of the rose's frequency is
+    returned per strategy."""
+    d, u = rose.freq_dv.shape
+    out, missing = {}, {}
+    di = {float(x): i for i, x in enumerate(np.round(rose.wind_direction_deg, 6))}
+    ui = {float(x): i for i, x in enumerate(np.round(rose.wind_speed_ms, 6))}
+    col = {name: j for j, name in enumerate(names)}
+    for strategy, g in table.groupby("strategy", sort=False):
+        yaw = np.full((d, u, len(names)), np.nan)
+        for r in g.itertuples(index=False):
+            i = di.get(round(float(r.wind_direction_deg), 6))
+            k = ui.get(round(float(r.wind_speed_ms), 6))
+            if i is not None and k is not None and r.turbine in col:
+                yaw[i, k, col[r.turbine]] = r.yaw_deg
+        absent = np.isnan(yaw).any(2)
+        missing[strategy] = float(rose.freq_dv[absent].sum())
+        out[strategy] = np.nan_to_num(yaw, nan=0.0)
+    return out, missing
+
+
+def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25,
+              n_boot: int = 200, seed: int = 0, missing: dict | None = None,
+              nodes: tuple[int, int] = (5, 3)) -> pd.DataFrame:
+    """AEP (MWh/yr) of each strategy's (D, V, N) set-points and of zero yaw, the gain and its
+    paired bootstrap interval (5-95 %). One row per strategy."""
+    d, u = rose.freq_dv.shape
+    n = farm.n_turbines
+    base_dv = bin_mean_power(model, farm, rose, np.zeros((d, u, n)), kw, sigma0, nodes)
+    boots = rose.bootstrap(n_boot, seed) if n_boot else None
+    to_mwh = HOURS_PER_YEAR / 1000.0
+    aep0 = float((rose.freq_dv * base_dv).sum()) * to_mwh
+    rows = []
+    for strategy, yaw in setpoints.items():
+        p_dv = bin_mean_power(model, farm, rose, yaw, kw, sigma0, nodes)
+        a = float((rose.freq_dv * p_dv).sum()) * to_mwh
+        lo = hi = np.nan
+        if boots is not None:
+            g = ((boots * (p_dv - base_dv)).sum((1, 2))) * to_mwh
+            lo, hi = np.percentile(g, [5, 95])
+        rows.append(dict(strategy=strategy, aep_mwh=a, aep_baseline_mwh=aep0,
+                         aep_gain_mwh=a - aep0, aep_gain_pct=100 * (a / aep0 - 1),
+                         aep_gain_low_mwh=lo, aep_gain_high_mwh=hi,
+                         freq_without_setpoint=(missing or {}).get(strategy, 0.0),
+                         freq_outside_rose_bins=rose.outside))
+    return pd.DataFrame(rows)

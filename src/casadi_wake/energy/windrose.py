@@ -1,0 +1,242 @@
+"""Wind roses: frequencies of (direction, speed) bins (numpy/pandas only).
+
+A :class:`WindRose` holds bin centres ``wind_direction_deg`` (D,) and ``wind_speed_ms`` (V,)
+and frequencies ``freq_dv`` (D, V) of the whole record: they sum to at most one, the rest
+(``outside``) being records outside every speed bin (below the lowest or above the highest
+centre +- half-width), which an energy estimate counts at zero power. Built from samples (SCADA:
+the northing-corrected farm-mean direction and the speed of the most upstream turbine), from a
+FLORIS ``WindRose`` / ``TimeSeries``, or from a long csv; :meth:`WindRose.regrid` sums a rose
+onto another grid (e.g. FLORIS's 1 deg x 1 m/s onto a table's 5 deg x 1 m/s bins).
+
+Sampling intervals: :meth:`WindRose.bootstrap` resamples whole days of the record (10-min
+records within a day are strongly correlated) when the rose was built from time-stamped samples;
+a rose given as frequencies with a record count is resampled multinomially; otherwise there is
+no sampling interval and it returns None.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import _validate as v
+from ..angles import wrap180
+
+
+@dataclass(frozen=True)
+class WindRose:
+    """``wind_direction_deg`` (D,) deg, ``wind_speed_ms`` (V,) m/s bin centres; ``freq_dv``
+    (D, V) frequencies (sum <= 1); half-widths of the bins (deg, m/s); ``source`` text;
+    ``record_dv`` (R,) flat bin index of each record (-1 outside) and ``record_day`` (R,) its
+    day, when built from samples; ``n_records`` the record count (for resampling)."""
+
+    wind_direction_deg: np.ndarray
+    wind_speed_ms: np.ndarray
+    freq_dv: np.ndarray
+    direction_half_width_deg: float
+    speed_half_width_ms: float
+    source: str = ""
+    n_records: int | None = None
+    record_dv: np.ndarray | None = field(default=None, repr=False)
+    record_day: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        d = v.finite_array("wind_direction_deg", self.wind_direction_deg, ndim=(1,))
+        u = v.finite_array("wind_speed_ms", self.wind_speed_ms, ndim=(1,))
+        if np.any(u < 0):
+            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]!r}")
+        f = v.finite_array("freq_dv", self.freq_dv, ndim=(2,))
+        if f.shape != (d.size, u.size):
+            raise ValueError(f"freq_dv has shape {f.shape}, expected ({d.size}, {u.size}) "
+                             f"(directions x speeds)")
+        if np.any(f < 0):
+            raise ValueError(f"freq_dv must be >= 0, got {f[f < 0][0]!r}")
+        if f.sum() > 1 + 1e-9:
+            raise ValueError(f"freq_dv sums to {f.sum()!r} > 1")
+        if np.any(np.diff(u) <= 0):
+            raise ValueError(f"wind_speed_ms must increase strictly, got {u.tolist()}")
+        for name, val in (("wind_direction_deg", np.mod(d, 360.0)), ("wind_speed_ms", u),
+                          ("freq_dv", f)):
+            object.__setattr__(self, name, val)
+
+    @property
+    def outside(self) -> float:
+        """Fraction of the record outside every bin (counted at zero power)."""
+        return float(max(0.0, 1.0 - self.freq_dv.sum()))
+
+    # ------------------------------------------------------------------ builders
+    @classmethod
+    def from_samples(cls, wind_direction_deg, wind_speed_ms, directions_deg, speeds_ms,
+                     direction_half_width_deg: float | None = None,
+                     speed_half_width_ms: float | None = None, times=None,
+                     source: str = "samples") -> "WindRose":
+        """Frequencies of records (direction deg, speed m/s; each (R,)) in bins centred on
+        ``directions_deg`` (D,) and ``speeds_ms`` (V,); half-widths default to half the
+        spacing. ``times`` (R,) time stamps enable the day-block bootstrap."""
+        wd = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(1,))
+        ws = v.finite_array("wind_speed_ms", wind_speed_ms, ndim=(1,))
+        if wd.shape != ws.shape:
+            raise ValueError(f"wind_direction_deg ({wd.size}) and wind_speed_ms ({ws.size}) "
+                             f"need one value per record")
+        if wd.size == 0:
+            raise ValueError("a wind rose needs at least one record, got none")
+        dc = np.asarray(directions_deg, float)
+        uc = np.asarray(speeds_ms, float)
+        hd = float(direction_half_width_deg if direction_half_width_deg is not None else
+                   0.5 * (360.0 / dc.size))
+        hu = float(speed_half_width_ms if speed_half_width_ms is not None else
+                   0.5 * (np.min(np.diff(uc)) if uc.size > 1 else 1.0))
+        idx = bin_index(wd, ws, dc, uc, hd, hu)
+        counts = np.bincount(idx[idx >= 0], minlength=dc.size * uc.size)
+        day = None
+        if times is not None:
+            t = pd.to_datetime(pd.Series(times))
+            day = t.dt.floor("D").to_numpy()
+        return cls(dc, uc, counts.reshape(dc.size, uc.size) / wd.size, hd, hu, source, wd.size,
+                   idx, day)
+
+    @classmethod
+    def from_scada(cls, prepared, farm, directions_deg, speeds_ms,
+                   direction_half_width_deg: float | None = None,
+                   speed_half_width_ms: float | None = None) -> "WindRose":
+        """From prepared SCADA (:func:`casadi_wake.data.prepare.prepare_scada`): per
+        time stamp with every turbine valid, the (northing-corrected) farm-mean direction and
+        the nacelle-anemometer speed of the turbine most upstream for that direction (the
+        free-stream reference of the calibration)."""
+        from ..data.binning import upstream_order, wide_samples
+
+        s, _ = wide_samples(prepared.clean, farm, prepared.direction_column)
+        wd = s["wind_direction_deg"].to_numpy(float)
+        step = 5.0
+        grid = np.arange(0.0, 360.0, step)
+        first = {c: upstream_order(farm, c)[0] for c in grid}
+        near = grid[np.round(np.mod(wd, 360.0) / step).astype(int) % grid.size]
+        ws = np.array([s[f"U_{first[c]}"].iloc[i] for i, c in enumerate(near)], float)
+        span = f"{s.index.min():%Y-%m-%d} to {s.index.max():%Y-%m-%d}"
+        return cls.from_samples(wd, ws, directions_deg, speeds_ms, direction_half_width_deg,
+                                speed_half_width_ms, s.index,
+                                source=f"SCADA {span}: farm-mean direction ({prepared.direction_column}),"
+                                       f" most-upstream nacelle speed; {len(s)} records")
+
+    @classmethod
+    def from_floris(cls, wind, direction_half_width_deg: float | None = None,
+                    speed_half_width_ms: float | None = None) -> "WindRose":
+        """From a FLORIS ``WindRose`` (its frequency table) or ``TimeSeries`` (its samples,
+        binned at 1 deg x 1 m/s)."""
+        wd, ws = np.asarray(wind.wind_directions, float), np.asarray(wind.wind_speeds, float)
+        if hasattr(wind, "freq_table"):
+            f = np.asarray(wind.freq_table, float)
+            if f.ndim != 2:
+                raise ValueError(f"FLORIS wind rose has a {f.ndim}-d frequency table; only "
+                                 f"WindRose (direction x speed) is supported")
+            hd = direction_half_width_deg or 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360)
+            hu = speed_half_width_ms or 0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0)
+            return cls(wd, ws, f / f.sum(), hd, hu, "FLORIS WindRose")
+        return cls.from_samples(wd, ws, np.arange(0.0, 360.0, 1.0),
+                                np.arange(1.0, np.ceil(ws.max()) + 1.0), 0.5, 0.5,
+                                source="FLORIS TimeSeries")
+
+    def to_floris(self, turbulence_intensity: float = 0.06):
+        """A FLORIS ``WindRose`` with these bins and frequencies (needs FLORIS)."""
+        from floris import WindRose as FlorisWindRose
+
+        return FlorisWindRose(wind_directions=self.wind_direction_deg.copy(),
+                              wind_speeds=self.wind_speed_ms.copy(),
+                              ti_table=float(turbulence_intensity), freq_table=self.freq_dv.copy())
+
+    @classmethod
+    def from_csv(cls, path, n_records: int | None = None) -> "WindRose":
+        """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency``
+        (frequencies are normalised to sum to one)."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"wind rose csv not found: {str(path)!r}")
+        df = pd.read_csv(path)
+        need = ["wind_direction_deg", "wind_speed_ms", "frequency"]
+        missing = [c for c in need if c not in df.columns]
+        if missing:
+            raise ValueError(f"wind rose csv {path.name}: missing column(s) {missing}; has "
+                             f"{list(df.columns)}")
+        if df[need].isna().any().any():
+            raise ValueError(f"wind rose csv {path.name}: empty cells in {need}")
+        if df.duplicated(need[:2]).any():
+            raise ValueError(f"wind rose csv {path.name}: a (direction, speed) bin appears twice")
+        grid = df.pivot(index="wind_direction_deg", columns="wind_speed_ms",
+                        values="frequency").fillna(0.0).sort_index().sort_index(axis=1)
+        f = grid.to_numpy(float)
+        if f.sum() <= 0:
+            raise ValueError(f"wind rose csv {path.name}: frequencies sum to zero")
+        wd, ws = grid.index.to_numpy(float), grid.columns.to_numpy(float)
+        return cls(wd, ws, f / f.sum(), 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360),
+                   0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0), f"csv {path.name}",
+                   n_records)
+
+    def to_frame(self) -> pd.DataFrame:
+        dd, uu = np.meshgrid(self.wind_direction_deg, self.wind_speed_ms, indexing="ij")
+        return pd.DataFrame({"wind_direction_deg": dd.ravel(), "wind_speed_ms": uu.ravel(),
+                             "frequency": self.freq_dv.ravel()})
+
+    def to_csv(self, path) -> Path:
+        self.to_frame().to_csv(path, index=False)
+        return Path(path)
+
+    # ------------------------------------------------------------------ transforms
+    def regrid(self, directions_deg, speeds_ms, direction_half_width_deg: float | None = None,
+               speed_half_width_ms: float | None = None) -> "WindRose":
+        """The same frequencies summed onto other bins (each source bin goes whole to the
+        target bin containing its centre; source bins outside every target bin join
+        ``outside``). A rose with records is re-binned record by record instead."""
+        dc, uc = np.asarray(directions_deg, float), np.asarray(speeds_ms, float)
+        hd = direction_half_width_deg or 0.5 * (360.0 / dc.size)
+        hu = speed_half_width_ms or 0.5 * (np.min(np.diff(uc)) if uc.size > 1 else 1.0)
+        dd, uu = np.meshgrid(self.wind_direction_deg, self.wind_speed_ms, indexing="ij")
+        idx = bin_index(dd.ravel(), uu.ravel(), dc, uc, hd, hu)
+        f = np.bincount(idx[idx >= 0], weights=self.freq_dv.ravel()[idx >= 0],
+                        minlength=dc.size * uc.size).reshape(dc.size, uc.size)
+        rec = None
+        if self.record_dv is not None:
+            # re-bin each record through its source bin centre
+            ok = self.record_dv >= 0
+            rec = np.full(self.record_dv.shape, -1)
+            rec[ok] = idx[self.record_dv[ok]]
+        return WindRose(dc, uc, f, hd, hu, self.source + " (regridded)", self.n_records, rec,
+                        self.record_day)
+
+    def bootstrap(self, n: int, seed: int = 0):
+        """(n, D, V) resampled frequency tables: whole days of the record resampled with
+        replacement (records from samples with times), multinomial counts (a record count),
+        else None (no sampling interval)."""
+        rng = np.random.default_rng(seed)
+        d, u = self.freq_dv.shape
+        if self.record_dv is not None and self.record_day is not None:
+            days, inv = np.unique(self.record_day, return_inverse=True)
+            per_day = np.zeros((days.size, d * u))
+            ok = self.record_dv >= 0
+            np.add.at(per_day, (inv[ok], self.record_dv[ok]), 1.0)
+            n_day = np.bincount(inv, minlength=days.size).astype(float)
+            out = np.empty((n, d, u))
+            for b in range(n):
+                pick = rng.integers(0, days.size, days.size)
+                out[b] = (per_day[pick].sum(0) / n_day[pick].sum()).reshape(d, u)
+            return out
+        if self.n_records:
+            p = np.append(self.freq_dv.ravel(), self.outside)
+            draws = rng.multinomial(self.n_records, p / p.sum(), size=n)[:, :-1]
+            return (draws / self.n_records).reshape(n, d, u)
+        return None
+
+
+def bin_index(wd, ws, directions_deg, speeds_ms, direction_half_width_deg: float,
+              speed_half_width_ms: float) -> np.ndarray:
+    """(R,) flat index ``d * V + s`` of the bin holding each (direction, speed), -1 outside."""
+    dc, uc = np.asarray(directions_deg, float), np.asarray(speeds_ms, float)
+    dist = np.abs(wrap180(np.asarray(wd, float)[:, None] - dc[None, :]))
+    di = np.argmin(dist, 1)
+    d_ok = dist[np.arange(di.size), di] <= direction_half_width_deg + 1e-9
+    sdist = np.abs(np.asarray(ws, float)[:, None] - uc[None, :])
+    si = np.argmin(sdist, 1)
+    s_ok = sdist[np.arange(si.size), si] <= speed_half_width_ms + 1e-9
+    return np.where(d_ok & s_ok, di * uc.size + si, -1)

@@ -1,0 +1,215 @@
+"""FLORIS bridge (the ``floris`` extra): farms and turbines in, tables out, AEP checked in FLORIS.
+
+- :func:`farm_from_floris` -- a :class:`~casadi_wake.WindFarm` (layout and turbine curves) from
+  a ``FlorisModel``, a FLORIS input YAML or ``"defaults"``;
+- :func:`floris_model_for` -- a ``FlorisModel`` with a farm's layout and turbines;
+- :func:`table_to_floris` / :func:`table_from_floris` -- a lookup table in the DataFrame format of
+  FLORIS's yaw optimisers (``wind_direction, wind_speed, turbulence_intensity,
+  yaw_angles_opt``; one row per bin, the angles an (N,) array) and back;
+- :func:`evaluate_in_floris` -- the AEP and AEP gain of set-points in FLORIS over a wind rose,
+  an independent check of every table.
+
+Sign conventions agree: FLORIS's yaw angle and this package's ``yaw_deg`` are both the
+misalignment positive counter-clockwise seen from above, directions meteorological (270 = from
+the west), x east and y north in metres. FLORIS evaluates the yaw loss on the rotor speed
+(``cosine-loss`` model: ``P(U cos^(p/3) gamma)``), this package on the power (``P(U)
+cos^p gamma``); they agree below rated and differ above it, where FLORIS loses nothing to
+small yaw angles.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .energy.aep import HOURS_PER_YEAR
+from .energy.windrose import WindRose
+from .farm import WindFarm
+from .turbine import Turbine
+
+FLORIS_COLUMNS = ("wind_direction", "wind_speed", "turbulence_intensity", "yaw_angles_opt")
+
+
+@contextmanager
+def quiet():
+    """FLORIS's warnings and log messages silenced (its reference-height note on every
+    turbine change, its uniform-frequency note on every AEP call)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        logging.disable(logging.WARNING)
+        try:
+            yield
+        finally:
+            logging.disable(logging.NOTSET)
+
+
+def _floris():
+    try:
+        import floris
+    except ImportError:
+        raise ImportError("the FLORIS bridge needs FLORIS 4.x: pip install "
+                          "'casadi-wake[floris]'") from None
+    return floris
+
+
+def floris_model(config="defaults"):
+    """A ``FlorisModel`` from a FlorisModel (returned as is), a FLORIS input YAML path, a
+    configuration dict or ``"defaults"``."""
+    fl = _floris()
+    if isinstance(config, fl.FlorisModel):
+        return config
+    if isinstance(config, (str, Path)) and str(config) != "defaults":
+        if not Path(config).is_file():
+            raise FileNotFoundError(f"FLORIS input file not found: {str(config)!r}")
+    return fl.FlorisModel(config)
+
+
+def turbines_from_floris(config="defaults") -> list[Turbine]:
+    """One :class:`Turbine` per turbine of a FLORIS model (its turbine definitions)."""
+    fm = floris_model(config)
+    defs = fm.core.farm.turbine_definitions
+    return [Turbine.from_floris_dict(d, where=f"FLORIS turbine {d.get('turbine_type', i)}")
+            for i, d in enumerate(defs)]
+
+
+def farm_from_floris(config="defaults", names=None) -> WindFarm:
+    """A farm with the FLORIS model's layout (``layout_x`` east, ``layout_y`` north, m) and
+    turbines (which must share their rotor diameter)."""
+    fm = floris_model(config)
+    x, y = np.asarray(fm.layout_x, float), np.asarray(fm.layout_y, float)
+    turbines = turbines_from_floris(fm)
+    if len(turbines) == 1 and x.size > 1:
+        turbines = turbines * x.size
+    return WindFarm(x, y, turbines[0].rotor_diameter_m, tuple(names or ()), turbines)
+
+
+def floris_model_for(farm: WindFarm, config="defaults", turbulence_intensity: float = 0.06):
+    """A ``FlorisModel`` (its wake model from ``config``) with ``farm``'s layout and, if the
+    farm has curves, its turbines (``cosine-loss`` operation model, FLORIS's yaw-loss exponent
+    1.88 unless the turbine came from FLORIS with another)."""
+    fm = floris_model(config)
+    if not 0 < turbulence_intensity < 1:
+        raise ValueError(f"turbulence_intensity must lie in (0, 1), got "
+                         f"{turbulence_intensity!r}")
+    kwargs = dict(layout_x=farm.x_m, layout_y=farm.y_m)
+    if farm.has_turbines:
+        # one dict object per type: FLORIS adds a key to the first definition it caches and
+        # would then find an equal-named second copy "different"
+        defs = [t.to_floris_dict() for t in farm.turbine_types]
+        kwargs["turbine_type"] = [defs[i] for i in farm.type_index]
+    with quiet():
+        fm.set(**kwargs)
+        if farm.has_turbines:
+            fm.assign_hub_height_to_ref_height()
+    fm.set(wind_directions=[270.0], wind_speeds=[8.0],
+           turbulence_intensities=[float(turbulence_intensity)])
+    return fm
+
+
+def table_to_floris(table: pd.DataFrame, strategy: str | None = None, names=None,
+                    turbulence_intensity: float = 0.06) -> pd.DataFrame:
+    """One strategy of a tidy table as FLORIS's yaw-optimiser DataFrame: one row per bin with
+    ``wind_direction, wind_speed, turbulence_intensity, yaw_angles_opt`` ((N,) deg, in the
+    turbine order ``names``, default the table's order of appearance)."""
+    sub = _one_strategy(table, strategy)
+    names = list(names) if names is not None else list(dict.fromkeys(sub.turbine))
+    grid = sub.pivot_table(index=["wind_direction_deg", "wind_speed_ms"], columns="turbine",
+                           values="yaw_deg", aggfunc="first", dropna=False)
+    missing = [n for n in names if n not in grid.columns]
+    if missing:
+        raise ValueError(f"table has no turbine(s) {missing}")
+    grid = grid[names]
+    return pd.DataFrame({"wind_direction": grid.index.get_level_values(0).to_numpy(float),
+                         "wind_speed": grid.index.get_level_values(1).to_numpy(float),
+                         "turbulence_intensity": float(turbulence_intensity),
+                         "yaw_angles_opt": list(grid.to_numpy(float))})
+
+
+def table_from_floris(df: pd.DataFrame, names, strategy: str = "floris") -> pd.DataFrame:
+    """A FLORIS yaw-optimiser DataFrame as a tidy table (``strategy, wind_speed_ms,
+    wind_direction_deg, turbine, yaw_deg``; plus ``turbulence_intensity``)."""
+    missing = [c for c in FLORIS_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"not a FLORIS yaw-optimiser DataFrame: missing {missing}")
+    names = list(names)
+    rows = []
+    for r in df.itertuples(index=False):
+        yaw = np.asarray(r.yaw_angles_opt, float).ravel()
+        if yaw.size != len(names):
+            raise ValueError(f"yaw_angles_opt has {yaw.size} angles but {len(names)} names "
+                             f"were given")
+        for name, y in zip(names, yaw):
+            rows.append(dict(strategy=strategy, wind_speed_ms=float(r.wind_speed),
+                             wind_direction_deg=float(r.wind_direction), turbine=name,
+                             yaw_deg=float(y), turbulence_intensity=float(r.turbulence_intensity)))
+    return pd.DataFrame(rows)
+
+
+def _one_strategy(table: pd.DataFrame, strategy):
+    if strategy is None:
+        strategies = table.strategy.unique() if "strategy" in table else [None]
+        if len(strategies) > 1:
+            raise ValueError(f"table holds strategies {list(strategies)}: name one")
+        return table
+    sub = table[table.strategy == strategy]
+    if sub.empty:
+        raise ValueError(f"strategy {strategy!r} not in the table "
+                         f"({sorted(table.strategy.unique())})")
+    return sub
+
+
+def evaluate_in_floris(setpoints, fmodel, wind_rose, names=None,
+                       turbulence_intensity: float = 0.06) -> pd.DataFrame:
+    """AEP (MWh/yr, 8766 h) in FLORIS of set-points over a wind rose, against zero yaw.
+
+    ``setpoints``: a tidy table (every strategy in it is evaluated), a FLORIS yaw-optimiser
+    DataFrame, or a dict ``strategy -> (D, V, N)`` array on the rose's bins; ``fmodel``: a
+    ``FlorisModel`` holding the farm (:func:`floris_model_for`); ``wind_rose``: a
+    :class:`WindRose` or a FLORIS ``WindRose``. Bins without a set-point run at zero yaw;
+    their frequency is reported. One row per strategy.
+    """
+    fl = _floris()
+    rose = wind_rose if isinstance(wind_rose, WindRose) else WindRose.from_floris(wind_rose)
+    n = int(np.asarray(fmodel.layout_x).size)
+    names = list(names) if names is not None else [f"T{i}" for i in range(n)]
+    if isinstance(setpoints, dict):
+        yaw_by = {k: np.asarray(v, float) for k, v in setpoints.items()}
+        missing = {k: 0.0 for k in yaw_by}
+    else:
+        from .energy.aep import setpoints_from_table
+
+        tidy = setpoints
+        if "yaw_angles_opt" in setpoints.columns:
+            tidy = table_from_floris(setpoints, names)
+        yaw_by, missing = setpoints_from_table(tidy, rose, names)
+    d, u = rose.freq_dv.shape
+    keep = rose.freq_dv.ravel() > 0
+    dd, uu = np.meshgrid(rose.wind_direction_deg, rose.wind_speed_ms, indexing="ij")
+    wd, ws, freq = dd.ravel()[keep], uu.ravel()[keep], rose.freq_dv.ravel()[keep]
+    ts = fl.TimeSeries(wind_directions=wd, wind_speeds=ws,
+                       turbulence_intensities=np.full(wd.size, float(turbulence_intensity)))
+
+    def aep(yaw_fn):
+        with quiet():
+            fmodel.set(wind_data=ts, yaw_angles=yaw_fn)
+            fmodel.run()
+            return float(fmodel.get_farm_AEP(freq=freq, hours_per_year=HOURS_PER_YEAR)) / 1e6
+
+    base = aep(np.zeros((wd.size, n)))
+    rows = []
+    for strategy, yaw in yaw_by.items():
+        if yaw.shape != (d, u, n):
+            raise ValueError(f"set-points of {strategy!r} have shape {yaw.shape}, expected "
+                             f"({d}, {u}, {n})")
+        a = aep(yaw.reshape(d * u, n)[keep])
+        rows.append(dict(strategy=strategy, aep_mwh=a, aep_baseline_mwh=base,
+                         aep_gain_mwh=a - base, aep_gain_pct=100 * (a / base - 1),
+                         freq_without_setpoint=missing.get(strategy, 0.0),
+                         freq_outside_rose_bins=rose.outside))
+    fmodel.reset_operation()
+    return pd.DataFrame(rows)

@@ -1,0 +1,295 @@
+"""Turbines with power and thrust curves (numpy/scipy only; FLORIS not required).
+
+A :class:`Turbine` holds a rotor diameter, a hub height and tabulated curves over wind speed:
+power ``P(U)`` (kW) and thrust coefficient ``Ct(U)``. Inside the CasADi graph both are
+evaluated at each turbine's rotor-effective speed through a monotone piecewise-cubic Hermite
+interpolant (PCHIP, Fritsch-Carlson): it passes through every tabulated point, never overshoots
+the table (so power stays within [0, rated]), and is C1, so gradients are exact and continuous.
+Outside the table the end values hold.
+
+Loaders: :meth:`Turbine.from_floris_yaml` (a FLORIS v4 turbine-library YAML, read with pyyaml),
+:meth:`Turbine.from_csv` (columns ``wind_speed_ms, power_kw, thrust_coefficient``) and
+:func:`casadi_wake.data.power_curve.empirical_turbine` (SCADA, method of bins).
+
+The lifting-line induction ``a = (1 - sqrt(1 - Ct cos^2 gamma)) / 2`` needs ``Ct < 1``;
+tabulated values above :data:`CT_MAX` (e.g. the NREL 5 MW's 1.13 at 3 m/s) are capped there and
+the cap is reported in :attr:`Turbine.notes`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from . import _validate as v
+
+CT_MAX = 0.96
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A PCHIP interpolant as plain tuples (hashable; what the graph is built from).
+
+    ``knots`` (K,) m/s; ``coefficients`` (K-1, 4): on ``[k_i, k_{i+1}]`` the value is
+    ``c0 + c1 t + c2 t^2 + c3 t^3`` with ``t = U - k_i``.
+    """
+
+    knots: tuple
+    coefficients: tuple
+
+    @classmethod
+    def pchip(cls, x, y) -> "Curve":
+        from scipy.interpolate import PchipInterpolator
+
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.size == 1:  # a constant
+            x, y = np.array([x[0], x[0] + 1.0]), np.array([y[0], y[0]])
+        c = PchipInterpolator(x, y).c          # (4, K-1), highest power first
+        return cls(tuple(x.tolist()), tuple(map(tuple, c[::-1].T.tolist())))
+
+    def __call__(self, u) -> np.ndarray:
+        """Numeric value at speeds ``u`` (m/s, any shape), end values outside the table."""
+        k = np.asarray(self.knots)
+        c = np.asarray(self.coefficients)
+        u = np.clip(np.asarray(u, float), k[0], k[-1])
+        i = np.clip(np.searchsorted(k, u, side="right") - 1, 0, k.size - 2)
+        t = u - k[i]
+        return c[i, 0] + t * (c[i, 1] + t * (c[i, 2] + t * c[i, 3]))
+
+
+@dataclass(frozen=True)
+class Turbine:
+    """A turbine type.
+
+    Parameters
+    ----------
+    name : str
+    rotor_diameter_m, hub_height_m : float, metres (the hub height is carried for FLORIS and
+        reports; the lifting-line model is two-dimensional and does not use it)
+    wind_speed_ms : array (K,), m/s, strictly increasing
+    power_kw : array (K,), kW, >= 0: electrical power at zero yaw
+    thrust_coefficient : array (K,), >= 0
+    notes : tuple of str, provenance and assumptions (shown in reports)
+    """
+
+    name: str
+    rotor_diameter_m: float
+    hub_height_m: float
+    wind_speed_ms: tuple
+    power_kw: tuple
+    thrust_coefficient: tuple
+    notes: tuple = field(default=())
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        d = float(v.positive("rotor_diameter_m", v.finite_array("rotor_diameter_m",
+                                                                 self.rotor_diameter_m, ndim=(0,))))
+        h = float(v.positive("hub_height_m", v.finite_array("hub_height_m", self.hub_height_m,
+                                                             ndim=(0,))))
+        u = v.finite_array("wind_speed_ms", self.wind_speed_ms, ndim=(1,))
+        p = v.finite_array("power_kw", self.power_kw, ndim=(1,))
+        ct = v.finite_array("thrust_coefficient", self.thrust_coefficient, ndim=(1,))
+        if u.size < 2:
+            raise ValueError(f"wind_speed_ms needs at least 2 speeds, got {u.tolist()}")
+        if p.shape != u.shape or ct.shape != u.shape:
+            raise ValueError(f"power_kw ({p.size}) and thrust_coefficient ({ct.size}) need one "
+                             f"value per wind_speed_ms ({u.size})")
+        if np.any(np.diff(u) <= 0):
+            i = int(np.argmax(np.diff(u) <= 0))
+            raise ValueError(f"wind_speed_ms must increase strictly, got {u[i]!r} then "
+                             f"{u[i + 1]!r}")
+        if np.any(u < 0):
+            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]!r}")
+        if np.any(p < 0):
+            raise ValueError(f"power_kw must be >= 0, got {p[p < 0][0]!r}")
+        if np.any(ct < 0):
+            raise ValueError(f"thrust_coefficient must be >= 0, got {ct[ct < 0][0]!r}")
+        if not np.any(p > 0):
+            raise ValueError(f"power_kw of turbine {self.name!r} is zero at every speed")
+        notes = tuple(self.notes)
+        if np.any(ct > CT_MAX):
+            notes += (f"thrust coefficients above {CT_MAX} (max {ct.max():.3g}, at "
+                      f"{u[ct > CT_MAX].min():g}-{u[ct > CT_MAX].max():g} m/s) capped at "
+                      f"{CT_MAX}: the lifting-line induction needs Ct < 1",)
+            ct = np.minimum(ct, CT_MAX)
+        for name, val in (("rotor_diameter_m", d), ("hub_height_m", h),
+                          ("wind_speed_ms", tuple(u.tolist())), ("power_kw", tuple(p.tolist())),
+                          ("thrust_coefficient", tuple(ct.tolist())), ("notes", notes)):
+            object.__setattr__(self, name, val)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def rated_power_kw(self) -> float:
+        return float(max(self.power_kw))
+
+    @property
+    def cut_in_ms(self) -> float:
+        """The lowest tabulated speed with positive power."""
+        u, p = np.asarray(self.wind_speed_ms), np.asarray(self.power_kw)
+        return float(u[np.argmax(p > 0)])
+
+    @property
+    def cut_out_ms(self) -> float:
+        """The highest tabulated speed with positive power."""
+        u, p = np.asarray(self.wind_speed_ms), np.asarray(self.power_kw)
+        return float(u[p > 0][-1])
+
+    @property
+    def rated_speed_ms(self) -> float:
+        """The lowest tabulated speed at which power reaches 99.5 % of rated."""
+        u, p = np.asarray(self.wind_speed_ms), np.asarray(self.power_kw)
+        return float(u[np.argmax(p >= 0.995 * p.max())])
+
+    @cached_property
+    def power_curve(self) -> Curve:
+        return Curve.pchip(self.wind_speed_ms, self.power_kw)
+
+    @cached_property
+    def thrust_curve(self) -> Curve:
+        return Curve.pchip(self.wind_speed_ms, self.thrust_coefficient)
+
+    def power(self, wind_speed_ms) -> np.ndarray:
+        """Zero-yaw power (kW) at rotor speeds ``wind_speed_ms`` (m/s, any shape): the
+        interpolant the graph uses."""
+        return self.power_curve(wind_speed_ms)
+
+    def ct(self, wind_speed_ms) -> np.ndarray:
+        """Thrust coefficient at rotor speeds ``wind_speed_ms`` (m/s, any shape)."""
+        return self.thrust_curve(wind_speed_ms)
+
+    @property
+    def key(self) -> tuple:
+        """What the graph depends on (the curves; not the name, hub height or notes)."""
+        return (self.rotor_diameter_m, self.wind_speed_ms, self.power_kw,
+                self.thrust_coefficient)
+
+    def to_dict(self) -> dict:
+        return dict(name=self.name, rotor_diameter_m=self.rotor_diameter_m,
+                    hub_height_m=self.hub_height_m, wind_speed_ms=list(self.wind_speed_ms),
+                    power_kw=list(self.power_kw),
+                    thrust_coefficient=list(self.thrust_coefficient), notes=list(self.notes))
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Turbine":
+        return cls(d["name"], d["rotor_diameter_m"], d["hub_height_m"],
+                   tuple(d["wind_speed_ms"]), tuple(d["power_kw"]),
+                   tuple(d["thrust_coefficient"]), tuple(d.get("notes", ())))
+
+    # ------------------------------------------------------------------ loaders
+    @classmethod
+    def from_floris_dict(cls, d: dict, where: str = "FLORIS turbine") -> "Turbine":
+        """A turbine from a FLORIS v4 turbine definition (``turbine_type``, ``hub_height``,
+        ``rotor_diameter``, ``power_thrust_table`` with ``wind_speed``, ``power`` (kW) and
+        ``thrust_coefficient``)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"{where}: expected a mapping, got {type(d).__name__}")
+        missing = [k for k in ("turbine_type", "hub_height", "rotor_diameter",
+                               "power_thrust_table") if k not in d]
+        if missing:
+            raise ValueError(f"{where}: missing key(s) {missing}")
+        t = d["power_thrust_table"]
+        missing = [k for k in ("wind_speed", "power", "thrust_coefficient") if k not in t]
+        if missing:
+            raise ValueError(f"{where}: power_thrust_table is missing {missing} (multi-"
+                             f"dimensional Cp/Ct tables are not supported)")
+        return cls(str(d["turbine_type"]), d["rotor_diameter"], d["hub_height"],
+                   tuple(t["wind_speed"]), tuple(t["power"]), tuple(t["thrust_coefficient"]),
+                   (f"from {where}",))
+
+    @classmethod
+    def from_floris_yaml(cls, path) -> "Turbine":
+        """A turbine from a FLORIS v4 turbine YAML (e.g. FLORIS's ``turbine_library/
+        nrel_5MW.yaml``); FLORIS itself is not needed."""
+        import yaml
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"turbine YAML not found: {str(path)!r}")
+        try:
+            d = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except yaml.YAMLError as exc:
+            raise ValueError(f"turbine YAML {path}: not valid YAML ({' '.join(str(exc).split())[:100]})") \
+                from None
+        return cls.from_floris_dict(d, where=f"turbine YAML {path.name}")
+
+    def to_floris_dict(self, cosine_loss_exponent_yaw: float = 1.88) -> dict:
+        """A FLORIS v4 turbine definition (``cosine-loss`` operation model)."""
+        return {"turbine_type": self.name, "hub_height": self.hub_height_m,
+                "rotor_diameter": self.rotor_diameter_m, "TSR": 8.0,
+                "operation_model": "cosine-loss",
+                "power_thrust_table": {
+                    "ref_air_density": 1.225, "ref_tilt": 0.0,
+                    "cosine_loss_exponent_yaw": float(cosine_loss_exponent_yaw),
+                    "cosine_loss_exponent_tilt": 1.88,
+                    "wind_speed": list(self.wind_speed_ms), "power": list(self.power_kw),
+                    "thrust_coefficient": list(self.thrust_coefficient)}}
+
+    def to_floris_yaml(self, path, cosine_loss_exponent_yaw: float = 1.88) -> Path:
+        import yaml
+
+        path = Path(path)
+        path.write_text(yaml.safe_dump(self.to_floris_dict(cosine_loss_exponent_yaw),
+                                       sort_keys=False))
+        return path
+
+    @classmethod
+    def from_csv(cls, path, name: str | None = None, rotor_diameter_m: float | None = None,
+                 hub_height_m: float | None = None) -> "Turbine":
+        """A turbine from a csv with columns ``wind_speed_ms, power_kw, thrust_coefficient``;
+        the diameter and hub height are given, or read from constant columns
+        ``rotor_diameter_m`` / ``hub_height_m``."""
+        import pandas as pd
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"turbine csv not found: {str(path)!r}")
+        df = pd.read_csv(path)
+        need = ["wind_speed_ms", "power_kw", "thrust_coefficient"]
+        missing = [c for c in need if c not in df.columns]
+        if missing:
+            raise ValueError(f"turbine csv {path.name}: missing column(s) {missing}; has "
+                             f"{list(df.columns)}")
+        d = rotor_diameter_m if rotor_diameter_m is not None else _constant(df, "rotor_diameter_m", path)
+        h = hub_height_m if hub_height_m is not None else _constant(df, "hub_height_m", path)
+        df = df.sort_values("wind_speed_ms")
+        return cls(name or path.stem, d, h, tuple(df.wind_speed_ms), tuple(df.power_kw),
+                   tuple(df.thrust_coefficient), (f"from {path.name}",))
+
+    def to_csv(self, path) -> Path:
+        import pandas as pd
+
+        path = Path(path)
+        pd.DataFrame({"wind_speed_ms": self.wind_speed_ms, "power_kw": self.power_kw,
+                      "thrust_coefficient": self.thrust_coefficient,
+                      "rotor_diameter_m": self.rotor_diameter_m,
+                      "hub_height_m": self.hub_height_m}).to_csv(path, index=False)
+        return path
+
+
+def _constant(df, column: str, path) -> float:
+    if column not in df.columns:
+        raise ValueError(f"turbine csv {Path(path).name}: give {column} or add a {column} column")
+    vals = df[column].dropna().unique()
+    if vals.size != 1:
+        raise ValueError(f"turbine csv {Path(path).name}: {column} must be one value, got "
+                         f"{vals.tolist()[:4]}")
+    return float(vals[0])
+
+
+def floris_library_yaml(name: str = "nrel_5MW") -> Path:
+    """Path of a turbine YAML in an installed FLORIS's ``turbine_library`` (needs FLORIS)."""
+    try:
+        import floris
+    except ImportError:
+        raise ImportError("FLORIS is not installed: pip install 'casadi_wake[floris]'") from None
+    path = Path(floris.__file__).parent / "turbine_library" / f"{name}.yaml"
+    if not path.is_file():
+        raise FileNotFoundError(f"FLORIS has no turbine {name!r} in {path.parent}")
+    return path
+
+
+__all__ = ["Turbine", "Curve", "CT_MAX", "floris_library_yaml"]
