@@ -217,3 +217,37 @@ def test_baseline_power_is_zero_yaw_expected_power(m):
     base = expected_power(m, ROW3, np.zeros(3), 268.0, 8.0, 0.05, 0.25, sc)
     assert res.baseline_power == pytest.approx(base, rel=1e-10)
     assert res.gain == pytest.approx(res.expected_power / base - 1.0)
+
+
+@pytest.mark.parametrize("case", ["dense", "pruned", "turbine curves"])
+def test_nlp_objective_gradient_equals_automatic_differentiation(case):
+    """The static NLP's objective gradient (mapped per-scenario SX reverse sweeps, given to
+    IPOPT as nlp_grad_f) equals CasADi's differentiation of the expected-power expression."""
+    import casadi as ca
+
+    from casadi_wake import SetpointOptimizer
+    from casadi_wake.control.setpoints import build_problem
+
+    if case == "turbine curves":
+        from casadi_wake.turbine import Turbine, floris_library_yaml
+
+        farm = WindFarm.grid(2, 3, 6.0, turbine=Turbine.from_floris_yaml(
+            floris_library_yaml("nrel_5MW")))
+    else:
+        farm = WindFarm.grid(3, 3, 5.0) if case == "dense" else WindFarm.grid(5, 5, 5.0)
+    model = LiftingLineModel()
+    sc = ScenarioSet.uniform_direction(3.0, 5) * ScenarioSet.gaussian_yaw_error(0.4, 5.6, 3)
+    opt = SetpointOptimizer(model, farm, sc.n, pairs="pruned" if case == "pruned" else "dense")
+    assert opt.solve(270.0, 9.0, 0.05, 0.25, sc).success
+    nlp = opt.nlp
+    prob = build_problem(model, farm, 270.0, 9.0, 0.05, 0.25, sc,
+                         pick_structure=opt._pick_structure if opt.pruned else None)
+    n = farm.n_turbines
+    p = np.concatenate([nlp.expect.pack(st) for st in prob.steps] + [np.zeros(n), [0.0]])
+    x = np.deg2rad(np.random.default_rng(1).uniform(-20, 20, n))
+    f_custom, g_custom = nlp.solver.get_function("nlp_grad_f")(x, p)
+    xs, ps = ca.MX.sym("x", n), ca.MX.sym("p", p.size)
+    v, _ = nlp.expect.expression(xs, ps[:nlp.expect.size])
+    f_ad, g_ad = ca.Function("ad", [xs, ps], [-v, -ca.gradient(v, xs)])(x, p)
+    assert float(f_custom) == pytest.approx(float(f_ad), rel=1e-14)
+    assert np.max(np.abs(np.array(g_custom) - np.array(g_ad))) <= 1e-12 * np.abs(g_ad).max()

@@ -76,16 +76,21 @@ def _clenshaw(coef_pn: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def integral_by_kw(x: np.ndarray, kw: np.ndarray) -> np.ndarray:
-    """``I(x, k_w)`` for 1-d arrays of one length, ``k_w >= 0`` (see the module docstring)."""
+    """``I(x, k_w)`` for a 1-d ``x`` and ``k_w >= 0`` of the same length or a scalar (see the
+    module docstring)."""
     x = np.asarray(x, float)
     kw = np.asarray(kw, float)
     out = np.empty_like(x)
-    uniq, inv = np.unique(kw, return_inverse=True)
+    if kw.ndim == 0:          # one k_w for every point
+        uniq, inv = kw.reshape(1), np.zeros(x.size, int)
+        kw = np.broadcast_to(kw, x.shape)
+    else:
+        uniq, inv = np.unique(kw, return_inverse=True)
     near_x = np.minimum(x, X_FAR)
     panel = np.minimum(np.floor(near_x).astype(int), _PANELS - 1)
     t = 2.0 * (near_x - panel) - 1.0
     for u, k in enumerate(uniq):
-        sel = np.flatnonzero(inv == u)
+        sel = np.flatnonzero(inv == u) if uniq.size > 1 else np.arange(x.size)
         integ, start, trimmed = _table(float(k))
         p = panel[sel]
         if sel.size > 8 * _PANELS:      # many pairs: one short series per panel

@@ -92,6 +92,11 @@ def deflection_integral(x, kw, quadrature="accurate", dw_floor=None):
     (``h`` the point spacing), which over-counts the end points and is kept for reproduction.
     """
     x = np.asarray(x, float)
+    if quadrature == "accurate" and x.size and np.ndim(kw) == 0 and float(kw) >= 0.0 \
+            and x.size >= 4:
+        from .deflection import integral_by_kw   # one k_w for every point: one table
+
+        return integral_by_kw(x, float(kw))
     kw = np.broadcast_to(np.asarray(kw, float), x.shape)
     if quadrature == "accurate" and x.size:
         # O(1) per pair where few distinct k_w >= 0 serve many pairs (casadi_wake.deflection)
@@ -147,6 +152,20 @@ class PairTerms:
     y_sp: np.ndarray
 
 
+def _upstream_values(a_sn: np.ndarray, order_sn: np.ndarray, i_p: np.ndarray):
+    """(S, P) values of each pair's upstream turbine, or the one value (a float) when every
+    entry of ``a_sn`` is the same."""
+    v = a_sn.flat[0]
+    if np.all(a_sn == v):
+        return float(v)
+    return np.take_along_axis(a_sn, order_sn, 1)[:, i_p]
+
+
+def _at(a, idx):
+    """``a.ravel()[idx]``, or the scalar ``a`` itself."""
+    return a if np.ndim(a) == 0 else a.ravel()[idx]
+
+
 def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
                footprint=True, quadrature="accurate", dw_floor=None) -> PairTerms:
     """Compute :class:`PairTerms` for S scenarios (``kw_sn``/``sigma0_sn`` in original order)."""
@@ -154,20 +173,18 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
     order_sn = np.argsort(xp_sn, axis=1, kind="stable")
     xs = np.take_along_axis(xp_sn, order_sn, 1)
     ys = np.take_along_axis(yp_sn, order_sn, 1)
-    kws = np.take_along_axis(kw_sn, order_sn, 1)
-    sig = np.take_along_axis(sigma0_sn, order_sn, 1)
     n = xs.shape[1]
     i_p, j_p = pair_index(n)
     dx = xs[:, j_p] - xs[:, i_p]
     dy = ys[:, j_p] - ys[:, i_p]
-    kw_p = kws[:, i_p]
-    sig_p = sig[:, i_p]
+    # one value for every turbine and scenario (the common case): scalars, no gathers
+    kw_p, sig_p = (_upstream_values(a, order_sn, i_p) for a in (kw_sn, sigma0_sn))
     downstream = dx > 1e-9
     # everything below is computed on the downstream pairs only (about half), then on the
     # pairs inside the footprint; the others get amp = 0 (their inv_width / integral unused)
     d_idx = np.flatnonzero(downstream)
     dx_d = dx.ravel()[d_idx]
-    dw_d = wake_diameter(dx_d, kw_p.ravel()[d_idx])
+    dw_d = wake_diameter(dx_d, _at(kw_p, d_idx))
     if dw_floor is not None:
         dw_d = np.maximum(dw_d, dw_floor)
     if footprint:
@@ -178,7 +195,7 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
         m_idx, x_m, dw_m = d_idx[keep], dx_d[keep], dw_d[keep]
     else:
         m_idx, x_m, dw_m = d_idx, dx_d, dw_d
-    kw_m, sig_m = kw_p.ravel()[m_idx], sig_p.ravel()[m_idx]
+    kw_m, sig_m = _at(kw_p, m_idx), _at(sig_p, m_idx)
     integral = np.zeros(dx.size)
     amp = np.zeros(dx.size)
     inv_width = np.ones(dx.size)

@@ -229,8 +229,14 @@ class LiftingLineModel:
         -------
         array (N,) for a single condition, else (S, N).
         """
-        out = self.evaluate(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
-        return out["power"][0] if out["single"] else out["power"]
+        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
+        terms = self.pair_terms(farm, cond)
+        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+        p = self.graph(farm.n_turbines, farm).powers(
+            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
+            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
+        p = _unsort(p, terms.order_sn) * farm.power_scale_kw
+        return p[0] if cond.single else p
 
     def farm_power_gradient(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
                             kw=0.1, sigma0=0.25, weights=None):

@@ -296,8 +296,7 @@ class SetpointOptimizer:
 
         def at(gamma_deg):  # per-step values and scenario farm powers of given set-points
             x = np.concatenate([np.deg2rad(gamma_deg).ravel(), np.zeros(self.nlp.n_x - n * k)])
-            values, farms = self.nlp.diagnostics(x, raw["p"])
-            return np.asarray(values).ravel(), np.asarray(farms).T.reshape(k, self.nlp.s)
+            return self.nlp.diagnose(x, raw["p"])
 
         if not success:
             fallback = (np.zeros((k, n)) if yaw_prev_deg is None else

@@ -85,6 +85,30 @@ class ExpectedPower:
             gamma_sorted, *(q[k] for k in PAIR_INPUTS + self.extra)).T
         return ca.dot(farm_s, q["weight"]), farm_s
 
+    def value_gradient(self, gamma: ca.MX, p: ca.MX):
+        """``(expected power, its gradient with respect to gamma (N,))`` from the per-scenario
+        SX reverse sweeps mapped over the scenarios (:meth:`WakeGraph.mapped_gradient`): about
+        half the cost of differentiating :meth:`expression` through the MX graph."""
+        q = self.split(p)
+        n, s = self.n, self.s
+        if self.order is None:
+            gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), n, s)
+        else:
+            gamma_sorted = ca.repmat(gamma[self.order.tolist()], 1, s)
+        gamma_sorted = gamma_sorted + q["yaw_error"]
+        total_s, grad_ns = self.graph.mapped_gradient(s)(
+            gamma_sorted, *(q[k] for k in PAIR_INPUTS + self.extra))
+        w = q["weight"]
+        value = ca.mtimes(total_s, w)
+        gw = grad_ns * ca.repmat(w.T, n, 1)
+        if self.order is None:
+            grad = ca.mtimes(q["perm"].T, ca.vec(gw))
+        else:
+            back = np.zeros((n, n))
+            back[self.order, np.arange(n)] = 1.0
+            grad = ca.mtimes(ca.DM(back), ca.sum2(gw))
+        return value, grad
+
     def pack(self, step: StepNumbers) -> np.ndarray:
         """Numeric parameter vector (column-major, as CasADi stores matrices)."""
         s, n = self.s, self.n

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .expectation import ExpectedPower, StepNumbers
-from .wake import WakeGraph
+from .wake import BufferedCall, WakeGraph
 
 LBFGS_UPDATE = "sr1"
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
@@ -94,10 +94,32 @@ class SetpointNLP:
             opts["ipopt.limited_memory_update_type"] = LBFGS_UPDATE
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
+        if not rate_limited:
+            # the objective's gradient from the mapped per-scenario SX reverse sweeps instead
+            # of CasADi's MX differentiation of the mapped call (half the cost per call)
+            opts["cache"] = {"nlp_grad_f": self._gradient_function(gamma, p_steps, p)}
         self.solver = ca.nlpsol("setpoints", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
         self.diagnostics = ca.Function("diag", [x, p], [ca.vertcat(*values), ca.horzcat(*farms)])
+        # numpy arrays handed to the solver and the diagnostics as memoryviews: converting the
+        # parameter vector (S x ~200 numbers per step) to a DM costs ~70 ns a number per call
+        self._buf, self._run = self.solver.buffer()
+        self._slot = {name: i for i, name in enumerate(self.solver.name_in())}
+        self._diag = BufferedCall(self.diagnostics)
         self.n_x, self.n_g = x.shape[0], g.shape[0]
         self.build_time_s = time.perf_counter() - t0
+
+    def _gradient_function(self, gamma, p_steps, p) -> ca.Function:
+        """``nlp_grad_f`` of a problem without rate rows: ``f = -sum_k E_k(gamma_k)``."""
+        n, m = self.n, self.expect.size
+        vals, grads = [], []
+        for i in range(self.k):
+            v, g = self.expect.value_gradient(gamma[i * n:(i + 1) * n],
+                                              p_steps[i * m:(i + 1) * m])
+            vals.append(v)
+            grads.append(g)
+        return ca.Function("nlp_grad_f", [gamma, p],
+                           [-ca.sum1(ca.vertcat(*vals)), -ca.vertcat(*grads)],
+                           ["x", "p"], ["f", "grad_f_x"])
 
     def solve(self, steps: list[StepNumbers], c_rad_kn: np.ndarray, rate_rad_kn: np.ndarray,
               lo_rad_kn: np.ndarray, hi_rad_kn: np.ndarray, x0_rad_kn: np.ndarray,
@@ -126,15 +148,24 @@ class SetpointNLP:
         if lbg:
             args.update(lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
         t0 = time.perf_counter()
+        x = np.empty(self.n_x)
+        keep = [np.ascontiguousarray(a, dtype=float) for a in args.values()]
+        for name, a in zip(args, keep):
+            self._buf.set_arg(self._slot[name], memoryview(a))
+        self._buf.set_res(0, memoryview(x))
         try:
-            sol = self.solver(**args)
-            stats = self.solver.stats()
-            x = np.asarray(sol["x"]).ravel()
+            self._run()
+            stats = self._buf.stats()
         except RuntimeError as exc:  # IPOPT/CasADi evaluation failure: reported, never raised
             stats = {"return_status": f"error: {exc}".splitlines()[0], "success": False}
             x = x0
         wall = time.perf_counter() - t0
-        values, farms = self.diagnostics(x, p)
-        return dict(gamma_kn=x[:n * k].reshape(k, n), x=x, p=p,
-                    step_values=np.asarray(values).ravel(),
-                    farm_ks=np.asarray(farms).T.reshape(k, self.s), stats=stats, wall_s=wall)
+        values, farms = self.diagnose(x, p)
+        return dict(gamma_kn=x[:n * k].reshape(k, n), x=x, p=p, step_values=values,
+                    farm_ks=farms, stats=stats, wall_s=wall)
+
+    def diagnose(self, x: np.ndarray, p: np.ndarray):
+        """Per-step expected powers (K,) and per-scenario farm powers (K, S) at decisions
+        ``x`` and parameters ``p`` (normalised graph units)."""
+        values, farms = self._diag(x, p)
+        return values, farms.reshape(self.k, self.s)

@@ -230,6 +230,17 @@ class WakeGraph:
                                                    function_options(self.opts))
         return self._functions["total"]
 
+    def farm_powers(self) -> ca.Function:
+        """Single-scenario turbine powers only (the ``power`` output of the farm function):
+        what :meth:`powers` maps, without writing the three other outputs."""
+        if "powers" not in self._functions:
+            ins = self.function.sx_in()
+            self._functions["powers"] = ca.Function("farm_powers", ins,
+                                                    [self.function.call(ins)[0]],
+                                                    self.function.name_in(), ["power"],
+                                                    function_options(self.opts))
+        return self._functions["powers"]
+
     def scenario_gradient(self) -> ca.Function:
         """Single-scenario ``(gamma, amp, inv_width, integral, y) -> (sum_j power_j, gradient)``.
 
@@ -249,6 +260,7 @@ class WakeGraph:
         """``kind`` in {"farm", "total", "grad"} mapped over ``s`` scenarios (cached; threads)."""
         if (kind, s) not in self._maps:
             f = {"farm": lambda: self.function, "total": self.farm_total,
+                 "powers": self.farm_powers,
                  "grad": self.scenario_gradient}[kind]()
             self._maps[(kind, s)] = f if s == 1 else f.map(s, "thread", self.n_threads)
         return self._maps[(kind, s)]
@@ -286,6 +298,14 @@ class WakeGraph:
                                          *self.extras(speed_s, kind_snt))
         return {name: o.reshape(s, self.n) for name, o in zip(self.function.name_out(), outs)}
 
+    def powers(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, speed_s=None,
+               kind_snt=None) -> np.ndarray:
+        """(S, N) turbine powers only (upstream-first order); inputs as :meth:`evaluate`."""
+        s = gamma_sn.shape[0]
+        (out,) = self._buffered("powers", s)(gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp,
+                                             *self.extras(speed_s, kind_snt))
+        return out.reshape(s, self.n)
+
     def objective_gradient(self, gamma_sn, amp_sp, inv_width_sp, integral_sp, y_sp, weight_s,
                            speed_s=None, kind_snt=None):
         """Weighted total power ``sum_s w_s sum_j P_sj`` and its gradient (S, N) with respect to
@@ -298,7 +318,7 @@ class WakeGraph:
     def _buffered(self, kind: str, s: int) -> "BufferedCall":
         key = (kind, s)
         if key not in self._buffers:
-            fn = self._mapped("farm" if kind == "eval" else "grad", s)
+            fn = self._mapped({"eval": "farm", "powers": "powers"}.get(kind, "grad"), s)
             self._buffers[key] = BufferedCall(fn)
         return self._buffers[key]
 
