@@ -118,10 +118,18 @@ def nrel_rose(dirs, speeds) -> tuple[WindRose, object]:
     ts = floris.TimeSeries(wind_directions=wd, wind_speeds=ws, turbulence_intensities=NREL_TI)
     fl_rose = ts.to_WindRose(wd_step=5.0, ws_step=1.0)
     rose = WindRose.from_floris(fl_rose).regrid(dirs, speeds, 2.5, 0.5)
+    # the same records binned here keep their days, for the day-block interval (10-min
+    # records are correlated; a multinomial over records would be far too narrow)
+    ours = WindRose.from_samples(wd, ws, np.arange(0.0, 360.0, 5.0),
+                                 np.arange(0.0, np.ceil(ws.max()) + 1.0), 2.5, 0.5,
+                                 times=s.index).regrid(dirs, speeds, 2.5, 0.5)
+    agree = float(np.abs(ours.freq_dv - rose.freq_dv).max())
     rose = WindRose(rose.wind_direction_deg, rose.wind_speed_ms, rose.freq_dv, 2.5, 0.5,
                     f"FLORIS TimeSeries.to_WindRose (5 deg x 1 m/s) of the La Haute Borne 2014 "
-                    f"record ({wd.size} 10-min records, all turbines valid)",
-                    n_records=wd.size)
+                    f"record ({wd.size} 10-min records, all turbines valid; the same records "
+                    f"binned here differ by at most {agree:.1e} in a bin's frequency and give "
+                    f"the days for the interval)", n_records=wd.size,
+                    record_dv=ours.record_dv, record_day=ours.record_day)
     return rose, fl_rose
 
 
