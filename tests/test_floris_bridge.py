@@ -31,23 +31,11 @@ def test_farm_from_floris_model_and_back(nrel):
 
 def test_farm_from_floris_yaml(tmp_path):
     import yaml
-    from pathlib import Path
-
-    def plain(x):   # FLORIS's own to_file writes Path objects its loader cannot read back
-        if isinstance(x, dict):
-            return {k: plain(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [plain(v) for v in x]
-        if isinstance(x, np.ndarray):
-            return x.tolist()
-        if isinstance(x, np.generic):
-            return x.item()
-        return str(x) if isinstance(x, Path) else x
 
     fm = floris.FlorisModel("defaults")
     fm.set(layout_x=[0.0, 882.0], layout_y=[0.0, 0.0])
     path = tmp_path / "farm.yaml"
-    path.write_text(yaml.safe_dump(plain(fm.core.as_dict())))
+    path.write_text(yaml.safe_dump(_plain(fm.core.as_dict())))
     farm = farm_from_floris(path)
     assert farm.n_turbines == 2 and np.allclose(farm.x_m, [0.0, 882.0])
     assert turbines_from_floris(path)[0].name == "nrel_5MW"
@@ -146,6 +134,8 @@ def test_floris_plant_from_a_floris_yaml(tmp_path):
 
 
 def _plain(x):
+    """A FLORIS dict as plain YAML types (FLORIS's own ``to_file`` writes Path objects its
+    loader cannot read back)."""
     from pathlib import Path
 
     if isinstance(x, dict):

@@ -234,12 +234,13 @@ def test_nlp_objective_gradient_equals_automatic_differentiation(case):
         farm = WindFarm.grid(2, 3, 6.0, turbine=Turbine.from_floris_yaml(
             floris_library_yaml("nrel_5MW")))
     else:
-        farm = WindFarm.grid(3, 3, 5.0) if case == "dense" else WindFarm.grid(5, 5, 5.0)
+        farm = WindFarm.grid(3, 3, 5.0) if case == "dense" else WindFarm.grid(4, 5, 5.0)
     model = LiftingLineModel()
     sc = ScenarioSet.uniform_direction(3.0, 5) * ScenarioSet.gaussian_yaw_error(0.4, 5.6, 3)
     opt = SetpointOptimizer(model, farm, sc.n, pairs="pruned" if case == "pruned" else "dense")
     assert opt.solve(270.0, 9.0, 0.05, 0.25, sc).success
     nlp = opt.nlp
+    assert nlp.sweep_gradient and opt.pruned == (case == "pruned")
     prob = build_problem(model, farm, 270.0, 9.0, 0.05, 0.25, sc,
                          pick_structure=opt._pick_structure if opt.pruned else None)
     n = farm.n_turbines

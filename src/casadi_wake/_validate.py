@@ -92,3 +92,21 @@ def scenario_count(n_turb: int, **inputs) -> int:
     if len(sizes) > 1:
         raise ValueError(f"inconsistent scenario counts: {counts}")
     return sizes.pop() if sizes else 1
+
+
+def csv_table(path, need, what: str):
+    """The csv at ``path`` as a DataFrame with the columns ``need``; a missing file or column
+    is a one-line error naming ``what`` and the file."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} not found: {str(path)!r}")
+    df = pd.read_csv(path)
+    missing = [c for c in need if c not in df.columns]
+    if missing:
+        raise ValueError(f"{what} {path.name}: missing column(s) {missing}; has "
+                         f"{list(df.columns)}")
+    return df

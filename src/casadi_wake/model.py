@@ -187,6 +187,16 @@ class LiftingLineModel:
                           footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor)
 
     # ------------------------------------------------------------------ evaluation
+    def _graph_call(self, farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0):
+        """Validated conditions, their pair terms, the graph and its numeric arguments
+        (sorted yaw, the four pair arrays, and the speed/type inputs of curve graphs)."""
+        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
+        terms = self.pair_terms(farm, cond)
+        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+        args = (gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
+                cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
+        return cond, terms, self.graph(farm.n_turbines, farm), args
+
     def evaluate(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw=0.1,
                  sigma0=0.25) -> dict:
         """Per-turbine outputs, each (S, N) in original order: ``power`` (as
@@ -194,12 +204,9 @@ class LiftingLineModel:
         ``tilt`` initial lateral velocity / wake speed scale; plus ``single`` (bool). Inputs as in
         :meth:`turbine_powers`; the arrays keep the scenario axis even for one condition.
         """
-        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
-        terms = self.pair_terms(farm, cond)
-        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        out = self.graph(farm.n_turbines, farm).evaluate(
-            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
-            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
+        cond, terms, graph, args = self._graph_call(farm, wind_direction_deg, wind_speed_ms,
+                                                    yaw_deg, kw, sigma0)
+        out = graph.evaluate(*args)
         res = {name: _unsort(a, terms.order_sn) for name, a in out.items()}
         res["power"] = res["power"] * farm.power_scale_kw
         res["single"] = cond.single
@@ -229,13 +236,9 @@ class LiftingLineModel:
         -------
         array (N,) for a single condition, else (S, N).
         """
-        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
-        terms = self.pair_terms(farm, cond)
-        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        p = self.graph(farm.n_turbines, farm).powers(
-            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
-            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
-        p = _unsort(p, terms.order_sn) * farm.power_scale_kw
+        cond, terms, graph, args = self._graph_call(farm, wind_direction_deg, wind_speed_ms,
+                                                    yaw_deg, kw, sigma0)
+        p = _unsort(graph.powers(*args), terms.order_sn) * farm.power_scale_kw
         return p[0] if cond.single else p
 
     def farm_power_gradient(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,

@@ -242,17 +242,9 @@ class Turbine:
         """A turbine from a csv with columns ``wind_speed_ms, power_kw, thrust_coefficient``;
         the diameter and hub height are given, or read from constant columns
         ``rotor_diameter_m`` / ``hub_height_m``."""
-        import pandas as pd
-
         path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"turbine csv not found: {str(path)!r}")
-        df = pd.read_csv(path)
-        need = ["wind_speed_ms", "power_kw", "thrust_coefficient"]
-        missing = [c for c in need if c not in df.columns]
-        if missing:
-            raise ValueError(f"turbine csv {path.name}: missing column(s) {missing}; has "
-                             f"{list(df.columns)}")
+        df = v.csv_table(path, ["wind_speed_ms", "power_kw", "thrust_coefficient"],
+                         "turbine csv")
         d = rotor_diameter_m if rotor_diameter_m is not None else _constant(df, "rotor_diameter_m", path)
         h = hub_height_m if hub_height_m is not None else _constant(df, "hub_height_m", path)
         df = df.sort_values("wind_speed_ms")

@@ -152,14 +152,8 @@ class WindRose:
         """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency``
         (frequencies are normalised to sum to one)."""
         path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"wind rose csv not found: {str(path)!r}")
-        df = pd.read_csv(path)
         need = ["wind_direction_deg", "wind_speed_ms", "frequency"]
-        missing = [c for c in need if c not in df.columns]
-        if missing:
-            raise ValueError(f"wind rose csv {path.name}: missing column(s) {missing}; has "
-                             f"{list(df.columns)}")
+        df = v.csv_table(path, need, "wind rose csv")
         if df[need].isna().any().any():
             raise ValueError(f"wind rose csv {path.name}: empty cells in {need}")
         if df.duplicated(need[:2]).any():

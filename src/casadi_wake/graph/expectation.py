@@ -104,9 +104,7 @@ class ExpectedPower:
         if self.order is None:
             grad = ca.mtimes(q["perm"].T, ca.vec(gw))
         else:
-            back = np.zeros((n, n))
-            back[self.order, np.arange(n)] = 1.0
-            grad = ca.mtimes(ca.DM(back), ca.sum2(gw))
+            grad = ca.sum2(gw)[np.argsort(self.order).tolist()]   # back to original order
         return value, grad
 
     def pack(self, step: StepNumbers) -> np.ndarray:

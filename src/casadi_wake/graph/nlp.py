@@ -25,6 +25,7 @@ from .expectation import ExpectedPower, StepNumbers
 from .wake import BufferedCall, WakeGraph
 
 LBFGS_UPDATE = "sr1"
+SWEEP_GRADIENT_MAX_TURBINES = 25   # static NLPs below this size use nlp_grad_f from SX sweeps
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
 TRAVEL_SMOOTHING = np.deg2rad(0.1)
 CASADI_KEYS = {"jit", "compiler", "jit_options", "jit_cleanup", "jit_temp_suffix", "print_time",
@@ -94,9 +95,12 @@ class SetpointNLP:
             opts["ipopt.limited_memory_update_type"] = LBFGS_UPDATE
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
-        if not rate_limited:
+        self.sweep_gradient = not rate_limited and graph.n < SWEEP_GRADIENT_MAX_TURBINES
+        if self.sweep_gradient:
             # the objective's gradient from the mapped per-scenario SX reverse sweeps instead
-            # of CasADi's MX differentiation of the mapped call (half the cost per call)
+            # of CasADi's MX differentiation of the mapped call: ~30 % cheaper per call, but
+            # building the SX sweep function grows with the graph, so beyond a few tens of
+            # turbines it costs a cold solve more than it saves (20x20: +0.5 s build)
             opts["cache"] = {"nlp_grad_f": self._gradient_function(gamma, p_steps, p)}
         self.solver = ca.nlpsol("setpoints", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
         self.diagnostics = ca.Function("diag", [x, p], [ca.vertcat(*values), ca.horzcat(*farms)])

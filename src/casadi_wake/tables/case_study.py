@@ -12,6 +12,7 @@ per-sample powers).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -142,7 +143,9 @@ def evaluate_case(name, cfg, table, farm, model, samples, ratio, yaw, seed=0,
             boot = block_bootstrap(p - det, day, n_boot=n_boot, seed=seed,
                                    scale=100.0 / base.mean())
             if waked.sum() >= 2:
-                ks = stats.ks_2samp(p[waked], det[waked])
+                with warnings.catch_warnings():   # scipy notes its exact-p fallback
+                    warnings.filterwarnings("ignore", "ks_2samp: Exact calculation")
+                    ks = stats.ks_2samp(p[waked], det[waked])
                 ks_stat, ks_p = ks.statistic, ks.pvalue
             else:
                 ks_stat = ks_p = np.nan
