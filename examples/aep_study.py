@@ -102,19 +102,13 @@ def nrel_rose(dirs, speeds) -> tuple[WindRose, object]:
     from casadi_wake.data.prepare import prepare_scada
     from casadi_wake.data.scada import read_layout
 
-    from casadi_wake.data.binning import upstream_order, wide_samples
+    from casadi_wake.energy.windrose import scada_records
 
     table, lhb = read_layout()
     prep = prepare_scada(None, lhb, table, None)
-    # per time stamp (every turbine valid): farm-mean northing-corrected direction and the
-    # most-upstream turbine's speed, as WindRose.from_scada; FLORIS bins them
-
-    s, _ = wide_samples(prep.clean, lhb, prep.direction_column)
-    wd = np.mod(s["wind_direction_deg"].to_numpy(float), 360.0)
-    grid = np.arange(0.0, 360.0, 5.0)
-    first = {c: upstream_order(lhb, c)[0] for c in grid}
-    near = grid[np.round(wd / 5.0).astype(int) % grid.size]
-    ws = np.array([s[f"U_{first[c]}"].iloc[i] for i, c in enumerate(near)], float)
+    # per time stamp: farm-mean northing-corrected direction and the most-upstream turbine's
+    # speed (as WindRose.from_scada); FLORIS bins them
+    wd, ws, times = scada_records(prep, lhb)
     ts = floris.TimeSeries(wind_directions=wd, wind_speeds=ws, turbulence_intensities=NREL_TI)
     fl_rose = ts.to_WindRose(wd_step=5.0, ws_step=1.0)
     rose = WindRose.from_floris(fl_rose).regrid(dirs, speeds, 2.5, 0.5)
@@ -122,7 +116,7 @@ def nrel_rose(dirs, speeds) -> tuple[WindRose, object]:
     # records are correlated; a multinomial over records would be far too narrow)
     ours = WindRose.from_samples(wd, ws, np.arange(0.0, 360.0, 5.0),
                                  np.arange(0.0, np.ceil(ws.max()) + 1.0), 2.5, 0.5,
-                                 times=s.index).regrid(dirs, speeds, 2.5, 0.5)
+                                 times=times).regrid(dirs, speeds, 2.5, 0.5)
     agree = float(np.abs(ours.freq_dv - rose.freq_dv).max())
     rose = WindRose(rose.wind_direction_deg, rose.wind_speed_ms, rose.freq_dv, 2.5, 0.5,
                     f"FLORIS TimeSeries.to_WindRose (5 deg x 1 m/s) of the La Haute Borne 2014 "

@@ -58,6 +58,13 @@ class WindFarm:
                     f"than half a diameter ({0.5 * float(d):.3g} m)")
         turbines = _turbines(self.turbines, x.size, float(d), names)
         object.__setattr__(self, "turbines", turbines)
+        types: list = []
+        for t in turbines:
+            if t not in types:
+                types.append(t)
+        # derived once: graphs and solver caches look them up on every evaluation
+        object.__setattr__(self, "_types", tuple(types))
+        object.__setattr__(self, "_type_index", tuple(types.index(t) for t in turbines))
         x.flags.writeable = False
         y.flags.writeable = False
         object.__setattr__(self, "x_m", x)
@@ -77,17 +84,12 @@ class WindFarm:
     @property
     def turbine_types(self) -> tuple:
         """The distinct turbine types, in order of first appearance (empty if abstract)."""
-        out = []
-        for t in self.turbines:
-            if t not in out:
-                out.append(t)
-        return tuple(out)
+        return self._types
 
     @property
     def type_index(self) -> np.ndarray:
         """(N,) index into :attr:`turbine_types` of each turbine (empty if abstract)."""
-        types = self.turbine_types
-        return np.array([types.index(t) for t in self.turbines], int)
+        return np.array(self._type_index, int)
 
     @property
     def power_scale_kw(self) -> float:
@@ -98,7 +100,7 @@ class WindFarm:
     @property
     def turbine_key(self) -> tuple:
         """What a graph built for this farm depends on beyond its size."""
-        return (tuple(t.key for t in self.turbine_types), tuple(self.type_index.tolist()))
+        return (tuple(t.key for t in self._types), self._type_index)
 
     def with_turbines(self, turbines) -> "WindFarm":
         """The same layout with ``turbines`` (one Turbine, or N of them)."""

@@ -78,16 +78,14 @@ def setpoints_from_table(table: pd.DataFrame, rose: WindRose, names) -> tuple[di
     returned per strategy."""
     d, u = rose.freq_dv.shape
     out, missing = {}, {}
-    di = {float(x): i for i, x in enumerate(np.round(rose.wind_direction_deg, 6))}
-    ui = {float(x): i for i, x in enumerate(np.round(rose.wind_speed_ms, 6))}
+    find = rose.bin_of()
     col = {name: j for j, name in enumerate(names)}
     for strategy, g in table.groupby("strategy", sort=False):
         yaw = np.full((d, u, len(names)), np.nan)
         for r in g.itertuples(index=False):
-            i = di.get(round(float(r.wind_direction_deg), 6))
-            k = ui.get(round(float(r.wind_speed_ms), 6))
-            if i is not None and k is not None and r.turbine in col:
-                yaw[i, k, col[r.turbine]] = r.yaw_deg
+            ik = find(r.wind_direction_deg, r.wind_speed_ms)
+            if ik is not None and r.turbine in col:
+                yaw[ik[0], ik[1], col[r.turbine]] = r.yaw_deg
         absent = np.isnan(yaw).any(2)
         missing[strategy] = float(rose.freq_dv[absent].sum())
         out[strategy] = np.nan_to_num(yaw, nan=0.0)

@@ -106,20 +106,12 @@ class WindRose:
         time stamp with every turbine valid, the (northing-corrected) farm-mean direction and
         the nacelle-anemometer speed of the turbine most upstream for that direction (the
         free-stream reference of the calibration)."""
-        from ..data.binning import upstream_order, wide_samples
-
-        s, _ = wide_samples(prepared.clean, farm, prepared.direction_column)
-        wd = s["wind_direction_deg"].to_numpy(float)
-        step = 5.0
-        grid = np.arange(0.0, 360.0, step)
-        first = {c: upstream_order(farm, c)[0] for c in grid}
-        near = grid[np.round(np.mod(wd, 360.0) / step).astype(int) % grid.size]
-        ws = np.array([s[f"U_{first[c]}"].iloc[i] for i, c in enumerate(near)], float)
-        span = f"{s.index.min():%Y-%m-%d} to {s.index.max():%Y-%m-%d}"
+        wd, ws, times = scada_records(prepared, farm)
+        span = f"{times.min():%Y-%m-%d} to {times.max():%Y-%m-%d}"
         return cls.from_samples(wd, ws, directions_deg, speeds_ms, direction_half_width_deg,
-                                speed_half_width_ms, s.index,
+                                speed_half_width_ms, times,
                                 source=f"SCADA {span}: farm-mean direction ({prepared.direction_column}),"
-                                       f" most-upstream nacelle speed; {len(s)} records")
+                                       f" most-upstream nacelle speed; {wd.size} records")
 
     @classmethod
     def from_floris(cls, wind, direction_half_width_deg: float | None = None,
@@ -167,6 +159,18 @@ class WindRose:
         return cls(wd, ws, f / f.sum(), 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360),
                    0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0), f"csv {path.name}",
                    n_records)
+
+    def bin_of(self):
+        """``f(direction_deg, speed_ms) -> (i, k)``: the indices of the bin with exactly these
+        centres, or None."""
+        di = {round(float(x), 6): i for i, x in enumerate(self.wind_direction_deg)}
+        ui = {round(float(x), 6): k for k, x in enumerate(self.wind_speed_ms)}
+
+        def find(wd, ws):
+            i, k = di.get(round(float(wd), 6)), ui.get(round(float(ws), 6))
+            return None if i is None or k is None else (i, k)
+
+        return find
 
     def to_frame(self) -> pd.DataFrame:
         dd, uu = np.meshgrid(self.wind_direction_deg, self.wind_speed_ms, indexing="ij")
@@ -221,6 +225,22 @@ class WindRose:
             draws = rng.multinomial(self.n_records, p / p.sum(), size=n)[:, :-1]
             return (draws / self.n_records).reshape(n, d, u)
         return None
+
+
+def scada_records(prepared, farm):
+    """Per time stamp with every turbine valid: ``(direction_deg (R,), speed_ms (R,), times
+    (R,))`` = the farm-mean (northing-corrected) direction and the nacelle speed of the turbine
+    most upstream for it (its 5-deg sector)."""
+    from ..data.binning import upstream_order, wide_samples
+
+    s, _ = wide_samples(prepared.clean, farm, prepared.direction_column)
+    wd = np.mod(s["wind_direction_deg"].to_numpy(float), 360.0)
+    step = 5.0
+    grid = np.arange(0.0, 360.0, step)
+    first = {c: upstream_order(farm, c)[0] for c in grid}
+    near = grid[np.round(wd / step).astype(int) % grid.size]
+    ws = np.array([s[f"U_{first[c]}"].iloc[i] for i, c in enumerate(near)], float)
+    return wd, ws, s.index
 
 
 def bin_index(wd, ws, directions_deg, speeds_ms, direction_half_width_deg: float,

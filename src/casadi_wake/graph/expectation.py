@@ -73,14 +73,18 @@ class ExpectedPower:
             k += a * b
         return out
 
+    def _sorted(self, gamma: ca.MX, q: dict) -> ca.MX:
+        """(N, S) each scenario's yaw in its upstream-first order, plus its yaw error."""
+        if self.order is None:
+            gs = ca.reshape(ca.mtimes(q["perm"], gamma), self.n, self.s)
+        else:
+            gs = ca.repmat(gamma[self.order.tolist()], 1, self.s)
+        return gs + q["yaw_error"]
+
     def expression(self, gamma: ca.MX, p: ca.MX):
         """``(expected power, per-scenario farm power (S,))``."""
         q = self.split(p)
-        if self.order is None:
-            gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), self.n, self.s)
-        else:
-            gamma_sorted = ca.repmat(gamma[self.order.tolist()], 1, self.s)
-        gamma_sorted = gamma_sorted + q["yaw_error"]
+        gamma_sorted = self._sorted(gamma, q)
         farm_s = self.graph.mapped_total(self.s)(
             gamma_sorted, *(q[k] for k in PAIR_INPUTS + self.extra)).T
         return ca.dot(farm_s, q["weight"]), farm_s
@@ -91,11 +95,7 @@ class ExpectedPower:
         half the cost of differentiating :meth:`expression` through the MX graph."""
         q = self.split(p)
         n, s = self.n, self.s
-        if self.order is None:
-            gamma_sorted = ca.reshape(ca.mtimes(q["perm"], gamma), n, s)
-        else:
-            gamma_sorted = ca.repmat(gamma[self.order.tolist()], 1, s)
-        gamma_sorted = gamma_sorted + q["yaw_error"]
+        gamma_sorted = self._sorted(gamma, q)
         total_s, grad_ns = self.graph.mapped_gradient(s)(
             gamma_sorted, *(q[k] for k in PAIR_INPUTS + self.extra))
         w = q["weight"]

@@ -58,12 +58,11 @@ def bin_parameters(tasks: list[dict], rose: WindRose, n: int):
     d, u = rose.freq_dv.shape
     kw = np.broadcast_to(np.median(kw_all, 0), (d, u, n)).copy()
     sg = np.broadcast_to(np.median(sg_all, 0), (d, u, n)).copy()
-    di = {round(float(x), 6): i for i, x in enumerate(rose.wind_direction_deg)}
-    ui = {round(float(x), 6): i for i, x in enumerate(rose.wind_speed_ms)}
+    find = rose.bin_of()
     for t in ok:
-        i, k = di.get(round(t["wind_direction_deg"], 6)), ui.get(round(t["wind_speed_ms"], 6))
-        if i is not None and k is not None:
-            kw[i, k], sg[i, k] = t["kw"], t["sigma0"]
+        ik = find(t["wind_direction_deg"], t["wind_speed_ms"])
+        if ik is not None:
+            kw[ik], sg[ik] = t["kw"], t["sigma0"]
     return kw, sg
 
 
