@@ -72,9 +72,9 @@ def test_accurate_quadrature_against_adaptive():
 
 
 def test_per_kw_deflection_tables_match_the_gauss_rule():
-    """The O(1)-per-pair deflection integral (cached Chebyshev panels per k_w and a closed-form
+    """The O(1)-per-pair deflection integral (cached panel polynomials per k_w and a closed-form
     far field) agrees with the per-pair composite Gauss-Legendre rule to 1e-9 relative (issue
-    12's bound; measured about 3e-13), across the 12 D near/far seam, and negative k_w fall
+    12's bound; measured about 2.5e-13), across the 12 D near/far seam, and negative k_w fall
     back to the per-pair rule."""
     from casadi_wake.deflection import X_FAR, integral_by_kw
     from casadi_wake.geometry import deflection_integral
@@ -86,7 +86,7 @@ def test_per_kw_deflection_tables_match_the_gauss_rule():
         k = np.full(x.shape, kw)
         ref = deflection_integral(x, k, "gauss")
         np.testing.assert_allclose(integral_by_kw(x, k), ref, rtol=1e-9, atol=0)
-        # few points per k_w take the per-point series, many the per-panel ones
+        # a subset: the same tables, the same numbers
         np.testing.assert_allclose(integral_by_kw(x[::200], k[::200]), ref[::200], rtol=1e-9)
     k = rng.choice([-0.02, 0.03, 0.1], x.size)
     fast = deflection_integral(x, k)                  # dispatches: tables for k >= 0

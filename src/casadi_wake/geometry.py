@@ -49,7 +49,13 @@ def wind_frame(x_m, y_m, wind_direction_rad_s, diameter_m):
 
 
 def softplus(z):
-    return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
+    """``ln(1 + exp(z))`` without overflow (``z`` itself beyond 700, where the two agree)."""
+    z = np.asarray(z, float)
+    out = np.log1p(np.exp(np.minimum(z, 700.0)))
+    big = z > 700.0
+    if big.any():
+        out = np.where(big, z, out)
+    return out
 
 
 def wake_diameter(x, kw):
@@ -85,8 +91,9 @@ def deflection_integral(x, kw, quadrature="accurate", dw_floor=None):
     ``accurate``: composite 12-point Gauss-Legendre, two panels over the ramp ``[0, min(x, 4)]``
     and five geometrically growing panels over ``[4, x]`` (relative error below 1e-10 against
     adaptive quadrature for x up to 1000 D and k_w in [-0.03, 0.3]); where few distinct
-    ``k_w >= 0`` serve many points, the same integral from cached per-``k_w`` Chebyshev panels
-    and a closed-form far field (:mod:`casadi_wake.deflection`, within 1e-12 of the Gauss rule).
+    ``k_w >= 0`` serve many points, the same integral from cached per-``k_w`` panel
+    polynomials and a closed-form far field (:mod:`casadi_wake.deflection`, within 1e-12 of the
+    Gauss rule).
     ``gauss`` forces the per-point Gauss-Legendre rule.
     ``paper``: the authors' rule ``h * sum f(s_k)`` over 500 equally spaced points on ``[0, x]``
     (``h`` the point spacing), which over-counts the end points and is kept for reproduction.
@@ -179,33 +186,43 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
     dy = ys[:, j_p] - ys[:, i_p]
     # one value for every turbine and scenario (the common case): scalars, no gathers
     kw_p, sig_p = (_upstream_values(a, order_sn, i_p) for a in (kw_sn, sigma0_sn))
-    downstream = dx > 1e-9
-    # everything below is computed on the downstream pairs only (about half), then on the
-    # pairs inside the footprint; the others get amp = 0 (their inv_width / integral unused)
-    d_idx = np.flatnonzero(downstream)
-    dx_d = dx.ravel()[d_idx]
-    dw_d = wake_diameter(dx_d, _at(kw_p, d_idx))
+    amp, inv_width, integral = pair_values(dx, dy, kw_p, sig_p, footprint=footprint,
+                                           quadrature=quadrature, dw_floor=dw_floor)
+    return PairTerms(order_sn, amp, inv_width, integral, dy)
+
+
+def pair_values(dx, dy, kw_p, sig_p, *, footprint=True, quadrature="accurate", dw_floor=None):
+    """``(amp, inv_width, integral)`` of pairs with downstream distance ``dx`` and lateral offset
+    ``dy`` (D, arrays of one shape); ``kw_p``, ``sig_p`` of the wake-generating turbine (arrays
+    of that shape, or floats). A pair with ``dx <= 1e-9`` (side by side or reversed) or, with
+    the footprint, outside it carries no wake: ``amp = 0``, ``inv_width = 1``, ``integral = 0``.
+    """
+    # The wake diameter is computed on all pairs at once (in upstream-first order nearly every
+    # pair is downstream); only the pairs a wake reaches are gathered for the deflection
+    # integral.
+    dx_f, dy_f = dx.ravel(), dy.ravel()
+    dw = wake_diameter(dx_f, kw_p if np.ndim(kw_p) == 0 else kw_p.ravel())
     if dw_floor is not None:
-        dw_d = np.maximum(dw_d, dw_floor)
+        dw = np.maximum(dw, dw_floor)
+    reach = dx_f > 1e-9
     if footprint:
         # the rotor overlaps the undeflected wake: |dy| <= (1 + d_w) / 2. Identical to the
         # authors' rule (a rotor edge inside the wake diameter) whenever d_w >= 1, and, unlike
         # it, keeps a wake narrower than the rotor (k_w < 0) acting on a rotor that contains it
-        keep = np.abs(dy.ravel()[d_idx]) <= 0.5 * (1.0 + dw_d)
-        m_idx, x_m, dw_m = d_idx[keep], dx_d[keep], dw_d[keep]
-    else:
-        m_idx, x_m, dw_m = d_idx, dx_d, dw_d
-    kw_m, sig_m = _at(kw_p, m_idx), _at(sig_p, m_idx)
-    integral = np.zeros(dx.size)
-    amp = np.zeros(dx.size)
-    inv_width = np.ones(dx.size)
-    if x_m.size:
-        integral[m_idx] = deflection_integral(x_m, kw_m, quadrature, dw_floor)
+        reach &= np.abs(dy_f) <= 0.5 * (1.0 + dw)
+    m_idx = np.flatnonzero(reach)
+    integral = np.zeros(dx.shape)
+    amp = np.zeros(dx.shape)
+    inv_width = np.ones(dx.shape)
+    if m_idx.size:
+        x_m, dw_m = dx_f[m_idx], dw[m_idx]
+        kw_m, sig_m = _at(kw_p, m_idx), _at(sig_p, m_idx)
         r = np.ones_like(x_m)               # the ramp is 1 to machine precision beyond 4 D
-        near = x_m < RAMP_END
-        r[near] = ramp(x_m[near])
-        amp[m_idx] = r / dw_m * SQRT2PI / (16.0 * sig_m)
-        inv_width[m_idx] = 1.0 / (SQRT2 * sig_m * dw_m)
-    shape = dx.shape
-    integral, amp, inv_width = (a.reshape(shape) for a in (integral, amp, inv_width))
-    return PairTerms(order_sn, amp, inv_width, integral, dy)
+        near = np.flatnonzero(x_m < RAMP_END)
+        if near.size:
+            r[near] = ramp(x_m[near])
+        sig_dw = sig_m * dw_m
+        integral.reshape(-1)[m_idx] = deflection_integral(x_m, kw_m, quadrature, dw_floor)
+        amp.reshape(-1)[m_idx] = r * (SQRT2PI / 16.0) / sig_dw
+        inv_width.reshape(-1)[m_idx] = (1.0 / SQRT2) / sig_dw
+    return amp, inv_width, integral

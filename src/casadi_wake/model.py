@@ -15,11 +15,16 @@ from . import _validate as v
 from .farm import WindFarm
 from .geometry import DW_FLOOR, PairTerms, pair_terms
 from .graph.wake import GraphOptions, TurbineCurves, WakeGraph
+from .pairs import PairStructure, cached_sector_structure, sector_key, structured_terms
 
 SUPERPOSITIONS = ("modified-linear", "linear")
 YAW_MODES = ("ct", "ct-prime")
 QUADRATURES = ("accurate", "paper")
 NEGATIVE_KW = ("error", "clip", "allow")
+PRUNED_GRAPH_CACHE = 16   # pruned batch graphs kept per model
+BATCH_MIN_SCENARIOS = 256  # batches from this size in one sector get a pruned graph ...
+BATCH_MAX_SECTOR_DEG = 60.0  # ... when their directions span at most this (with margins)
+BATCH_MAX_FRACTION = 0.5   # ... and it holds at most this share of the pairs
 
 
 @dataclass(frozen=True)
@@ -136,13 +141,36 @@ class LiftingLineModel:
                             self.power_exponent, self.superposition, self.secondary_steering,
                             self.jit, curves)
 
-    def graph(self, n_turbines: int, farm: WindFarm | None = None) -> WakeGraph:
-        """The (cached) dense CasADi graph for ``n_turbines`` turbines (with ``farm``'s
-        turbine curves, if any)."""
-        key = (n_turbines, None if farm is None else farm.turbine_key)
+    def graph(self, n_turbines: int, farm: WindFarm | None = None,
+              structure: PairStructure | None = None) -> WakeGraph:
+        """The (cached) CasADi graph for ``n_turbines`` turbines (with ``farm``'s turbine
+        curves, if any): dense, or of a pruned pair ``structure``."""
+        key = (n_turbines, None if farm is None else farm.turbine_key,
+               None if structure is None else structure.key)
         if key not in self._graphs:
-            self._graphs[key] = WakeGraph(n_turbines, self.graph_options(farm))
+            if structure is not None:      # a bounded cache of pruned graphs, oldest out first
+                pruned = [k for k in self._graphs if k[2] is not None]
+                for k in pruned[:max(0, len(pruned) - PRUNED_GRAPH_CACHE + 1)]:
+                    del self._graphs[k]
+            self._graphs[key] = WakeGraph(n_turbines, self.graph_options(farm), structure)
         return self._graphs[key]
+
+    def batch_structure(self, farm: WindFarm, cond: Conditions) -> PairStructure | None:
+        """The pruned pair structure that evaluates a large batch of conditions, or None (the
+        dense graph): with the footprint, at least ``BATCH_MIN_SCENARIOS`` scenarios whose
+        directions fit one cached sector (:mod:`casadi_wake.pairs`) holding at most
+        ``BATCH_MAX_FRACTION`` of the pairs. Results equal the dense graph's (the pairs left out
+        carry no wake in any scenario of the sector)."""
+        s, n = cond.yaw_rad_sn.shape
+        if not self.footprint or s < BATCH_MIN_SCENARIOS or n < 3:
+            return None
+        key = sector_key(cond.wind_direction_deg_s, float(np.max(cond.kw_sn)))
+        if key[1] - key[0] > BATCH_MAX_SECTOR_DEG:
+            return None
+        st = cached_sector_structure(farm.x_m, farm.y_m, farm.diameter_m, key)
+        if st is None or st.n_pairs > BATCH_MAX_FRACTION * n * (n - 1) / 2:
+            return None
+        return st
 
     @staticmethod
     def sorted_kinds(farm: WindFarm, order_sn: np.ndarray):
@@ -191,11 +219,22 @@ class LiftingLineModel:
         """Validated conditions, their pair terms, the graph and its numeric arguments
         (sorted yaw, the four pair arrays, and the speed/type inputs of curve graphs)."""
         cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
-        terms = self.pair_terms(farm, cond)
-        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        args = (gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp,
-                cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
-        return cond, terms, self.graph(farm.n_turbines, farm), args
+        st = self.batch_structure(farm, cond)
+        if st is None:
+            terms = self.pair_terms(farm, cond)
+            order_sn = terms.order_sn
+            pairs = (terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
+        else:        # a large batch in one sector: only the pairs its wakes can reach
+            q = structured_terms(farm.x_m, farm.y_m, farm.diameter_m,
+                                 np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn,
+                                 cond.sigma0_sn, st, quadrature=self.quadrature,
+                                 dw_floor=DW_FLOOR if self.negative_kw == "allow" else None)
+            order_sn = np.broadcast_to(st.order_n, cond.yaw_rad_sn.shape)
+            pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq, q.y_sq)
+        gamma = (np.take_along_axis(cond.yaw_rad_sn, order_sn, 1) if st is None
+                 else cond.yaw_rad_sn[:, st.order_n])
+        args = (gamma, *pairs, cond.wind_speed_ms_s, self.sorted_kinds(farm, order_sn))
+        return cond, order_sn, self.graph(farm.n_turbines, farm, st), args
 
     def evaluate(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg, kw=0.1,
                  sigma0=0.25) -> dict:
@@ -204,10 +243,10 @@ class LiftingLineModel:
         ``tilt`` initial lateral velocity / wake speed scale; plus ``single`` (bool). Inputs as in
         :meth:`turbine_powers`; the arrays keep the scenario axis even for one condition.
         """
-        cond, terms, graph, args = self._graph_call(farm, wind_direction_deg, wind_speed_ms,
-                                                    yaw_deg, kw, sigma0)
+        cond, order_sn, graph, args = self._graph_call(farm, wind_direction_deg,
+                                                       wind_speed_ms, yaw_deg, kw, sigma0)
         out = graph.evaluate(*args)
-        res = {name: _unsort(a, terms.order_sn) for name, a in out.items()}
+        res = {name: _unsort(a, order_sn) for name, a in out.items()}
         res["power"] = res["power"] * farm.power_scale_kw
         res["single"] = cond.single
         return res
@@ -236,9 +275,9 @@ class LiftingLineModel:
         -------
         array (N,) for a single condition, else (S, N).
         """
-        cond, terms, graph, args = self._graph_call(farm, wind_direction_deg, wind_speed_ms,
-                                                    yaw_deg, kw, sigma0)
-        p = _unsort(graph.powers(*args), terms.order_sn) * farm.power_scale_kw
+        cond, order_sn, graph, args = self._graph_call(farm, wind_direction_deg,
+                                                       wind_speed_ms, yaw_deg, kw, sigma0)
+        p = _unsort(graph.powers(*args), order_sn) * farm.power_scale_kw
         return p[0] if cond.single else p
 
     def farm_power_gradient(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
@@ -263,5 +302,8 @@ class LiftingLineModel:
 
 def _unsort(a_sn: np.ndarray, order_sn: np.ndarray) -> np.ndarray:
     out = np.empty_like(a_sn)
-    np.put_along_axis(out, order_sn, a_sn, 1)
+    if order_sn.strides[0] == 0:          # one order for every scenario (a pair structure)
+        out[:, order_sn[0]] = a_sn
+    else:
+        np.put_along_axis(out, order_sn, a_sn, 1)
     return out

@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .geometry import PairTerms, pair_index, wake_diameter, wind_frame
+from .geometry import PairTerms, pair_index, pair_values, wake_diameter, wind_frame
 
 SECTOR_DEG = 15.0          # sector grid of the cached structures
 SECTOR_MARGIN_DEG = 2.0    # directions this close to a sector edge take the next sector too
@@ -70,17 +70,37 @@ def active_pairs(terms: PairTerms) -> set:
 
 
 def _sector_pairs(x_m, y_m, diameter_m, lo_deg, hi_deg, kw) -> tuple[set, np.ndarray]:
-    th = np.radians(np.arange(lo_deg, hi_deg + 1e-9, SAMPLE_DEG))
-    xp, yp = wind_frame(x_m, y_m, th, diameter_m)
-    n = xp.shape[1]
-    inside = np.zeros((n, n), bool)                 # [up, down], OR over the samples
-    for k in range(th.size):                         # one (N, N) slab at a time: O(N^2) memory
-        dx = xp[k][None, :] - xp[k][:, None]
-        dy = yp[k][None, :] - yp[k][:, None]
-        ok = dx > 1e-9
-        ok[ok] = np.abs(dy[ok]) <= 0.5 * (1.0 + wake_diameter(dx[ok], kw))
-        inside |= ok
+    """Every pair ``(up, down)`` whose wake reaches the downstream rotor for some direction in
+    ``[lo_deg, hi_deg]`` and some ``k_w <= kw``, and the turbines' mean downstream coordinate
+    over the sector (the order's tie-break).
+
+    Exact, not sampled: a pair at distance ``rho`` (D) whose separation makes the angle
+    ``beta`` with the wind has ``dx = rho cos(beta)``, ``|dy| = rho |sin(beta)|``; the footprint
+    test ``dx > 0``, ``|dy| <= (1 + d_w(dx)) / 2`` only gets easier as ``|beta|`` falls (``d_w``
+    grows with ``dx`` and ``k_w``), so it holds somewhere in the sector iff it holds at the
+    sector's direction of smallest ``|beta|``."""
+    x = np.asarray(x_m, float) / diameter_m
+    y = np.asarray(y_m, float) / diameter_m
+    de = x[None, :] - x[:, None]                    # [up, down] separations, east and north
+    dn = y[None, :] - y[:, None]
+    rho = np.hypot(de, dn)
+    # dx = -(de sin a + dn cos a) = rho cos(beta), beta = a - psi - pi, psi = atan2(de, dn)
+    lo, width = np.radians(lo_deg), np.radians(hi_deg - lo_deg)
+    beta_lo = np.angle(np.exp(1j * (lo - np.arctan2(de, dn) - np.pi)))     # in (-pi, pi]
+    if width >= 2.0 * np.pi:
+        beta = np.zeros_like(beta_lo)
+    else:
+        beta_hi = np.angle(np.exp(1j * (beta_lo + width)))
+        contains = (beta_lo <= 0.0) & (beta_lo + width >= 0.0) | (beta_lo + width >= 2 * np.pi)
+        beta = np.where(contains, 0.0, np.minimum(np.abs(beta_lo), np.abs(beta_hi)))
+    dx = rho * np.cos(beta)
+    inside = dx > 1e-9
+    inside[inside] = rho[inside] * np.abs(np.sin(beta[inside])) <= 0.5 * (
+        1.0 + wake_diameter(dx[inside], kw))
+    np.fill_diagonal(inside, False)
     up, down = np.nonzero(inside)
+    th = np.radians(np.arange(lo_deg, hi_deg + 1e-9, SAMPLE_DEG))
+    xp, _ = wind_frame(x_m, y_m, th, diameter_m)
     return set(zip(up.tolist(), down.tolist())), xp.mean(axis=0)
 
 
@@ -149,6 +169,46 @@ class StructuredTerms:
     inv_width_sq: np.ndarray
     integral_sq: np.ndarray
     y_sq: np.ndarray
+
+
+_STRUCTURES: dict = {}       # (layout, sector key) -> PairStructure or None
+_STRUCTURE_CACHE = 64
+
+
+def cached_sector_structure(x_m, y_m, diameter_m, key: tuple) -> PairStructure | None:
+    """:func:`sector_structure` of a layout and sector ``key``, cached (bounded, oldest out)."""
+    x = np.ascontiguousarray(x_m, float)
+    y = np.ascontiguousarray(y_m, float)
+    ck = (x.tobytes(), y.tobytes(), float(diameter_m), key)
+    if ck not in _STRUCTURES:
+        while len(_STRUCTURES) >= _STRUCTURE_CACHE:
+            del _STRUCTURES[next(iter(_STRUCTURES))]
+        _STRUCTURES[ck] = sector_structure(x, y, diameter_m, key)
+    return _STRUCTURES[ck]
+
+
+def structured_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn,
+                     st: PairStructure, *, quadrature="accurate", dw_floor=None
+                     ) -> StructuredTerms:
+    """The structure's pair arrays (S, Q) computed directly, without the dense pairs: the
+    numbers :func:`gather` would give from :func:`~casadi_wake.geometry.pair_terms` (with the
+    footprint), at the cost of Q instead of N (N - 1) / 2 pairs per scenario. Every scenario
+    must lie in the structure's sector with ``kw`` at most its ``kw`` (a pair the structure
+    lacks carries no wake there). ``kw_sn``, ``sigma0_sn`` (S, N) in original order."""
+    u = st.order_n[st.up_q]
+    d = st.order_n[st.down_q]
+    # the wind frame of each pair's separation (as geometry.wind_frame, per pair: (S, Q))
+    e_q = (np.asarray(x_m, float)[d] - np.asarray(x_m, float)[u]) / diameter_m
+    n_q = (np.asarray(y_m, float)[d] - np.asarray(y_m, float)[u]) / diameter_m
+    sin_s = np.sin(wind_direction_rad_s)[:, None]
+    cos_s = np.cos(wind_direction_rad_s)[:, None]
+    dx = -(sin_s * e_q + cos_s * n_q)
+    dy = cos_s * e_q - sin_s * n_q
+    kw_q, sig_q = (float(a.flat[0]) if np.all(a == a.flat[0]) else a[:, u]
+                   for a in (np.asarray(kw_sn, float), np.asarray(sigma0_sn, float)))
+    amp, inv_width, integral = pair_values(dx, dy, kw_q, sig_q, footprint=True,
+                                           quadrature=quadrature, dw_floor=dw_floor)
+    return StructuredTerms(amp, inv_width, integral, dy)
 
 
 def gather(terms: PairTerms, st: PairStructure) -> StructuredTerms:

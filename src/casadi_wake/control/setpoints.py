@@ -32,6 +32,7 @@ from .result import SetpointResult
 DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
 PAIRS = ("auto", "dense", "pruned")
 PRUNE_MIN_TURBINES = 25
+PRUNE_MIN_PAIR_SCENARIOS = 10_000   # ... or from this many scenarios x dense pairs per step
 MAX_SECTOR_DEG = 90.0      # wider problems (a horizon over many directions) use the dense graph
 DEFAULT_RATE_DEG_S = 0.5
 TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
@@ -165,7 +166,9 @@ class SetpointOptimizer:
         ``pruned``: the graph holds only the pairs that can interact in the problem's direction
         sector (:mod:`casadi_wake.pairs`; one NLP per sector structure, built on first use and
         kept); ``dense``: every pair, one NLP for all directions; ``auto``: pruned from
-        ``PRUNE_MIN_TURBINES`` turbines on when the model has the footprint. Identical results.
+        ``PRUNE_MIN_TURBINES`` turbines on, or from ``PRUNE_MIN_PAIR_SCENARIOS`` scenarios x
+        pairs per step (a small farm under many scenarios: 3x3 with 405 scenarios solves in
+        about half the time), when the model has the footprint. Identical results.
     """
 
     def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,
@@ -178,8 +181,9 @@ class SetpointOptimizer:
             raise ValueError("pairs='pruned' needs a model with footprint=True (without it "
                              "every downstream pair interacts)")
         self.model, self.farm = model, farm
-        self.pruned = pairs == "pruned" or (pairs == "auto" and model.footprint
-                                            and farm.n_turbines >= PRUNE_MIN_TURBINES)
+        n = farm.n_turbines
+        self.pruned = pairs == "pruned" or (pairs == "auto" and model.footprint and (
+            n >= PRUNE_MIN_TURBINES or n_scenarios * n * (n - 1) // 2 >= PRUNE_MIN_PAIR_SCENARIOS))
         self._nlp_args = (n_scenarios, horizon, rate_limited, soft_bounds, hessian,
                           ipopt_options)
         self._sectors: dict = {}      # sector key -> PairStructure

@@ -132,8 +132,8 @@ def _curve_values(opts: GraphOptions, u, onehot):
     return (sum(h * x for h, x in zip(onehot, cts)), sum(h * x for h, x in zip(onehot, pws)))
 
 
-def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> ca.Function:
-    """Build the single-scenario farm function for ``n`` turbines (upstream-first order).
+def farm_expressions(n: int, opts: GraphOptions, up_q=None, down_q=None) -> "FarmExpressions":
+    """Build the single-scenario farm graph for ``n`` turbines (upstream-first order).
 
     Pairs: every pair in the dense packing, or only ``(up_q, down_q)`` (positions, sorted by
     downstream then upstream position; a pruned :class:`~casadi_wake.pairs.PairStructure`)."""
@@ -189,10 +189,30 @@ def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> c
     power = (ca.vertcat(*power_j) if n_types else
              ca.cos(gamma) ** opts.power_exponent * ue**3)
     extra = [a for a in (speed, kind) if a is not None]
-    return ca.Function("farm", [gamma, amp, inv_width, integral, y] + extra,
-                       [power, ue, ca.vertcat(*du0), ca.vertcat(*tilt)],
-                       ["gamma", "amp", "inv_width", "integral", "y", *opts.extra_inputs],
-                       ["power", "ue", "du0", "tilt"], function_options(opts))
+    return FarmExpressions([gamma, amp, inv_width, integral, y] + extra,
+                           ["gamma", "amp", "inv_width", "integral", "y", *opts.extra_inputs],
+                           [power, ue, ca.vertcat(*du0), ca.vertcat(*tilt)],
+                           ["power", "ue", "du0", "tilt"])
+
+
+@dataclass
+class FarmExpressions:
+    """The single-scenario farm graph as SX expressions: every function of it (all outputs, the
+    powers, the total, its gradient) is made from these, not by re-tracing a function."""
+
+    inputs: list
+    input_names: list
+    outputs: list
+    output_names: list
+
+    def function(self, name: str, outputs: list, output_names: list, opts: dict) -> ca.Function:
+        return ca.Function(name, self.inputs, outputs, self.input_names, output_names, opts)
+
+
+def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> ca.Function:
+    """The single-scenario farm function (see :func:`farm_expressions`)."""
+    ex = farm_expressions(n, opts, up_q, down_q)
+    return ex.function("farm", ex.outputs, ex.output_names, function_options(opts))
 
 
 class WakeGraph:
@@ -208,9 +228,11 @@ class WakeGraph:
         self.opts = opts
         self.structure = structure          # None: dense packing, original order per scenario
         if structure is None:
-            self.function = build_farm_function(n, opts)
+            self._ex = farm_expressions(n, opts)
         else:
-            self.function = build_farm_function(n, opts, structure.up_q, structure.down_q)
+            self._ex = farm_expressions(n, opts, structure.up_q, structure.down_q)
+        self.function = self._ex.function("farm", self._ex.outputs, self._ex.output_names,
+                                          function_options(opts))
         self.n_pairs = self.function.nnz_in(1)
         self._functions: dict[str, ca.Function] = {"farm": self.function}
         self._maps: dict[tuple[str, int], ca.Function] = {}
@@ -223,22 +245,17 @@ class WakeGraph:
         The lean scalar function the NLP maps over scenarios: with one output, CasADi's reverse
         and forward-over-reverse sweeps carry nothing unused."""
         if "total" not in self._functions:
-            ins = self.function.sx_in()
-            total = ca.sum1(self.function.call(ins)[0])
-            self._functions["total"] = ca.Function("farm_total", ins, [total],
-                                                   self.function.name_in(), ["total"],
-                                                   function_options(self.opts))
+            self._functions["total"] = self._ex.function(
+                "farm_total", [ca.sum1(self._ex.outputs[0])], ["total"],
+                function_options(self.opts))
         return self._functions["total"]
 
     def farm_powers(self) -> ca.Function:
         """Single-scenario turbine powers only (the ``power`` output of the farm function):
         what :meth:`powers` maps, without writing the three other outputs."""
         if "powers" not in self._functions:
-            ins = self.function.sx_in()
-            self._functions["powers"] = ca.Function("farm_powers", ins,
-                                                    [self.function.call(ins)[0]],
-                                                    self.function.name_in(), ["power"],
-                                                    function_options(self.opts))
+            self._functions["powers"] = self._ex.function(
+                "farm_powers", [self._ex.outputs[0]], ["power"], function_options(self.opts))
         return self._functions["powers"]
 
     def scenario_gradient(self) -> ca.Function:
@@ -248,12 +265,10 @@ class WakeGraph:
         compact reverse sweep per scenario (much faster than differentiating the mapped MX call).
         """
         if "grad" not in self._functions:
-            ins = self.function.sx_in()
-            total = self.farm_total().call(ins)[0]
-            self._functions["grad"] = ca.Function("farm_grad", ins,
-                                                  [total, ca.gradient(total, ins[0])],
-                                                  self.function.name_in(), ["total", "grad"],
-                                                  function_options(self.opts))
+            total = ca.sum1(self._ex.outputs[0])
+            self._functions["grad"] = self._ex.function(
+                "farm_grad", [total, ca.gradient(total, self._ex.inputs[0])], ["total", "grad"],
+                function_options(self.opts))
         return self._functions["grad"]
 
     def _mapped(self, kind: str, s: int) -> ca.Function:
