@@ -46,19 +46,20 @@ def problem(farm, s, seed=0):
 def ours(farm, s, repeats, jit=False):
     model = LiftingLineModel(jit=jit)
     wd, yaw = problem(farm, s)
-    cond = model.conditions(farm, wd, 8.0, yaw, 0.05, 0.25)
-    t_pre = median_time(lambda: model.pair_terms(farm, cond), max(3, repeats // 5))
-    terms = model.pair_terms(farm, cond)
-    graph = model.graph(farm.n_turbines)
-    gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
+    # the model's own preparation of these conditions: validation, the yaw-independent pair
+    # terms and the graph it picks (the sector's pairs only for a large batch in one sector)
+    t_pre = median_time(lambda: model._graph_call(farm, wd, 8.0, yaw, 0.05, 0.25),
+                        max(3, repeats // 5))
+    cond, _, graph, args = model._graph_call(farm, wd, 8.0, yaw, 0.05, 0.25)
+    args = args[:5]
     w = np.full(s, 1.0 / s)
-    args = (gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
     t_grad = median_time(lambda: graph.objective_gradient(*args, w), repeats)
     t_eval = median_time(lambda: graph.evaluate(*args), repeats)
     t_api = median_time(lambda: model.turbine_powers(farm, wd, 8.0, yaw, 0.05, 0.25),
                         max(3, repeats // 5))
     return dict(objective_gradient_s=t_grad, evaluation_s=t_eval, yaw_independent_setup_s=t_pre,
-                turbine_powers_api_s=t_api)
+                turbine_powers_api_s=t_api, graph_pairs=graph.n_pairs,
+                dense_pairs=farm.n_turbines * (farm.n_turbines - 1) // 2)
 
 
 def floris_time(farm, s, repeats):
@@ -182,15 +183,18 @@ def main(argv=None):
     lines += ["", f"Graph build for 100 turbines: {b['graph_build_s']:.3f} s (target 2 s, "
               f"{'met' if b['target_met'] else 'MISSED'}); its SX gradient function "
               f"{b['gradient_function_build_s']:.3f} s more; {b['n_instructions']} instructions.",
-              "", "Notes: the yaw-independent set-up (wind frame, ordering, footprint mask and "
-              "deflection integral) runs once per set of conditions and parameters and is reused "
-              "by every objective/gradient call of an optimisation; it is reported separately.",
+              "", "Notes: the yaw-independent set-up (validation, wind frame, ordering, "
+              "footprint mask and deflection integral) runs once per set of conditions and "
+              "parameters and is reused by every objective/gradient call of an optimisation; it "
+              "is reported separately. Graph pairs per scenario: "
+              + ", ".join(f"{n} {r['ours']['graph_pairs']} of {r['ours']['dense_pairs']}"
+                          for n, r in results.items() if not n.startswith("C_"))
+              + " (a batch of >= 256 conditions in one direction sector is evaluated on the "
+              "sector's pairs only, with results equal to the dense graph's).",
               "`ours: objective + gradient` uses the SX reverse sweep of one scenario mapped "
               "over S scenarios on 2 threads, with zero-copy numpy buffers (CasADi's SX "
               "virtual machine, the default); the `jit=True` row compiles the same functions "
-              "to C. On this shared 2-core machine the default's median varies between about "
-              "7.5 and 12 ms between runs (other load on the host); the compiled variant has "
-              "the margin."]
+              "to C. The host is shared: single medians move by 10-30 % between runs."]
     lines += ["", "## Fresh conditions: the whole evaluation a user pays for", "",
               "`model.turbine_powers(farm, wd, ws, yaw, kw, sigma0)` with new directions and "
               "yaws every call: input validation + yaw-independent set-up + graph evaluation. "

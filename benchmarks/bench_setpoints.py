@@ -5,7 +5,8 @@
 Same layouts (metres), diameter 126 m (FLORIS default turbine 125.88 m) and yaw bounds +-30 deg;
 each tool uses its own wake model. Targets (issue 3, this 2-core machine):
   3x3 at 5 D, deterministic, one condition         <= 0.05 s   (FLORIS SR ~ 1 s)
-  3x3 robust, 405 scenarios (9 dir x 9 param x 5 yaw error)  <= 0.2 s (FLORIS uncertain SR ~ 3.4 s)
+  3x3 robust, 405 scenarios (9 dir x 9 param x 5 yaw error)  <= 0.08 s, >= 20x FLORIS's
+                                                    uncertain SR (issue 12; issue 3 had 0.2 s)
   10x10 at 7 D, deterministic                       <= 3 s     (FLORIS SR ~ 156 s)
 Ours: median wall time of a full ``SetpointOptimizer.solve`` (scenario numbers + IPOPT) after
 the one-off build, which is reported separately; also with the NLP JIT-compiled to C.
@@ -51,7 +52,8 @@ def ours(farm, scen, repeats, jit=False):
         times.append(time.perf_counter() - t)
     base = model.turbine_powers(farm, 270.0, 8.0, np.zeros(farm.n_turbines), 0.05, 0.25).sum()
     return dict(solve_s=float(np.median(times)), first_call_s=first, iterations=res.iterations,
-                status=res.status, expected_power=res.expected_power,
+                status=res.status, success=bool(res.success), expected_power=res.expected_power,
+                pruned=bool(res.info.get("pruned")), graph_pairs=res.info.get("n_pairs"),
                 gain_vs_aligned_deterministic=res.expected_power / base - 1.0 if scen is None
                 else None, yaw_deg=np.round(res.yaw_deg, 2).tolist())
 
@@ -84,6 +86,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--skip-floris-10x10", action="store_true",
                     help="skip FLORIS on the 10x10 farm (about 2.5 minutes)")
+    ap.add_argument("--no-floris", action="store_true", help="skip FLORIS (a smoke run)")
+    ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled NLP")
     ap.add_argument("--out", default="results/benchmarks")
     args = ap.parse_args(argv)
     out = Path(args.out)
@@ -91,15 +95,15 @@ def main(argv=None):
     have_cc = shutil.which("gcc") or shutil.which("cc")
     cases = {
         "3x3_5D_deterministic": (WindFarm.grid(3, 3, 5.0), None, 0.05, False),
-        "3x3_5D_robust_405": (WindFarm.grid(3, 3, 5.0), robust_set(), 0.2, True),
+        "3x3_5D_robust_405": (WindFarm.grid(3, 3, 5.0), robust_set(), 0.08, True),
         "10x10_7D_deterministic": (WindFarm.grid(10, 10, 7.0), None, 3.0, False),
     }
     results = {}
     for name, (farm, scen, target, uncertain) in cases.items():
         row = dict(target_s=target, ours=ours(farm, scen, args.repeats))
-        if have_cc and farm.n_turbines <= 9:
+        if have_cc and farm.n_turbines <= 9 and not args.no_jit:
             row["ours_jit"] = ours(farm, scen, args.repeats, jit=True)
-        skip = name.startswith("10x10") and args.skip_floris_10x10
+        skip = args.no_floris or (name.startswith("10x10") and args.skip_floris_10x10)
         row["floris_sr"] = None if skip else floris_sr(farm, uncertain,
                                                        1 if name.startswith("10x10") else 3)
         row["target_met"] = row["ours"]["solve_s"] <= target
@@ -121,14 +125,18 @@ def main(argv=None):
     for name, r in results.items():
         o, f, j = r["ours"], r["floris_sr"], r.get("ours_jit")
         lines.append(
-            f"| {name} | {o['solve_s']:.3f} s ({o['iterations']} it) | {r['target_s']} s | "
+            f"| {name} | {o['solve_s']:.3f} s ({o['iterations']} it, {o['graph_pairs']} "
+            f"pairs) | {r['target_s']} s | "
             f"{'yes' if r['target_met'] else 'NO'} | "
             + (f"{j['solve_s']:.3f} s (compile+first {j['first_call_s']:.1f} s)" if j else "–")
             + f" | {o['first_call_s']:.2f} s | "
             + (f"{f['solve_s']:.2f} s | {r['floris_over_ours']:.0f}x |" if f else "not run | |"))
     lines += ["", "Expected-power gains are not comparable across tools (different wake models); "
               "they are in `setpoints.json` with the set-points.",
-              "JIT needs a C compiler at run time; the default (no JIT) works everywhere."]
+              "JIT needs a C compiler at run time; the default (no JIT) works everywhere.",
+              "`pairs`: the graph's pairs per scenario — a problem with >= 10,000 scenarios x "
+              "pairs (the robust 3x3) or >= 25 turbines holds only the pairs that can interact "
+              "in its direction sector (identical results; 36 pairs dense for 3x3)."]
     missed = [n for n, r in results.items() if not r["target_met"]]
     if missed:
         lines += ["", f"**Targets missed:** {', '.join(missed)}."]

@@ -24,3 +24,28 @@ def test_bench_scaling_smoke(tmp_path):
     gains = {c["hessian"]: c["gain"] for c in cases if c["scenarios"] == 9}
     assert abs(gains["exact"] - gains["limited-memory"]) < 1e-5
     assert (tmp_path / "scaling.md").is_file() and (tmp_path / "scaling.png").is_file()
+
+
+def test_bench_model_smoke(tmp_path):
+    """The core-model benchmark runs end to end (2 repeats; peers if installed) and reports
+    the pruned pair count of the 2,500-condition batch."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_model.py"),
+                           "--repeats", "2", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode in (0, 1), proc.stderr[-2000:]      # 1: a target missed
+    res = json.loads((tmp_path / "model.json").read_text())["results"]
+    a = res["A_3x3_5D_S2500"]["ours"]
+    assert a["graph_pairs"] < a["dense_pairs"] == 36
+    assert a["turbine_powers_api_s"] > 0 and (tmp_path / "model.md").is_file()
+
+
+def test_bench_setpoints_smoke(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_setpoints.py"),
+                           "--repeats", "1", "--no-floris", "--no-jit", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads((tmp_path / "setpoints.json").read_text())["results"]
+    assert all(r["ours"]["success"] for r in res.values())
+    robust = res["3x3_5D_robust_405"]["ours"]
+    assert robust["pruned"] and robust["graph_pairs"] < 36
+    assert (tmp_path / "setpoints.md").is_file()

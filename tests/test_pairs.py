@@ -169,10 +169,14 @@ def test_a_large_batch_in_one_sector_is_evaluated_on_its_pairs_only(farm, monkey
     assert st is not None and st.n_pairs <= 0.5 * farm.n_turbines * (farm.n_turbines - 1) / 2
     fast = m.evaluate(farm, wd, 8.0, yaw, kw, 0.25)
     assert any(k[2] == st.key for k in m._graphs)
+    val, grad = m.farm_power_gradient(farm, wd, 8.0, yaw, kw, 0.25)
     monkeypatch.setattr(model_module, "BATCH_MIN_SCENARIOS", 10 ** 9)
     dense = m.evaluate(farm, wd, 8.0, yaw, kw, 0.25)
     for name in ("power", "ue", "du0", "tilt"):
         np.testing.assert_allclose(fast[name], dense[name], rtol=0, atol=1e-13)
+    val_d, grad_d = m.farm_power_gradient(farm, wd, 8.0, yaw, kw, 0.25)
+    assert np.isclose(val, val_d, rtol=1e-13) and np.abs(grad).max() > 1e-4
+    np.testing.assert_allclose(grad, grad_d, rtol=0, atol=1e-13)
     # a batch over every direction keeps the dense graph
     wide = np.linspace(0.0, 359.0, 400)
     assert m.batch_structure(farm, m.conditions(farm, wide, 8.0, yaw, kw, 0.25)) is None

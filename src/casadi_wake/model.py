@@ -287,16 +287,13 @@ class LiftingLineModel:
         Returns ``(value, grad)`` with ``value = sum_s w_s sum_j P_sj`` and ``grad`` of shape
         (N,) or (S, N), in power per degree of yaw (kW and kW/deg with turbine curves). ``weights`` (S,) default to one each.
         """
-        cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
-        terms = self.pair_terms(farm, cond)
+        cond, order_sn, graph, args = self._graph_call(farm, wind_direction_deg,
+                                                       wind_speed_ms, yaw_deg, kw, sigma0)
         s = cond.yaw_rad_sn.shape[0]
         w = np.ones(s) if weights is None else v.per_scenario("weights", weights, s)
-        gamma = np.take_along_axis(cond.yaw_rad_sn, terms.order_sn, 1)
-        val, grad = self.graph(farm.n_turbines, farm).objective_gradient(
-            gamma, terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp, w,
-            cond.wind_speed_ms_s, self.sorted_kinds(farm, terms.order_sn))
+        val, grad = graph.objective_gradient(*args[:5], w, *args[5:])
         scale = farm.power_scale_kw
-        grad = _unsort(grad, terms.order_sn) * (np.pi / 180.0) * scale
+        grad = _unsort(grad, order_sn) * (np.pi / 180.0) * scale
         return val * scale, (grad[0] if cond.single else grad)
 
 
