@@ -159,9 +159,10 @@ class PairTerms:
     y_sp: np.ndarray
 
 
-def _upstream_values(a_sn: np.ndarray, order_sn: np.ndarray, i_p: np.ndarray):
-    """(S, P) values of each pair's upstream turbine, or the one value (a float) when every
-    entry of ``a_sn`` is the same."""
+def upstream_values(a_sn: np.ndarray, order_sn: np.ndarray, i_p: np.ndarray):
+    """(S, P) values of each pair's upstream turbine (``a_sn`` (S, N) in original order,
+    ``order_sn`` the turbine order, ``i_p`` each pair's upstream position in it), or the one
+    value (a float) when every entry of ``a_sn`` is the same."""
     v = a_sn.flat[0]
     if np.all(a_sn == v):
         return float(v)
@@ -185,7 +186,7 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
     dx = xs[:, j_p] - xs[:, i_p]
     dy = ys[:, j_p] - ys[:, i_p]
     # one value for every turbine and scenario (the common case): scalars, no gathers
-    kw_p, sig_p = (_upstream_values(a, order_sn, i_p) for a in (kw_sn, sigma0_sn))
+    kw_p, sig_p = (upstream_values(a, order_sn, i_p) for a in (kw_sn, sigma0_sn))
     amp, inv_width, integral = pair_values(dx, dy, kw_p, sig_p, footprint=footprint,
                                            quadrature=quadrature, dw_floor=dw_floor)
     return PairTerms(order_sn, amp, inv_width, integral, dy)

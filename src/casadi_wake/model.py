@@ -231,8 +231,7 @@ class LiftingLineModel:
                                  dw_floor=DW_FLOOR if self.negative_kw == "allow" else None)
             order_sn = np.broadcast_to(st.order_n, cond.yaw_rad_sn.shape)
             pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq, q.y_sq)
-        gamma = (np.take_along_axis(cond.yaw_rad_sn, order_sn, 1) if st is None
-                 else cond.yaw_rad_sn[:, st.order_n])
+        gamma = np.take_along_axis(cond.yaw_rad_sn, order_sn, 1)
         args = (gamma, *pairs, cond.wind_speed_ms_s, self.sorted_kinds(farm, order_sn))
         return cond, order_sn, self.graph(farm.n_turbines, farm, st), args
 
@@ -299,8 +298,5 @@ class LiftingLineModel:
 
 def _unsort(a_sn: np.ndarray, order_sn: np.ndarray) -> np.ndarray:
     out = np.empty_like(a_sn)
-    if order_sn.strides[0] == 0:          # one order for every scenario (a pair structure)
-        out[:, order_sn[0]] = a_sn
-    else:
-        np.put_along_axis(out, order_sn, a_sn, 1)
+    np.put_along_axis(out, order_sn, a_sn, 1)
     return out

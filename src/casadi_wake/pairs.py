@@ -22,7 +22,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .geometry import PairTerms, pair_index, pair_values, wake_diameter, wind_frame
+from .geometry import (PairTerms, pair_index, pair_values, upstream_values,
+                       wake_diameter, wind_frame)
 
 SECTOR_DEG = 15.0          # sector grid of the cached structures
 SECTOR_MARGIN_DEG = 2.0    # directions this close to a sector edge take the next sector too
@@ -204,8 +205,9 @@ def structured_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_s
     cos_s = np.cos(wind_direction_rad_s)[:, None]
     dx = -(sin_s * e_q + cos_s * n_q)
     dy = cos_s * e_q - sin_s * n_q
-    kw_q, sig_q = (float(a.flat[0]) if np.all(a == a.flat[0]) else a[:, u]
-                   for a in (np.asarray(kw_sn, float), np.asarray(sigma0_sn, float)))
+    order_sn = np.broadcast_to(st.order_n, np.shape(kw_sn))
+    kw_q, sig_q = (upstream_values(np.asarray(a, float), order_sn, st.up_q)
+                   for a in (kw_sn, sigma0_sn))
     amp, inv_width, integral = pair_values(dx, dy, kw_q, sig_q, footprint=True,
                                            quadrature=quadrature, dw_floor=dw_floor)
     return StructuredTerms(amp, inv_width, integral, dy)

@@ -24,7 +24,6 @@ from ..cache import CACHE, model_key
 from ..farm import WindFarm
 from ..graph.expectation import StepNumbers
 from ..graph.nlp import SetpointNLP
-from ..graph.wake import WakeGraph
 from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 from .result import SetpointResult
@@ -225,10 +224,7 @@ class SetpointOptimizer:
             return self._dense
         nlp = self._nlps.get(structure.key)
         if nlp is None:
-            graph = CACHE.get("pruned-graph", (model_key(self.model), self.farm.turbine_key,
-                                               structure.key),
-                              lambda: WakeGraph(self.farm.n_turbines,
-                                                self.model.graph_options(self.farm), structure))
+            graph = self.model.graph(self.farm.n_turbines, self.farm, structure)
             nlp = self._nlps[structure.key] = SetpointNLP(graph, *self._nlp_args)
         return nlp
 
