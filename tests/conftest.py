@@ -23,3 +23,17 @@ def random_farm(rng, n, spread_d=20.0, diameter_m=126.0):
             pts.append(p)
     pts = np.array(pts) * diameter_m
     return WindFarm(pts[:, 0], pts[:, 1], diameter_m)
+
+
+# Hypothesis: CI (CI=true) replays a fixed, derandomised set of examples and keeps no example
+# database, so a run never flickers and a failure reproduces from the printed blob; local runs
+# draw new examples every time (FUZZ_SCALE=10 for ten times as many, or pass
+# --hypothesis-seed=N to repeat one draw).
+import os  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+settings.register_profile("dev", print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE",
+                                     "ci" if os.environ.get("CI") else "dev"))

@@ -4,6 +4,7 @@ never a traceback, never a half-written folder."""
 
 import contextlib
 import io
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -40,6 +41,11 @@ VALUES = st.one_of(SCALARS, st.lists(SCALARS, max_size=3),
                    st.dictionaries(st.sampled_from(["rows", "cols", "spacing_d", "mean_deg",
                                                     "sd_deg", "name", "x"]), SCALARS,
                                    max_size=3))
+
+
+def examples(n: int) -> int:
+    """``n`` examples, times ``FUZZ_SCALE`` (a wider local search; CI keeps 1)."""
+    return n * max(1, int(os.environ.get("FUZZ_SCALE", "1")))
 
 
 def run(argv):
@@ -82,7 +88,7 @@ def change(draw):
     return key, draw(VALUES)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=examples(40), deadline=None, suppress_health_check=list(HealthCheck))
 @given(changes=st.lists(change(), min_size=1, max_size=3), as_yaml=st.booleans())
 def test_random_configs(changes, as_yaml):
     cfg = {k: dict(v) for k, v in BASE.items()}
@@ -129,7 +135,7 @@ def mutations(draw):
     return kind, col, value, frac
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=list(HealthCheck))
 @given(muts=st.lists(mutations(), min_size=1, max_size=3))
 def test_random_scada(muts):
     df = SCADA.copy()
@@ -138,7 +144,7 @@ def test_random_scada(muts):
         n = max(1, int(frac * len(df))) if len(df) else 0
         if kind == "set":
             df[col] = value
-        elif kind == "set_rows" and len(df):
+        elif kind == "set_rows" and len(df) and col in df:
             df = df.astype({col: object})
             df.loc[df.index[:n], col] = value
         elif kind == "drop":

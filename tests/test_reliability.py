@@ -170,7 +170,7 @@ INTERRUPT_CFG = {"farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 5.0, "diam
                                                    ("local", signal.SIGINT, True),
                                                    ("local", signal.SIGTERM, False)])
 def test_signal_stops_within_seconds_exit_130_and_resume_continues(tmp_path, scheduler, sig,
-                                                                   group):
+                                                                   group, port_8787_taken):
     cfg = tmp_path / "c.toml"
     cfg.write_text(toml_text(INTERRUPT_CFG))
     out = tmp_path / "o"
@@ -202,6 +202,33 @@ def test_signal_stops_within_seconds_exit_130_and_resume_continues(tmp_path, sch
                            description=json.loads((bins / "manifest.json").read_text())
                            ["description"])
         assert counts["reused"] == n_stored and counts["computed"] == counts["total"] - n_stored
+
+
+@pytest.fixture
+def port_8787_taken():
+    """Port 8787 (Dask's default dashboard port) occupied, as on a machine where another
+    cluster or a notebook server runs: bound here when free, else taken already."""
+    import socket
+
+    sock = socket.socket()
+    try:
+        sock.bind(("127.0.0.1", 8787))
+        sock.listen()
+    except OSError:
+        pass                              # someone else holds it: occupied all the same
+    yield
+    sock.close()
+
+
+def test_local_cluster_says_nothing_when_port_8787_is_taken(tmp_path, port_8787_taken):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(toml_text(TINY))
+    proc = subprocess.run([sys.executable, "-m", "casadi_wake", "-q", "table", "--config",
+                           str(cfg), "--out", str(tmp_path / "o"), "--scheduler", "local",
+                           "--no-progress"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == "", proc.stderr      # no dashboard warning, nothing else
+    assert (tmp_path / "o" / "table.csv").exists()
 
 
 # ----------------------------------------------------------------------------- outputs

@@ -142,6 +142,20 @@ def test_rate_aware_table_limits_set_point_changes(tmp_path):
     assert (rate <= plain + 1e-9).all() and rate.mean() > 0.97 * plain.mean()
 
 
+def test_rate_aware_table_with_a_single_direction_bin(tmp_path):
+    """One direction bin: a horizon of one step, which the step limit does not bind (its first
+    step is free), so the rate-aware rows equal the plain ones."""
+    cfg = {**PRESCRIBED, "bins": {"speeds_ms": [8.0], "directions_deg": [270.0]},
+           "table": {"strategies": ["a0_det"], "rate_aware_step_limit_deg": 5.0}}
+    tab = synthesize_table(cfg, tmp_path / "t", scheduler="inprocess", progress=False)
+    plain = tab[tab.strategy == "a0_det"].set_index("turbine")
+    rate = tab[tab.strategy == "a0_det_rate"].set_index("turbine")
+    assert len(rate) == 3 and rate.success.all()
+    np.testing.assert_allclose(rate.yaw_deg, plain.yaw_deg, atol=1e-3)
+    np.testing.assert_allclose(rate.expected_power, plain.expected_power, rtol=1e-8)
+    assert abs(plain.yaw_deg.iloc[0]) > 5.0       # a real steering optimum, not a no-op
+
+
 def test_case_study_statistics_come_from_stored_samples(tmp_path):
     import importlib.util
     from pathlib import Path

@@ -123,7 +123,9 @@ def scenario_masses(z: np.ndarray, equal: bool = False, z_max: float = 1.0) -> n
     return mass / mass.sum()
 
 
-def _estimator_model(model: LiftingLineModel) -> LiftingLineModel:
+def estimator_model(model: LiftingLineModel) -> LiftingLineModel:
+    """The model an estimator evaluates: ``model`` itself, or for ``negative_kw="error"`` the
+    same model with ``"allow"`` (a member or a fit may try ``kw < 0``: a contracting wake)."""
     if model.negative_kw != "error":
         return model
     opts = {**model.options(), "negative_kw": "allow"}
@@ -162,7 +164,7 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
         raise ValueError(f"power_std must be >= 0, got {ps[ps < 0][0]!r}")
     if not isinstance(n_scenarios, (int, np.integer)) or n_scenarios < 1:
         raise ValueError(f"n_scenarios must be a positive integer, got {n_scenarios!r}")
-    m_eval = _estimator_model(model)
+    m_eval = estimator_model(model)
     est = _estimated_turbines(m_eval, farm, wind_direction_deg, wind_speed_ms, yaw, st)
     z = np.linspace(-st.z_max, st.z_max, n_scenarios) if n_scenarios > 1 else np.zeros(1)
     runs_z = z if np.any(np.isclose(z, 0.0)) else np.append(z, 0.0)
@@ -270,7 +272,7 @@ def fit_samples(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms
     r, n = wd.size, farm.n_turbines
     yaw = v.per_turbine("yaw_deg", yaw_deg, r, n)
     target = v.per_turbine("power", power, r, n)
-    m_eval = _estimator_model(model)
+    m_eval = estimator_model(model)
     est = np.zeros(n, bool)
     for d in np.unique(np.round(wd, 1)):
         est |= _estimated_turbines(m_eval, farm, float(d), wind_speed_ms, np.zeros(n), st)

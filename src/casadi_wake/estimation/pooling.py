@@ -17,6 +17,12 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
+from .enkf import estimator_model
+
+# kw may go slightly negative (a contracting wake) as the per-bin EnKF's members may: both
+# stages of a calibration evaluate such values the same way, through ``estimator_model``
+# (``negative_kw="allow"`` for a model that would refuse them), so a short record whose
+# best pooled kw is below zero calibrates instead of failing.
 KW_BOUNDS = (-0.05, 0.4)
 SIGMA0_BOUNDS = (0.05, 1.0)
 
@@ -31,6 +37,7 @@ def reference_ratios(model, farm, direction_deg_b, speed_ms_b, yaw_deg_bn, ref_b
     ``sigma0`` (N,) or (B, N). With ``direction_sd_deg_b`` (B,) deg, the bin's mean ratio
     over a Gaussian spread of directions (5-node Gauss-Hermite): a bin's samples straddle wake
     edges that its mean direction alone would put on one side."""
+    model = estimator_model(model)
     wd = np.asarray(direction_deg_b, float)
     b, n = wd.size, farm.n_turbines
     ref = np.asarray(ref_b)

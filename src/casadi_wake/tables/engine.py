@@ -172,7 +172,11 @@ def _client(scheduler: str, n_workers: int | None):
             with interrupts.signals_ignored():
                 cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
                                        threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                                       # the scheduler's HTTP server always starts; on an
+                                       # OS-chosen loopback port it never collides with
+                                       # another cluster's 8787 (nor warns about it) and is
+                                       # not reachable from other hosts
+                                       dashboard_address="127.0.0.1:0")
         finally:
             if old is None:
                 os.environ.pop("DASK_LOGGING__DISTRIBUTED", None)

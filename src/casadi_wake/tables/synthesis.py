@@ -319,14 +319,18 @@ def rate_aware_rows(tasks: list[dict], step_limit_deg: float) -> list[dict]:
         wd = np.array([t["wind_direction_deg"] for t in ts])
         res = opt.solve(wd, ws, 0.1, 0.25, sets, tuple(ts[0]["yaw_bounds_deg"]),
                         dt_s=np.ones(len(ts)), setpoint_step_limit_deg=step_limit_deg)
+        # one row of set-points per direction bin, also when the horizon has one step
+        yaw_kt = np.asarray(res.yaw_deg, float).reshape(len(ts), farm.n_turbines)
+        step_expected = np.atleast_1d(np.asarray(res.step_expected_power, float))
+        step_baseline = np.atleast_1d(np.asarray(res.step_baseline_power, float))
         for k, t in enumerate(ts):
-            base_p = float(res.step_baseline_power[k])
+            base_p = float(step_baseline[k])
             rows += with_correction([dict(
                 key=t["key"] + "|rate", strategy=strategy + "_rate", wind_speed_ms=ws,
                 wind_direction_deg=wd[k], n_samples=t.get("n_samples"), turbine=name,
-                yaw_deg=float(res.yaw_deg[k, j]),
-                expected_power=float(res.step_expected_power[k]), baseline_power=base_p,
-                expected_gain=float(res.step_expected_power[k]) / base_p - 1,
+                yaw_deg=float(yaw_kt[k, j]),
+                expected_power=float(step_expected[k]), baseline_power=base_p,
+                expected_gain=float(step_expected[k]) / base_p - 1,
                 status=res.status, success=res.success, iterations=res.iterations,
                 n_scenarios=sets[k].n) for j, name in enumerate(t["names"])], t)
     return rows
