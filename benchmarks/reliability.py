@@ -80,7 +80,7 @@ class Runner:
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
         t_sig = None
         if signal_after is not None:
-            bins = self.tmp / (args[args.index("--out") + 1] + ".partial") / "bins"
+            bins = self.tmp / args[args.index("--out") + 1] / ".casadi-wake-partial" / "bins"
             while len(list(bins.glob("*.json"))) < signal_after and time.time() - t0 < 120:
                 time.sleep(0.2)
             t_sig = time.time()
@@ -129,7 +129,7 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
     r.cli(["table", "--config", big, "--out", "b1", "--scheduler", "inprocess",
            "--no-progress"], "Ctrl-C (SIGINT to the process group) during an in-process run",
           "integrity", signal_after=20)
-    stored = [json.loads(p.read_text()) for p in (tmp / "b1.partial" / "bins").glob("*.json")
+    stored = [json.loads(p.read_text()) for p in (tmp / "b1" / ".casadi-wake-partial" / "bins").glob("*.json")
               if p.name != "manifest.json"]
     bad = sum(row["status"] == "NonIpopt_Exception_Thrown" for b in stored for row in b["rows"])
     r.rows[-1]["user_sees"] += f"; {len(stored)} finished bins kept, {bad} interrupted stored"

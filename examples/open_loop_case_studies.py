@@ -252,11 +252,15 @@ def main(argv=None):
     ap.add_argument("--scheduler", default="local", help="local | inprocess | ADDRESS")
     ap.add_argument("--quick", action="store_true", help="one small synthetic case")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--resume", action="store_true", help="continue OUT.partial")
-    ap.add_argument("--restart", action="store_true", help="discard OUT.partial")
+    ap.add_argument("--resume", action="store_true",
+                    help="continue an unfinished run in OUT (or reuse a finished one's bins)")
+    ap.add_argument("--restart", action="store_true", help="discard an unfinished run in OUT")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace a finished result in OUT (only the files it wrote)")
     args = ap.parse_args(argv)
     final = Path(args.out)
-    with OutputSet(final, resume=args.resume, restart=args.restart) as work:
+    with OutputSet(final, "open-loop-case-studies", resume=args.resume, restart=args.restart,
+                   overwrite=args.overwrite) as work:
         return study(args, final, work)
 
 
@@ -309,7 +313,8 @@ def study(args, final: Path, out: Path):
             "time-averaged power figure."]
     (out / "table1.md").write_text("\n".join(text) + "\n")
     write_metadata(out, config={"study": "open_loop_case_studies", "quick": args.quick,
-                                "model": MODEL_OPTS}, seeds={"base": args.seed})
+                                "model": MODEL_OPTS}, seeds={"base": args.seed},
+                   command="open-loop-case-studies")
     print("\n".join(text))
     return results
 

@@ -123,7 +123,7 @@ def test_case_study_command(tmp_path):
     summ = pd.read_csv(out / "lhb" / "summary.csv")
     assert list(summ.strategy) == ["a0_det", "a0_param"]
     assert (out / "lhb" / "table1.md").exists() and (out / "metadata.json").exists()
-    assert not (tmp_path / "out.partial").exists()
+    assert not (out / ".casadi-wake-partial").exists() and (out / "manifest.json").exists()
 
 
 def test_demo_quick(tmp_path):

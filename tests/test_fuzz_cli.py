@@ -57,7 +57,7 @@ def run(argv):
 
 def check_outcome(rc, err, out: Path, required):
     assert "Traceback" not in err
-    assert not out.with_name(out.name + ".partial").exists(), "a half-written folder is left"
+    assert not (out / ".casadi-wake-partial").exists(), "unfinished work is left"
     if rc == 0:
         for name in required:
             assert (out / name).exists(), f"{name} missing from a successful run"

@@ -21,6 +21,7 @@ from casadi_wake import solve_setpoints
 from casadi_wake.cli import main
 from casadi_wake.config import ConfigError, load_config
 from casadi_wake.data.scada import shipped_path
+from casadi_wake.outputs import MANIFEST, stage_path
 from casadi_wake.tables import synthesize_table
 from casadi_wake.tables.engine import StaleStoreError, run_tasks
 from casadi_wake.tables.run import table_summary
@@ -76,7 +77,7 @@ def test_bad_config_is_one_line_exit_2_and_no_output(tmp_path, capsys, bad, path
                "--no-progress"])
     err = one_line_error(capsys, 2, rc)
     assert path in err
-    assert not out.exists() and not (tmp_path / "out.partial").exists()
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("text, suffix, words", [
@@ -178,7 +179,7 @@ def test_signal_stops_within_seconds_exit_130_and_resume_continues(tmp_path, sch
            str(out), "--scheduler", scheduler, "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    bins = tmp_path / "o.partial" / "bins"
+    bins = stage_path(out) / "bins"
     t0 = time.time()
     while len(list(bins.glob("*.json"))) < 20 and time.time() - t0 < 120:
         time.sleep(0.2)
@@ -193,11 +194,11 @@ def test_signal_stops_within_seconds_exit_130_and_resume_continues(tmp_path, sch
     stored = [json.loads(p.read_text()) for p in bins.glob("*.json") if p.name != "manifest.json"]
     assert stored and all(r["status"] not in ("NonIpopt_Exception_Thrown", "User_Requested_Stop")
                           and r["success"] for b in stored for r in b["rows"])
-    assert not out.exists()
+    assert not (out / MANIFEST).exists() and not (out / "table.csv").exists()  # not a result
     n_stored = len(stored)
     if scheduler == "inprocess":   # resume the rest on the local cluster: equal to a fresh run
         cfg_small = {**INTERRUPT_CFG}
-        counts = run_tasks(build_tasks(load_config(cfg_small)), tmp_path / "o.partial",
+        counts = run_tasks(build_tasks(load_config(cfg_small)), stage_path(out),
                            scheduler="inprocess", resume=True, progress=False,
                            description=json.loads((bins / "manifest.json").read_text())
                            ["description"])
@@ -252,7 +253,7 @@ def test_failed_counts_only_failed_solves():
     assert s.mean_expected_gain_pct == pytest.approx(1.0)
 
 
-def test_a_failing_write_leaves_no_output_folder(tmp_path, monkeypatch):
+def test_a_failing_write_leaves_no_result_and_keeps_the_finished_bins(tmp_path, monkeypatch):
     import casadi_wake.plotting as plotting
 
     def broken(*a, **k):
@@ -261,12 +262,12 @@ def test_a_failing_write_leaves_no_output_folder(tmp_path, monkeypatch):
     monkeypatch.setattr(plotting, "plot_table", broken)
     with pytest.raises(OSError, match="disk full"):
         synthesize_table(TINY, tmp_path / "t", scheduler="inprocess", progress=False)
-    assert not (tmp_path / "t").exists()
-    assert (tmp_path / "t.partial" / "bins").is_dir()          # finished bins kept
+    assert sorted(p.name for p in (tmp_path / "t").iterdir()) == [".casadi-wake-partial"]
+    assert (stage_path(tmp_path / "t") / "bins").is_dir()   # finished bins kept, no result
     monkeypatch.undo()
     synthesize_table(TINY, tmp_path / "t", scheduler="inprocess", progress=False, resume=True)
     assert json.loads((tmp_path / "t" / "run.json").read_text())["reused"] == 3
-    assert not (tmp_path / "t.partial").exists()
+    assert not stage_path(tmp_path / "t").exists() and (tmp_path / "t" / MANIFEST).exists()
 
 
 def test_a_failing_calibrate_leaves_nothing(tmp_path, monkeypatch, capsys):
@@ -279,7 +280,7 @@ def test_a_failing_calibrate_leaves_nothing(tmp_path, monkeypatch, capsys):
     rc = main(["calibrate", "--scada", str(small_scada(tmp_path)), "--out",
                str(tmp_path / "cal"), "--no-figures"])
     one_line_error(capsys, 2, rc)
-    assert not (tmp_path / "cal").exists() and not (tmp_path / "cal.partial").exists()
+    assert not (tmp_path / "cal").exists()
 
 
 @pytest.mark.parametrize("command", [["table", "--config", "CFG"], ["demo"],

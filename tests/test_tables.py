@@ -267,4 +267,4 @@ def test_bad_scheduler_is_refused_before_work(tmp_path, capsys, argv, words):
     rc = main(["table", "--config", str(cfg), "--out", str(tmp_path / "o"), *argv])
     err = capsys.readouterr().err
     assert rc == 2 and words in err and len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "o").exists() and not (tmp_path / "o.partial").exists()
+    assert not (tmp_path / "o").exists()

@@ -201,7 +201,7 @@ def write_calibration(cal: Calibration, out: Path) -> dict:
         paths[name] = out / f"{name}.csv"
         df.to_csv(paths[name], index=False)
     paths["metadata"] = write_metadata(out, config={**cal.config, "timings": cal.timings},
-                                       seeds={"enkf": cal.config["seed"]})
+                                       seeds={"enkf": cal.config["seed"]}, command="calibrate")
     paths["summary"] = out / "summary.md"
     paths["summary"].write_text(summary_markdown(cal))
     return paths

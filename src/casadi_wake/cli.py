@@ -1,9 +1,11 @@
 """Command-line interface: ``casadi-wake <command>``.
 
-Every command parses and checks its whole input (configuration, out path) before any work and
-reports errors as one line on stderr with exit code 2; Ctrl-C or SIGTERM stop it with one line
-and exit code 130 (finished lookup-table bins are kept for ``--resume``); no traceback reaches
-the user. Outputs are written atomically (into ``OUT.partial``, renamed to ``OUT`` at the end).
+Every command parses and checks its whole input (configuration, out folder) before any work
+and reports errors as one line on stderr with exit code 2; Ctrl-C or SIGTERM stop it with one
+line and exit code 130 (finished lookup-table bins are kept for ``--resume``); no traceback
+reaches the user. A command writes only into an ``--out`` it owns (new, empty, or its own
+earlier result), never deletes or overwrites a file it did not write, and commits its files
+atomically with a manifest written last (:mod:`casadi_wake.outputs`).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def _demo(args) -> int:
     from .demo import run_demo
 
     summary = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
-                       resume=args.resume, restart=args.restart)
+                       resume=args.resume, restart=args.restart, overwrite=args.overwrite)
     _say(args, summary)
     log.info("results written to %s (summary.md, figures, la_haute_borne/)",
              Path(args.out).resolve())
@@ -46,7 +48,9 @@ def _calibrate(args) -> int:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     from .progress import counter
 
-    with OutputSet(args.out, resumable=False) as work:
+    with OutputSet(args.out, "calibrate", restart=args.restart, overwrite=args.overwrite,
+                   resumable=False, inputs={"--scada": args.scada, "--layout": args.layout}) \
+            as work:
         update, close = counter(0, "EnKF bins", "bin")
         cal = calibrate(args.scada, args.layout, n_scenarios=args.scenarios, seed=args.seed,
                         northing=not args.no_northing,
@@ -73,7 +77,9 @@ def _validate(args) -> int:
 
     if args.folds < 2:
         raise ValueError(f"--folds must be >= 2, got {args.folds}")
-    with OutputSet(args.out, resumable=False) as work:
+    with OutputSet(args.out, "validate", restart=args.restart, overwrite=args.overwrite,
+                   resumable=False, inputs={"--scada": args.scada, "--layout": args.layout}) \
+            as work:
         val = validate(args.scada, args.layout, train=tuple(args.train), test=tuple(args.test),
                        methods=[m.strip() for m in args.methods.split(",")] if args.methods
                        else None,
@@ -116,7 +122,8 @@ def _table(args) -> int:
 
     cfg = load_config(args.config)           # strict: fails before any work
     table = synthesize_table(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
-                             restart=args.restart, progress=not args.no_progress)
+                             restart=args.restart, progress=not args.no_progress,
+                             overwrite=args.overwrite, config_path=args.config)
     text = table_summary(table).to_string()
     aep = Path(args.out) / "aep.md"
     if aep.exists():
@@ -133,7 +140,8 @@ def _case_study(args) -> int:
 
     cfg = load_config(args.config)
     res = case_study(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
-                     restart=args.restart, progress=True)
+                     restart=args.restart, progress=True, overwrite=args.overwrite,
+                     config_path=args.config)
     _say(args, table1_markdown([res]))
     log.info("wrote %s", Path(args.out) / cfg.case_study.name)
     return 0
@@ -159,7 +167,9 @@ def _closed_loop(args) -> int:
     cl = cfg.closed_loop
     res = run_study(Path(args.out), hours=cl.hours, seeds=cl.seed_list,
                     periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,
-                    progress=not args.no_progress, floris_config=cl.floris)
+                    progress=not args.no_progress, floris_config=cl.floris,
+                    overwrite=args.overwrite, restart=args.restart,
+                    inputs={"--config": args.config, "--floris": cl.floris})
     _say(args, res["summary"])
     log.info("wrote %s (summary.md, runs.csv)", args.out)
     return 0
@@ -195,12 +205,18 @@ def _scheduler_flags(p):
                    "--scheduler; workers must run this casadi-wake version")
 
 
-def _resume_flags(p):
-    p.add_argument("--resume", action="store_true",
-                   help="continue an interrupted run in OUT.partial (or reuse a finished OUT); "
-                   "refused when the configuration or data changed")
+def _resume_flags(p, resumable: bool = True):
+    if resumable:
+        p.add_argument("--resume", action="store_true",
+                       help="continue this command's unfinished run in OUT (or reuse the "
+                       "stored work of its finished result); refused when the configuration "
+                       "or data changed")
     p.add_argument("--restart", action="store_true",
-                   help="discard an interrupted run in OUT.partial and start over")
+                   help="discard this command's unfinished run in OUT (only its own files) "
+                   "and start over")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace this command's finished result in OUT, removing only the "
+                   "files its manifest lists (other files in OUT are never touched)")
 
 
 def _verbosity_parent() -> argparse.ArgumentParser:
@@ -260,6 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="shift the vane means of turbines with a significant static "
                      "misalignment by it before fitting")
     cal.add_argument("--no-figures", action="store_true", help="do not write figures")
+    _resume_flags(cal, resumable=False)
     cal.set_defaults(func=_calibrate)
     val = sub.add_parser("validate", help="out-of-sample skill of the calibration",
                          formatter_class=_Help,
@@ -285,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--no-floris", action="store_true", help="skip the FLORIS baselines")
     val.add_argument("--no-northing", action="store_true", help="skip northing calibration")
     val.add_argument("--out", default="results/validation", help="output folder")
+    _resume_flags(val, resumable=False)
     val.set_defaults(func=_validate)
     tab = sub.add_parser("table", help="synthesise robust yaw lookup tables",
                          formatter_class=_Help,
@@ -335,6 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the FLORIS plant's input YAML (default: FLORIS's defaults, GCH wake "
                     "model and NREL 5 MW)")
     cl.add_argument("--no-progress", action="store_true", help="no progress bars")
+    _resume_flags(cl, resumable=False)
     cl.set_defaults(func=_closed_loop)
     return parser
 
@@ -343,7 +362,7 @@ def _interrupt_line(args) -> str:
     out = getattr(args, "out", None)
     keep = ""
     if out and args.command in ("table", "case-study", "demo"):
-        keep = f"; finished bins kept in {out}.partial (--resume continues)"
+        keep = f"; finished bins kept in {out} (--resume continues)"
     return f"casadi-wake {args.command}: interrupted{keep}"
 
 

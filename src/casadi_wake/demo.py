@@ -134,9 +134,9 @@ def _energy_lines(work: Path, cfg, calibration, quick: bool, resume: bool) -> li
 
 
 def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: bool = False,
-             restart: bool = False) -> str:
-    """Run the demo into ``out`` (atomically); returns the summary text (also written to
-    ``out/summary.md``)."""
+             restart: bool = False, overwrite: bool = False) -> str:
+    """Run the demo into ``out`` (an output set the command owns); returns the summary text
+    (also written to ``out/summary.md``)."""
     from .outputs import OutputSet
     from .tables.case_study import run_case, table1_markdown
     from .tables.run import table_summary
@@ -147,7 +147,7 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
     t0 = time.perf_counter()
     cfg = demo_config(quick)
     ecfg = energy_config(quick)
-    with OutputSet(out, resume=resume, restart=restart) as work:
+    with OutputSet(out, "demo", resume=resume, restart=restart, overwrite=overwrite) as work:
         flow = _flow_figures(work)
         # one calibration of the training period at 5-15 m/s serves the 7 m/s case-study
         # tables and the energy table
@@ -194,5 +194,6 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
         summary = "\n".join(lines)
         (work / "summary.md").write_text(summary)
         write_metadata(work, config={**cfg.section_dump(), "quick": quick,
-                                     "scheduler": scheduler}, seeds={"enkf": cfg.seed})
+                                     "scheduler": scheduler}, seeds={"enkf": cfg.seed},
+                       command="demo")
     return summary

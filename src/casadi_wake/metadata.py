@@ -34,8 +34,11 @@ def versions() -> dict:
     return out
 
 
-def run_metadata(config: dict | None = None, seeds: dict | None = None) -> dict:
+def run_metadata(config: dict | None = None, seeds: dict | None = None,
+                 command: str | None = None) -> dict:
     return {
+        "package": "casadi-wake",
+        "command": command,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "git_revision": git_revision(),
         "machine": {"platform": platform.platform(), "processor": platform.machine()},
@@ -46,9 +49,9 @@ def run_metadata(config: dict | None = None, seeds: dict | None = None) -> dict:
 
 
 def write_metadata(folder: Path, config: dict | None = None, seeds: dict | None = None,
-                   name: str = "metadata.json") -> Path:
+                   name: str = "metadata.json", command: str | None = None) -> Path:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / name
-    path.write_text(json.dumps(run_metadata(config, seeds), indent=2, default=str) + "\n")
+    path.write_text(json.dumps(run_metadata(config, seeds, command), indent=2, default=str) + "\n")
     return path

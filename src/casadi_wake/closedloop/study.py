@@ -46,9 +46,10 @@ def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
 def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               controllers=CONTROLLERS, plant: str = "floris", progress=True,
               advection_delay: bool = False, controller_power_exponent: float | None = None,
-              floris_config="defaults") -> dict:
-    """Run the study into ``out`` (atomically: written to ``out.partial``, renamed at the end;
-    an interrupted study leaves no ``out``). Returns the tables and the summary text.
+              floris_config="defaults", overwrite: bool = False, restart: bool = False,
+              inputs: dict | None = None) -> dict:
+    """Run the study into ``out`` (an output set the command owns, committed at the end; an
+    interrupted study leaves no result). Returns the tables and the summary text.
 
     ``controller_power_exponent``: the ``cos^Pp`` yaw loss the controllers' model assumes;
     default: the plant's own (FLORIS turbine's ``cosine_loss_exponent_yaw``), a deliberate
@@ -64,7 +65,8 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         raise ValueError("periods_min must name at least one update period, got none")
     if not hours > 0:
         raise ValueError(f"hours must be > 0, got {hours!r}")
-    with OutputSet(out, resumable=False) as work:
+    with OutputSet(out, "closed-loop", restart=restart, overwrite=overwrite, resumable=False,
+                   inputs=inputs) as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
                           progress, advection_delay, controller_power_exponent, floris_config)
 
@@ -153,7 +155,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
     write_metadata(out, config=dict(hours=hours, periods_min=list(periods_min),
                                     controllers=list(controllers), plant=plant,
                                     inflow=spec.__dict__, layout="les", setup=setup),
-                   seeds={"inflow": list(seeds)})
+                   seeds={"inflow": list(seeds)}, command="closed-loop")
     summary = summary_markdown(er, rob, runs, paired, setup, hours, seeds, wall)
     (out / "summary.md").write_text(summary)
     return dict(runs=runs, energy_ratio=er, robustness=rob, results=results, wall_s=wall,

@@ -47,16 +47,30 @@ def read_layout(source=None):
     the matching :class:`~casadi_wake.WindFarm` (default: the shipped La Haute Borne table)."""
     from ..farm import WindFarm
 
-    table = pd.read_csv(shipped_path("turbines.csv") if source is None else source)
+    from ..messages import names
+
+    path = shipped_path("turbines.csv") if source is None else source
+    label = f"layout file {path}" if not isinstance(path, pd.DataFrame) else "layout table"
+    if isinstance(path, pd.DataFrame):
+        table = path
+    else:
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"{label} not found (looked at {Path(path).absolute()})")
+        try:
+            table = pd.read_csv(path)
+        except (ValueError, UnicodeDecodeError, OSError) as exc:
+            raise ValueError(f"{label} cannot be read as a csv table: "
+                             f"{' '.join(str(exc).split())[:200]}") from None
     missing = [c for c in ("turbine", "x_m", "y_m") if c not in table.columns]
     if missing:
-        raise ValueError(f"layout table is missing column(s) {missing}; has {list(table.columns)}")
+        raise ValueError(f"{label} is missing column(s) {names(missing)} (it has "
+                         f"{names(table.columns)})")
     if table["turbine"].duplicated().any():
-        raise ValueError(f"layout lists turbine(s) twice: "
-                         f"{table.loc[table.turbine.duplicated(), 'turbine'].tolist()}")
+        raise ValueError(f"{label} lists turbine(s) twice: "
+                         f"{names(table.loc[table.turbine.duplicated(), 'turbine'])}")
     d = table["rotor_diameter_m"].iloc[0] if "rotor_diameter_m" in table else None
     if d is None:
-        raise ValueError("layout table needs a rotor_diameter_m column")
+        raise ValueError(f"{label} needs a rotor_diameter_m column")
     farm = WindFarm(table["x_m"].to_numpy(float), table["y_m"].to_numpy(float), float(d),
                     tuple(table["turbine"].astype(str)))
     return table, farm

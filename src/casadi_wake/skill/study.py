@@ -315,4 +315,4 @@ def write_validation(val: Validation, out) -> None:
     plot_predicted_vs_observed(val, out / "predicted_vs_observed.png")
     (out / "summary.md").write_text(summary_markdown(val))
     write_metadata(out, config={**val.config, "chosen": val.chosen, "timings": val.timings},
-                   seeds={"enkf_and_bootstrap": val.config["seed"]})
+                   seeds={"enkf_and_bootstrap": val.config["seed"]}, command="validate")

@@ -228,14 +228,19 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
 
 
 def case_study(cfg, out, scheduler="local", progress=False, resume=False,
-               restart=False) -> CaseResult:
-    """``casadi-wake case-study``: one case into ``out`` (atomically), with ``table1.md``."""
+               restart=False, overwrite=False, config_path=None) -> CaseResult:
+    """``casadi-wake case-study``: one case into ``out`` (an output set the command owns),
+    with ``table1.md``."""
+    from .run import config_inputs
+
     cfg = load_config(cfg)
-    with OutputSet(out, resume=resume, restart=restart, replace=False) as work:
+    with OutputSet(out, "case-study", resume=resume, restart=restart, overwrite=overwrite,
+                   inputs=config_inputs(cfg, config_path)) as work:
         res = run_case(cfg.case_study.name, cfg, work, scheduler=scheduler, progress=progress,
                        resume=resume)
         (work / cfg.case_study.name / "table1.md").write_text(table1_markdown([res]) + "\n")
-        write_metadata(work, config=cfg.section_dump(), seeds={"enkf": cfg.seed})
+        write_metadata(work, config=cfg.section_dump(), seeds={"enkf": cfg.seed},
+                       command="case-study")
     return res
 
 

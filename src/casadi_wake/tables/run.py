@@ -119,7 +119,7 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     table.to_csv(work / "table.csv", index=False)
     table.to_parquet(work / "table.parquet", index=False)
     write_metadata(work, config={**cfg.section_dump(ENERGY_SECTIONS), "store": desc},
-                   seeds={"enkf": cfg.seed}, name="metadata.json")
+                   seeds={"enkf": cfg.seed}, name="metadata.json", command="table")
     (work / "run.json").write_text(json.dumps(counts) + "\n")
     from ..plotting import plot_table
 
@@ -145,13 +145,27 @@ def _rate_aware(cfg, tasks, work: Path, fingerprint: str, limit: float) -> list[
     return rows
 
 
+def config_inputs(cfg: RunConfig, config_path=None) -> dict:
+    """``{label: path}`` of the files a configuration reads (refused inside ``--out``)."""
+    paths = {"--config": config_path, "data.scada": cfg.data.scada}
+    if isinstance(cfg.farm.layout, str) and cfg.farm.layout != "la_haute_borne":
+        paths["farm.layout"] = cfg.farm.layout
+    if cfg.farm.turbine.lower().endswith((".csv", ".yaml", ".yml")):
+        paths["farm.turbine"] = cfg.farm.turbine
+    if cfg.energy.wind_rose.lower().endswith(".csv"):
+        paths["energy.wind_rose"] = cfg.energy.wind_rose
+    return paths
+
+
 def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False,
-                     restart=False, progress=True, n_workers=None) -> pd.DataFrame:
+                     restart=False, progress=True, n_workers=None, overwrite=False,
+                     config_path=None) -> pd.DataFrame:
     """Write ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure to
-    ``out`` (atomically: into ``out.partial``, renamed on success); returns the tidy table
-    (one row per strategy, bin and turbine)."""
+    ``out`` (an output set the command owns: :class:`~casadi_wake.outputs.OutputSet`);
+    returns the tidy table (one row per strategy, bin and turbine)."""
     cfg = load_config(cfg)
-    with OutputSet(out, resume=resume, restart=restart, replace=False) as work:
+    with OutputSet(out, "table", resume=resume, restart=restart, overwrite=overwrite,
+                   inputs=config_inputs(cfg, config_path)) as work:
         return synthesize_into(cfg, work, calibration, scheduler=scheduler, resume=resume,
                                restart=restart, progress=progress, n_workers=n_workers)
 
