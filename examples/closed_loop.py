@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from casadi_wake.closedloop.study import run_study
+from casadi_wake.closedloop.study import study_into
+from casadi_wake.outputs import OutputSet
 
 
 def advection_section(base: pd.DataFrame, delayed: pd.DataFrame, seeds) -> list[str]:
@@ -61,21 +62,26 @@ def main(argv=None):
     ap.add_argument("--delay-seeds", type=int, default=0,
                     help="rerun the first K seeds at T = 12.5 min with the advection delay")
     ap.add_argument("--out", default="results/closed_loop")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace the finished study in OUT (only the files it wrote)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     prev_file = out / "energy_ratio.csv"
     previous = pd.read_csv(prev_file) if prev_file.exists() else None
-    res = run_study(out, hours=args.hours, seeds=tuple(range(args.seeds)), plant=args.plant)
-    extra = changes_section(previous, res["energy_ratio"])
-    if args.delay_seeds:
-        seeds = tuple(range(min(args.delay_seeds, args.seeds)))
-        dl = run_study(out / "advection_delay", hours=args.hours, seeds=seeds,
-                       periods_min=(12.5,), plant=args.plant, advection_delay=True)
-        extra = advection_section(res["runs"], dl["runs"], seeds) + [""] + extra
-    if extra:
-        with open(out / "summary.md", "a") as fh:
-            fh.write("\n" + "\n".join(extra) + "\n")
-    print((out / "summary.md").read_text())
+    with OutputSet(out, "closed-loop", overwrite=args.overwrite, resumable=False) as work:
+        res = study_into(work, hours=args.hours, seeds=tuple(range(args.seeds)),
+                         plant=args.plant)
+        extra = changes_section(previous, res["energy_ratio"])
+        if args.delay_seeds:
+            seeds = tuple(range(min(args.delay_seeds, args.seeds)))
+            dl = study_into(work / "advection_delay", hours=args.hours, seeds=seeds,
+                            periods_min=(12.5,), plant=args.plant, advection_delay=True)
+            extra = advection_section(res["runs"], dl["runs"], seeds) + [""] + extra
+        if extra:
+            with open(work / "summary.md", "a") as fh:
+                fh.write("\n" + "\n".join(extra) + "\n")
+        text = (work / "summary.md").read_text()
+    print(text)
     return res
 
 

@@ -71,7 +71,7 @@ def commands(out, config):
         "calibrate": ["calibrate", "--out", o, "--no-figures"],
         "validate": ["validate", "--out", o, "--no-floris"],
         "demo": ["demo", "--quick", "--out", o, "--scheduler", "inprocess"],
-        "closed-loop": ["closed-loop", "--hours", "0.1", "--plant", "model", "--out", o,
+        "closed-loop": ["closed-loop", "--hours", "0.25", "--plant", "model", "--out", o,
                         "--no-progress"],
     }
 

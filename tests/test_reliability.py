@@ -284,7 +284,7 @@ def test_a_failing_calibrate_leaves_nothing(tmp_path, monkeypatch, capsys):
 
 
 @pytest.mark.parametrize("command", [["table", "--config", "CFG"], ["demo"],
-                                     ["calibrate"], ["closed-loop", "--hours", "0.1"],
+                                     ["calibrate"], ["closed-loop", "--hours", "0.25"],
                                      ["case-study", "--config", "CFG"], ["validate"]])
 def test_out_path_problems_are_found_before_any_work(tmp_path, capsys, command):
     cfg = tmp_path / "c.toml"
@@ -408,7 +408,7 @@ def test_closed_loop_example_quick(tmp_path):
                                                   ROOT / "examples" / "closed_loop.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    res = mod.main(["--hours", "0.2", "--seeds", "1", "--plant", "model", "--out",
+    res = mod.main(["--hours", "0.25", "--seeds", "1", "--plant", "model", "--out",
                     str(tmp_path / "cl")])
     assert set(res["runs"].controller) == {"aligned", "deterministic", "stochastic_conditions",
                                            "stochastic_parameters"}

@@ -43,6 +43,11 @@ PRESETS: dict[str, tuple[float, bool, int]] = {
 CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters")
 
 
+#: The highest speed-bin centre accepted (m/s): IEC 61400-1 class I's 50-year extreme 10-min
+#: mean at hub height. Turbines stop far below it (cut-out 20-25 m/s).
+MAX_WIND_SPEED_MS = 50.0
+
+
 class ConfigError(ValueError):
     """A configuration that cannot run; the message is one line naming key path and value."""
 
@@ -120,7 +125,7 @@ def _turbine_source(x: str) -> str:
         raise ValueError(f"must be 'none', 'empirical', 'floris:<library name>' or a FLORIS "
                          f"turbine .yaml / .csv file, got {x!r}")
     if not Path(x).is_file():
-        raise ValueError(f"turbine file not found: {x!r}")
+        raise ValueError(f"turbine file not found: {x} (looked at {Path(x).absolute()})")
     return x
 
 
@@ -137,7 +142,8 @@ class FarmConfig(Section):
     def _layout_exists(self):
         if self.grid is None and isinstance(self.layout, str) and \
                 self.layout != "la_haute_borne" and not Path(self.layout).is_file():
-            raise ValueError(f"layout file not found: {self.layout!r}")
+            raise ValueError(f"layout file not found: {self.layout} (looked at "
+                             f"{Path(self.layout).absolute()})")
         return self
 
 
@@ -153,7 +159,8 @@ class EnergyConfig(Section):
     def _rose_exists(self):
         w = self.wind_rose
         if w not in ("none", "scada") and not Path(w).is_file():
-            raise ValueError(f"wind_rose must be 'none', 'scada' or a csv file, got {w!r}")
+            raise ValueError(f"wind_rose must be 'none', 'scada' or a csv file; file not found: "
+                             f"{w} (looked at {Path(w).absolute()})")
         return self
 
 
@@ -190,7 +197,8 @@ class DataConfig(Section):
     @model_validator(mode="after")
     def _scada_exists(self):
         if self.scada is not None and not Path(self.scada).is_file():
-            raise ValueError(f"scada file not found: {self.scada!r}")
+            raise ValueError(f"scada file not found: {self.scada} (looked at "
+                             f"{Path(self.scada).absolute()})")
         return self
 
 
@@ -209,7 +217,12 @@ class BinsConfig(Section):
     def _speed_bins_positive(self):
         if self.speeds_ms != "turbine" and min(self.speeds_ms) - self.speed_half_width_ms < 0:
             raise ValueError(f"speed bins must lie above 0 m/s, got centres "
-                             f"{list(self.speeds_ms)} +- {self.speed_half_width_ms}")
+                             f"{value_text(list(self.speeds_ms))} +- "
+                             f"{value_text(self.speed_half_width_ms)}")
+        if self.speeds_ms != "turbine" and max(self.speeds_ms) > MAX_WIND_SPEED_MS:
+            raise ValueError(f"speed bins above {MAX_WIND_SPEED_MS:g} m/s (IEC class I's 50-year "
+                             f"10-min extreme) are not wind a turbine operates in, got "
+                             f"{value_text(max(self.speeds_ms))}")
         return self
 
 
@@ -245,14 +258,22 @@ class TableConfig(Section):
         b = self.yaw_bounds_deg
         if len(b) != 2 or not -89.0 < b[0] <= b[1] < 89.0:
             raise ValueError(f"yaw_bounds_deg must be [min, max] with -89 < min <= max < 89, "
-                             f"got {list(b)}")
+                             f"got {value_text(list(b))}")
+        if not b[0] <= 0.0 <= b[1]:
+            raise ValueError(f"yaw_bounds_deg must contain 0 deg (aligned operation, the "
+                             f"baseline every gain is measured against), got "
+                             f"{value_text(list(b))}")
+        if self.rate_aware_strategies is not None and self.rate_aware_step_limit_deg is None:
+            raise ValueError("rate_aware_strategies needs rate_aware_step_limit_deg (the "
+                             "largest set-point change between neighbouring direction bins, "
+                             "deg); without it no rate-aware table is made")
         names = self.strategy_names
         if len(set(names)) != len(names):
-            raise ValueError(f"strategies: duplicate names in {names}")
+            raise ValueError(f"strategies: duplicate names in {value_text(names)}")
         for s in self.rate_aware_strategies or ():
             if s not in names:
-                raise ValueError(f"rate_aware_strategies: {s!r} is not among the strategies "
-                                 f"{names}")
+                raise ValueError(f"rate_aware_strategies: {s} is not among the strategies "
+                                 f"{value_text(names)}")
         return self
 
     @property
@@ -287,7 +308,7 @@ class CaseStudyConfig(Section):
 
 def _floris_input(x: str) -> str:
     if x != "defaults" and not Path(x).is_file():
-        raise ValueError(f"FLORIS input file not found: {x!r}")
+        raise ValueError(f"FLORIS input file not found: {x} (looked at {Path(x).absolute()})")
     return x
 
 
@@ -406,7 +427,7 @@ def read_config_file(path) -> dict:
     """The plain dict of a TOML or YAML config file (errors name the file)."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file not found: {str(path)!r}")
+        raise ConfigError(f"config file not found: {path} (looked at {path.absolute()})")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -431,21 +452,47 @@ def read_config_file(path) -> dict:
             raise ConfigError(f"config {path}: the top level must be a table of sections, got "
                               f"{type(data).__name__} {_value(data)}{_toml_hint(text)}")
     else:
-        raise ConfigError(f"config must be .toml, .yaml or .yml, got {path.name!r}")
+        raise ConfigError(f"config must be .toml, .yaml or .yml, got {path.name}")
     if data is None or data == {}:
         raise ConfigError(f"config {path}: the file is empty; give at least one section "
                           f"(examples in examples/configs/)")
     return data
 
 
+#: ``(section, key)`` of values that name files, and the values that are not files
+PATH_KEYS = {("farm", "layout"): ("la_haute_borne",),
+             ("farm", "turbine"): ("none", "empirical"),
+             ("data", "scada"): (),
+             ("energy", "wind_rose"): ("none", "scada"),
+             ("closed_loop", "floris"): ("defaults",)}
+
+
+def resolve_paths(data: dict, base: Path) -> dict:
+    """``data`` with relative file paths taken relative to ``base`` (the config file's folder,
+    as a user writing ``layout = "turbines.csv"`` beside it means), not the current folder."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
+    for (section, key), special in PATH_KEYS.items():
+        sec = out.get(section)
+        if not isinstance(sec, dict):
+            continue
+        val = sec.get(key)
+        if (isinstance(val, str) and val and val not in special and not val.startswith("floris:")
+                and not Path(val).expanduser().is_absolute()):
+            sec[key] = str(base / Path(val).expanduser())
+    return out
+
+
 def load_config(source) -> RunConfig:
-    """A :class:`RunConfig` from a TOML/YAML file path, a plain dict, or a RunConfig."""
+    """A :class:`RunConfig` from a TOML/YAML file path, a plain dict, or a RunConfig. In a
+    file, relative paths are relative to the file's folder (:func:`resolve_paths`); in a dict,
+    to the current folder."""
     if isinstance(source, RunConfig):
         return source
     if isinstance(source, dict):
         return parse(source)
     data = read_config_file(source)
-    return parse(data, where=f"config {Path(source)}")
+    return parse(resolve_paths(data, Path(source).absolute().parent),
+                 where=f"config {Path(source)}")
 
 
 def flat(d: dict, prefix: str = "") -> dict:

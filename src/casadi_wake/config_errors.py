@@ -11,7 +11,20 @@ from pydantic import BaseModel, ValidationError
 
 
 def value_text(v: Any) -> str:
-    s = repr(v)
+    """A value as the user's TOML/YAML spells it: strings in double quotes (so ``"0.05"``
+    and ``0.05`` differ), numbers plain, lists in brackets; cut at 60 characters."""
+    from .messages import words
+
+    def text(x):
+        if isinstance(x, str):
+            return '"' + x + '"'
+        if isinstance(x, (list, tuple)):
+            return "[" + ", ".join(text(i) for i in x) + "]"
+        if isinstance(x, dict):
+            return "{" + ", ".join(f"{k} = {text(i)}" for k, i in x.items()) + "}"
+        return words(x)
+
+    s = text(v)
     return s if len(s) <= 60 else s[:57] + "..."
 
 

@@ -51,6 +51,13 @@ def summary_markdown(er, rob, runs, paired, setup, hours, seeds, wall) -> str:
             sd = "" if np.isnan(r.energy_ratio_sd) else f" ± {r.energy_ratio_sd:.4f}"
             cells.append(f"{r.energy_ratio_mean:.4f}{sd}")
         lines.append(f"| {kind} | " + " | ".join(cells) + " |")
+    above = er[er.energy_ratio_mean > 1.0]
+    if len(above):
+        lines += ["", f"**Warning: E_r above 1** ({', '.join(sorted(set(above.controller)))}): "
+                  "the waked turbines made more energy than the reference turbine R, which no "
+                  "wake model does in steady flow; over short runs the inflow's own speed "
+                  "fluctuations at R dominate E_r. Simulate longer (hours) or more seeds "
+                  "before reading these ratios."]
     lines += ["", "## Paired differences of E_r (% of the second controller's E_r)", ""]
     if paired.empty:
         lines.append("Not applicable: no controller pair ran on the same inflow.")
@@ -91,6 +98,13 @@ def summary_markdown(er, rob, runs, paired, setup, hours, seeds, wall) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Paired seeds below which the summary claims no significance (the paired t-test decides
+#: from here on; the Wilcoxon p, reported beside it, cannot fall below 0.05 before 6 seeds):
+#: with 2-4 seeds the t-test's normality is an assumption nothing checks, and one degree of
+#: freedom turns a lucky pair into "p = 0.049".
+MIN_SEEDS_FOR_SIGNIFICANCE = 5
+
+
 def reading(rob: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
     """Orderings and significance statements derived from the tables."""
     out = []
@@ -111,9 +125,14 @@ def reading(rob: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
     for r in paired.itertuples():
         if not np.isfinite(r.diff_pct_ci_low):
             continue
+        head = (f"- T = {r.period_min:g} min, `{r.controller}` vs `{r.versus}`: "
+                f"{r.diff_pct_mean:+.3f} % [{r.diff_pct_ci_low:+.3f}, "
+                f"{r.diff_pct_ci_high:+.3f}], p = {_fmt_p(r.diff_pct_t_pvalue)}: ")
+        if r.n_seeds < MIN_SEEDS_FOR_SIGNIFICANCE:
+            out.append(head + f"no significance claimed from {r.n_seeds} seeds (it needs at "
+                       f"least {MIN_SEEDS_FOR_SIGNIFICANCE}: with fewer, the t-test's "
+                       f"normality and the Wilcoxon test's resolution do not hold).")
+            continue
         sig = r.diff_pct_t_pvalue < 0.05
-        out.append(f"- T = {r.period_min:g} min, `{r.controller}` vs `{r.versus}`: "
-                   f"{r.diff_pct_mean:+.3f} % [{r.diff_pct_ci_low:+.3f}, "
-                   f"{r.diff_pct_ci_high:+.3f}], p = {_fmt_p(r.diff_pct_t_pvalue)}: "
-                   + ("significant at 5 %." if sig else "not significant at 5 %."))
+        out.append(head + ("significant at 5 %." if sig else "not significant at 5 %."))
     return out

@@ -10,6 +10,7 @@ time), ``setpoints_<controller>.png`` (set-point vs update step per T), ``inflow
 from __future__ import annotations
 
 import itertools
+import os
 import time
 from pathlib import Path
 
@@ -28,6 +29,60 @@ from .report import summary_markdown
 from .simulate import setpoint_robustness, simulate
 
 PERIODS_MIN = (12.5, 18.75, 25.0)
+
+#: Measured wall seconds per simulated hour of one run (one controller, one update period) on
+#: a 2-core machine: FLORIS from ``benchmarks/bench_closed_loop.py`` (9 h, 12 runs), the own
+#: model from a 1-h run. The estimate before a long study is their sum over its runs.
+SECONDS_PER_RUN_HOUR = {
+    "floris": {"aligned": 1.6, "deterministic": 2.0, "stochastic_conditions": 2.4,
+               "stochastic_parameters": 4.3},
+    "model": {"aligned": 0.25, "deterministic": 0.5, "stochastic_conditions": 0.7,
+              "stochastic_parameters": 4.3}}
+ESTIMATE_SAY_S = 600.0        # a study estimated longer than this says so before it starts
+
+
+def estimate_cost(hours: float, n_seeds: int, periods_min, controllers, plant: str,
+                  n_turbines: int = 9) -> tuple[float, float]:
+    """``(seconds, bytes)`` a study will take: wall time from :data:`SECONDS_PER_RUN_HOUR`
+    and the memory of the 1-s arrays it keeps (the inflow of one seed, three (T, N) series per
+    run of every seed, 8 bytes each) plus about 400 MB of libraries."""
+    rates = SECONDS_PER_RUN_HOUR.get(plant, SECONDS_PER_RUN_HOUR["floris"])
+    per_hour = sum(rates.get(c, 4.3) for c in controllers) * len(periods_min)
+    seconds = 5.0 + hours * n_seeds * per_hour
+    samples = hours * 3600.0 * n_turbines * 8.0
+    runs = n_seeds * len(periods_min) * len(controllers)
+    return seconds, 4.0e8 + samples * (2 + 3 * runs)
+
+
+def _memory_bytes() -> float | None:
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_study_size(hours, seeds, periods_min, controllers, plant) -> tuple[float, float]:
+    """Refuse a study in which no controller ever updates, or whose arrays would not fit in
+    this machine's memory; say the estimate of one longer than :data:`ESTIMATE_SAY_S`."""
+    shortest = min(periods_min)
+    if hours * 60.0 < shortest:
+        raise ValueError(f"--hours {hours:g} ({hours * 60:g} min) is shorter than the shortest "
+                         f"update period ({shortest:g} min): no controller would ever update; "
+                         f"give at least {shortest / 60:.3g} h")
+    sec, mem = estimate_cost(hours, len(seeds), periods_min, controllers, plant)
+    total = _memory_bytes()
+    if total is not None and mem > 0.8 * total:
+        raise ValueError(f"this study would keep about {mem / 1e9:.1f} GB of 1-s series "
+                         f"({hours:g} h x {len(seeds)} seeds x {len(periods_min)} periods x "
+                         f"{len(controllers)} controllers); the machine has "
+                         f"{total / 1e9:.1f} GB: run fewer hours or seeds per study")
+    if sec > ESTIMATE_SAY_S:
+        from ..progress import log
+
+        log.warning("closed-loop: estimated %.0f min and %.1f GB for %g h x %d seeds x %d "
+                    "periods x %d controllers on the %s plant (Ctrl-C stops it)", sec / 60,
+                    mem / 1e9, hours, len(seeds), len(periods_min), len(controllers), plant)
+    return sec, mem
 
 
 def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
@@ -64,11 +119,26 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     if not periods_min:
         raise ValueError("periods_min must name at least one update period, got none")
     if not hours > 0:
-        raise ValueError(f"hours must be > 0, got {hours!r}")
-    with OutputSet(out, "closed-loop", restart=restart, overwrite=overwrite, resumable=False,
-                   inputs=inputs) as work:
+        raise ValueError(f"hours must be > 0, got {hours:g}")
+    outputs = OutputSet(out, "closed-loop", restart=restart, overwrite=overwrite,
+                        resumable=False, inputs=inputs)        # refused before any work
+    check_study_size(hours, seeds, periods_min, controllers, plant)
+    with outputs as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
                           progress, advection_delay, controller_power_exponent, floris_config)
+
+
+def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
+               controllers=CONTROLLERS, plant: str = "floris", progress=True,
+               advection_delay: bool = False, controller_power_exponent: float | None = None,
+               floris_config="defaults") -> dict:
+    """The study's files written into the folder ``work`` of an output set the caller owns
+    (:class:`~casadi_wake.outputs.OutputSet`): for scripts that add to the study's folder."""
+    seeds = tuple(int(s) for s in seeds)
+    check_study_size(hours, seeds, periods_min, controllers, plant)
+    Path(work).mkdir(parents=True, exist_ok=True)
+    return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plant,
+                      progress, advection_delay, controller_power_exponent, floris_config)
 
 
 def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progress,

@@ -270,6 +270,14 @@ def _solve_bin(t: dict) -> list[dict]:
                      baseline_power=np.nan, expected_gain=np.nan, status=t["status"],
                      success=False, iterations=0) for name in names]
     model, farm = _model_farm(t)
+    if farm.has_turbines:
+        ws = t["wind_speed_ms"]
+        status = ("above cut-out" if ws > max(x.cut_out_ms for x in farm.turbine_types) else
+                  "below cut-in" if ws < min(x.cut_in_ms for x in farm.turbine_types) else None)
+        if status:   # no turbine makes power at the bin's centre: nothing to steer, said so
+            return [dict(base, turbine=name, yaw_deg=0.0, expected_power=0.0,
+                         baseline_power=0.0, expected_gain=0.0, status=status, success=True,
+                         iterations=0, n_scenarios=0) for name in names]
     sc = task_scenarios(t)
     if not wake_reaches_a_turbine(model, farm, t, sc):
         # nothing to steer: zero wake-steering set-points and zero gain (a per-bin yaw-error
