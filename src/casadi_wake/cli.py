@@ -188,7 +188,10 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpF
 
 def _scheduler(args) -> str:
     """The scheduler a command runs on, checked before any work."""
-    from .tables.engine import check_scheduler
+    from .tables.engine import check_scheduler, set_security
+
+    set_security(getattr(args, "tls_ca_file", None), getattr(args, "tls_cert", None),
+                 getattr(args, "tls_key", None))
 
     if getattr(args, "scheduler_file", None):
         if args.scheduler not in ("local", None):
@@ -203,6 +206,14 @@ def _scheduler_flags(p):
     p.add_argument("--scheduler-file", default=None,
                    help="a Dask scheduler file (the SLURM/dask-mpi convention) instead of "
                    "--scheduler; workers must run this casadi-wake version")
+    p.add_argument("--tls-ca-file", default=None,
+                   help="CA certificate (PEM) of a tls:// scheduler; with --tls-cert and "
+                   "--tls-key (default: Dask's configuration distributed.comm.tls.*). A plain "
+                   "tcp:// scheduler runs the tasks of anyone who can reach it: use it only on "
+                   "a network you trust")
+    p.add_argument("--tls-cert", default=None, help="this client's certificate (PEM)")
+    p.add_argument("--tls-key", default=None,
+                   help="this client's private key (PEM; omit if --tls-cert holds it)")
 
 
 def _resume_flags(p, resumable: bool = True):

@@ -122,23 +122,112 @@ def _progress(total, initial, enabled):
     return bar(total, "lookup table", "bin", initial, enabled)
 
 
+_SECURITY = None      # the distributed.Security of tls:// schedulers (set_security)
+
+
+def set_security(ca_file=None, cert=None, key=None):
+    """TLS certificates for ``tls://`` schedulers (``--tls-ca-file``, ``--tls-cert``,
+    ``--tls-key``): file paths, checked here (one line naming a missing one). Without them,
+    Dask's own configuration (``distributed.comm.tls.ca-file``, ``.client.cert``,
+    ``.client.key``) is used. Returns the ``distributed.Security`` in force (None: none set)."""
+    global _SECURITY
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    if not any(given.values()):
+        _SECURITY = None
+        return None
+    for flag, path in given.items():
+        if path and not Path(path).is_file():
+            raise ValueError(f"{flag} {path} not found (looked at {Path(path).absolute()})")
+    missing = [f for f in ("--tls-ca-file", "--tls-cert") if not given[f]]
+    if not key and cert and not _pem_has_key(cert):
+        missing.append("--tls-key")
+    if missing:
+        raise ValueError(f"TLS needs {', '.join(missing)} beside "
+                         f"{', '.join(f for f, v in given.items() if v)} (the scheduler's CA "
+                         f"certificate, this client's certificate and its key)")
+    from distributed import Security
+
+    _SECURITY = Security(tls_ca_file=str(ca_file), tls_client_cert=str(cert),
+                         tls_client_key=str(key) if key else None, require_encryption=True)
+    return _SECURITY
+
+
+def _pem_has_key(path) -> bool:
+    try:
+        return "PRIVATE KEY" in Path(path).read_text(errors="ignore")
+    except OSError:
+        return False
+
+
+def _security():
+    """The Security for a tls:// scheduler: :func:`set_security`'s, else Dask's configured
+    certificates, else None."""
+    if _SECURITY is not None:
+        return _SECURITY
+    import dask
+
+    if dask.config.get("distributed.comm.tls.ca-file", None):
+        from distributed import Security
+
+        return Security()
+    return None
+
+
+def _scheduler_address(scheduler: str) -> str:
+    if scheduler.startswith("file:"):
+        try:
+            return str(json.loads(Path(scheduler[5:]).read_text()).get("address", ""))
+        except (OSError, ValueError, AttributeError):
+            raise ValueError(f"--scheduler-file {scheduler[5:]} is not a Dask scheduler file "
+                             f"(JSON with an address)") from None
+    return scheduler
+
+
+def _warn_if_open(address: str) -> None:
+    """A plain-TCP scheduler off this machine executes whatever any client that reaches it
+    submits: say so (once per address)."""
+    if address.startswith("tls://") or address in _WARNED:
+        return
+    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
+    if host in ("localhost", "::1") or host.startswith("127."):
+        return
+    _WARNED.add(address)
+    from ..progress import log
+
+    log.warning("the scheduler %s is plain TCP: anyone who can reach it can run code on its "
+                "workers; use it only on a network you trust (tls:// with --tls-* "
+                "certificates otherwise)", address)
+
+
+_WARNED: set = set()
+
+
 def check_scheduler(scheduler: str) -> str:
     """``local``, ``inprocess``, ``file:PATH`` (a Dask scheduler file, the SLURM/dask-mpi
-    convention) or a scheduler address (``tcp://host:port``, ``host:port``); else ValueError."""
+    convention) or a scheduler address (``tcp://host:port``, ``tls://host:port``,
+    ``host:port``); else ValueError. A ``tls://`` scheduler needs certificates
+    (:func:`set_security` or Dask's configuration)."""
     if not isinstance(scheduler, str) or not scheduler:
         raise ValueError(f"--scheduler must be local, inprocess, an address or file:PATH, got "
-                         f"{scheduler!r}")
+                         f"{scheduler}")
     if scheduler in ("local", "inprocess"):
         return scheduler
     if scheduler.startswith("file:"):
         path = Path(scheduler[5:])
         if not path.is_file():
-            raise ValueError(f"--scheduler-file {str(path)!r} not found")
-        return scheduler
-    if "://" in scheduler or scheduler.rsplit(":", 1)[-1].isdigit():
-        return scheduler
-    raise ValueError(f"--scheduler must be local, inprocess, a scheduler address "
-                     f"(tcp://host:port) or --scheduler-file PATH, got {scheduler!r}")
+            raise ValueError(f"--scheduler-file {path} not found (looked at {path.absolute()})")
+        address = _scheduler_address(scheduler)
+    elif "://" in scheduler or scheduler.rsplit(":", 1)[-1].isdigit():
+        address = scheduler
+    else:
+        raise ValueError(f"--scheduler must be local, inprocess, a scheduler address "
+                         f"(tcp://host:port or tls://host:port) or --scheduler-file PATH, got "
+                         f"{scheduler}")
+    if address.startswith("tls://") and _security() is None:
+        raise ValueError(f"the scheduler {address} speaks TLS: give its certificates with "
+                         f"--tls-ca-file, --tls-cert and --tls-key (or Dask's configuration "
+                         f"distributed.comm.tls.*)")
+    return scheduler
 
 
 def _package_version() -> str:
@@ -183,8 +272,18 @@ def _client(scheduler: str, n_workers: int | None):
             else:
                 os.environ["DASK_LOGGING__DISTRIBUTED"] = old
         return cluster, Client(cluster)
-    client = (Client(scheduler_file=scheduler[5:]) if scheduler.startswith("file:")
-              else Client(scheduler))
+    address = _scheduler_address(scheduler)
+    security = _security() if address.startswith("tls://") else None
+    _warn_if_open(address)
+    try:
+        client = (Client(scheduler_file=scheduler[5:], security=security, timeout=20)
+                  if scheduler.startswith("file:")
+                  else Client(scheduler, security=security, timeout=20))
+    except (OSError, TimeoutError) as exc:
+        why = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise ValueError(f"cannot connect to the Dask scheduler at {address}"
+                         + (" (is its certificate the one given with --tls-ca-file?)"
+                            if address.startswith("tls://") else "") + f": {why}") from None
     try:
         check_worker_versions(client)
     except Exception:
