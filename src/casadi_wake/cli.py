@@ -42,6 +42,7 @@ def _calibrate(args) -> int:
     from .outputs import OutputSet
     from .plotting import plot_pair_fits
 
+    _set_timezone(args)
     if args.scenarios < 1:
         raise ValueError(f"--scenarios must be >= 1, got {args.scenarios}")
     if args.seed < 0:
@@ -75,6 +76,7 @@ def _validate(args) -> int:
     from .outputs import OutputSet
     from .skill import validate, write_validation
 
+    _set_timezone(args)
     if args.folds < 2:
         raise ValueError(f"--folds must be >= 2, got {args.folds}")
     with OutputSet(args.out, "validate", restart=args.restart, overwrite=args.overwrite,
@@ -120,7 +122,7 @@ def _table(args) -> int:
     from .tables import load_config, synthesize_table
     from .tables.run import table_summary
 
-    cfg = load_config(args.config)           # strict: fails before any work
+    cfg = _with_timezone(load_config(args.config), args)   # strict: fails before any work
     table = synthesize_table(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                              restart=args.restart, progress=not args.no_progress,
                              overwrite=args.overwrite, config_path=args.config)
@@ -138,7 +140,7 @@ def _case_study(args) -> int:
     from .tables import load_config
     from .tables.case_study import case_study, table1_markdown
 
-    cfg = load_config(args.config)
+    cfg = _with_timezone(load_config(args.config), args)
     res = case_study(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                      restart=args.restart, progress=True, overwrite=args.overwrite,
                      config_path=args.config)
@@ -230,6 +232,36 @@ def _resume_flags(p, resumable: bool = True):
                    "files its manifest lists (other files in OUT are never touched)")
 
 
+def _timezone_flag(p, config: bool = False):
+    p.add_argument("--timezone", default=None,
+                   help="the time zone of SCADA time stamps without an offset (an IANA name "
+                   "such as Europe/Paris, daylight saving included); stamps with offsets are "
+                   "converted to UTC exactly" + (" (overrides data.timezone)" if config
+                                                 else " (default UTC)"))
+
+
+def _set_timezone(args) -> None:
+    from .data.scada import set_naive_timezone
+
+    if getattr(args, "timezone", None) is not None:
+        try:
+            set_naive_timezone(args.timezone)
+        except ValueError as exc:
+            raise ValueError(f"--timezone {exc}") from None
+    else:
+        set_naive_timezone("UTC")
+
+
+def _with_timezone(cfg, args):
+    """The config with ``--timezone`` (if given) in ``data.timezone``."""
+    if getattr(args, "timezone", None) is None:
+        return cfg
+    try:
+        return cfg.replace(data={"timezone": args.timezone})
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("config: data.timezone =", "--timezone =")) from None
+
+
 def _verbosity_parent() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(add_help=False)
     g = p.add_mutually_exclusive_group()
@@ -287,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="shift the vane means of turbines with a significant static "
                      "misalignment by it before fitting")
     cal.add_argument("--no-figures", action="store_true", help="do not write figures")
+    _timezone_flag(cal)
     _resume_flags(cal, resumable=False)
     cal.set_defaults(func=_calibrate)
     val = sub.add_parser("validate", help="out-of-sample skill of the calibration",
@@ -312,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "support): " + ", ".join(_validate_methods()).replace("%", "%%"))
     val.add_argument("--no-floris", action="store_true", help="skip the FLORIS baselines")
     val.add_argument("--no-northing", action="store_true", help="skip northing calibration")
+    _timezone_flag(val)
     val.add_argument("--out", default="results/validation", help="output folder")
     _resume_flags(val, resumable=False)
     val.set_defaults(func=_validate)
@@ -328,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scheduler_flags(tab)
     _resume_flags(tab)
     tab.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _timezone_flag(tab, config=True)
     tab.set_defaults(func=_table)
     cs = sub.add_parser("case-study", help="open-loop case study (the paper's Table 1)",
                         formatter_class=_Help,
@@ -340,6 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
     cs.add_argument("--out", required=True, help="output folder")
     _scheduler_flags(cs)
     _resume_flags(cs)
+    _timezone_flag(cs, config=True)
     cs.set_defaults(func=_case_study)
     cl = sub.add_parser("closed-loop", help="closed-loop wake steering (the paper's Tables 2-3)",
                         formatter_class=_Help,
@@ -377,6 +413,28 @@ def _interrupt_line(args) -> str:
     return f"casadi-wake {args.command}: interrupted{keep}"
 
 
+MAX_MESSAGE = 700      # characters of an error line (a pasted 6 kB path stays readable)
+
+
+def _error_text(exc: BaseException) -> str:
+    """One line in the user's words: an OS error as "what: which file" (no errno, no repr),
+    anything longer than :data:`MAX_MESSAGE` shortened in its middle."""
+    if isinstance(exc, OSError) and exc.strerror and exc.filename is not None \
+            and not str(exc).startswith("--"):
+        msg = f"{exc.strerror.lower()}: {exc.filename}"
+        if exc.filename2 is not None:
+            msg += f" -> {exc.filename2}"
+    elif isinstance(exc, KeyError) and exc.args:
+        msg = f"missing {exc.args[0]}"
+    else:
+        msg = str(exc)
+    msg = " ".join(msg.split()) or type(exc).__name__
+    if len(msg) > MAX_MESSAGE:
+        half = MAX_MESSAGE // 2 - 2
+        msg = msg[:half] + " ... " + msg[-half:]
+    return msg
+
+
 def main(argv=None) -> int:
     from .interrupts import interruptible
 
@@ -394,13 +452,11 @@ def main(argv=None) -> int:
         print(_interrupt_line(args), file=sys.stderr)
         return 130
     except (ValueError, OSError, KeyError) as exc:
-        msg = " ".join(str(exc).split()) or type(exc).__name__
-        print(f"casadi-wake {args.command}: error: {msg}", file=sys.stderr)
+        print(f"casadi-wake {args.command}: error: {_error_text(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - the CLI reports, it never shows a traceback
-        msg = " ".join(str(exc).split())
-        print(f"casadi-wake {args.command}: unexpected error ({type(exc).__name__}): {msg}",
-              file=sys.stderr)
+        print(f"casadi-wake {args.command}: unexpected error ({type(exc).__name__}): "
+              f"{_error_text(exc)}", file=sys.stderr)
         return 1
 
 

@@ -31,7 +31,7 @@ from typing import Annotated, Any, Literal, Union
 
 from .config_errors import format_errors, value_text
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, FiniteFloat,
-                      PlainSerializer, ValidationError, model_validator)
+                      PlainSerializer, ValidationError, field_validator, model_validator)
 
 #: The paper's Table 1 strategies (name -> direction half-width deg, parameter scenarios,
 #: direction nodes). ``tables.strategies`` builds its presets from this.
@@ -81,6 +81,19 @@ def _timestamp(x: str) -> str:
     return x
 
 
+def not_found(what: str, path) -> str:
+    """``what not found: path`` and, for a relative path, where it was looked for."""
+    p = Path(path)
+    return f"{what} not found: {path}" + ("" if p.is_absolute() else
+                                          f" (looked at {p.absolute()})")
+
+
+def _timezone(x: str) -> str:
+    from .data.scada import check_timezone
+
+    return check_timezone(x)
+
+
 def _period(x):
     if len(x) != 2:
         raise ValueError(f"must be [start, end], got {list(x)}")
@@ -125,7 +138,7 @@ def _turbine_source(x: str) -> str:
         raise ValueError(f"must be 'none', 'empirical', 'floris:<library name>' or a FLORIS "
                          f"turbine .yaml / .csv file, got {x!r}")
     if not Path(x).is_file():
-        raise ValueError(f"turbine file not found: {x} (looked at {Path(x).absolute()})")
+        raise ValueError(not_found("turbine file", x))
     return x
 
 
@@ -138,13 +151,13 @@ class FarmConfig(Section):
     # YAML or a csv (wind_speed_ms, power_kw, thrust_coefficient, rotor_diameter_m, hub_height_m)
     turbine: Annotated[str, AfterValidator(_turbine_source)] = "none"
 
-    @model_validator(mode="after")
-    def _layout_exists(self):
-        if self.grid is None and isinstance(self.layout, str) and \
-                self.layout != "la_haute_borne" and not Path(self.layout).is_file():
-            raise ValueError(f"layout file not found: {self.layout} (looked at "
-                             f"{Path(self.layout).absolute()})")
-        return self
+    @field_validator("layout")
+    @classmethod
+    def _layout_exists(cls, layout):
+        if isinstance(layout, str) and layout != "la_haute_borne" and \
+                not Path(layout).is_file():
+            raise ValueError(not_found("layout file", layout))
+        return layout
 
 
 class EnergyConfig(Section):
@@ -159,8 +172,8 @@ class EnergyConfig(Section):
     def _rose_exists(self):
         w = self.wind_rose
         if w not in ("none", "scada") and not Path(w).is_file():
-            raise ValueError(f"wind_rose must be 'none', 'scada' or a csv file; file not found: "
-                             f"{w} (looked at {Path(w).absolute()})")
+            raise ValueError(f"wind_rose must be 'none', 'scada' or a csv file; "
+                             + not_found("file", w))
         return self
 
 
@@ -183,6 +196,9 @@ class ModelConfig(Section):
 class DataConfig(Section):
     source: Literal["calibration", "prescribed"] = "calibration"
     scada: str | None = None                 # SCADA csv (default: the shipped 2014 file)
+    # the zone of SCADA time stamps without an offset (an IANA name such as "Europe/Paris");
+    # stamps with offsets ("+02:00", "Z") are converted to UTC exactly
+    timezone: Annotated[str, AfterValidator(_timezone)] = "UTC"
     time_range: Period | None = None         # [start, end) UTC of the calibration data
     northing: bool = True
     n_scenarios: Annotated[int, Field(ge=1, le=99)] = 9
@@ -197,8 +213,7 @@ class DataConfig(Section):
     @model_validator(mode="after")
     def _scada_exists(self):
         if self.scada is not None and not Path(self.scada).is_file():
-            raise ValueError(f"scada file not found: {self.scada} (looked at "
-                             f"{Path(self.scada).absolute()})")
+            raise ValueError(not_found("scada file", self.scada))
         return self
 
 
@@ -308,7 +323,7 @@ class CaseStudyConfig(Section):
 
 def _floris_input(x: str) -> str:
     if x != "defaults" and not Path(x).is_file():
-        raise ValueError(f"FLORIS input file not found: {x} (looked at {Path(x).absolute()})")
+        raise ValueError(not_found("FLORIS input file", x))
     return x
 
 
@@ -426,8 +441,12 @@ def _toml_hint(text: str) -> str:
 def read_config_file(path) -> dict:
     """The plain dict of a TOML or YAML config file (errors name the file)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file not found: {path} (looked at {path.absolute()})")
+    try:
+        found = path.is_file()
+    except OSError as exc:            # e.g. a name longer than the file system allows
+        raise ConfigError(f"config file {path}: {(exc.strerror or str(exc)).lower()}") from None
+    if not found:
+        raise ConfigError(not_found("config file", path))
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

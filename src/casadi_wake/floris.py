@@ -63,10 +63,49 @@ def floris_model(config="defaults"):
     fl = _floris()
     if isinstance(config, fl.FlorisModel):
         return config
+    where = "FLORIS input"
     if isinstance(config, (str, Path)) and str(config) != "defaults":
-        if not Path(config).is_file():
-            raise FileNotFoundError(f"FLORIS input file not found: {str(config)!r}")
-    return fl.FlorisModel(config)
+        path = Path(config)
+        where = f"FLORIS input {path}"
+        if not path.is_file():
+            raise FileNotFoundError(f"{where} not found (looked at {path.absolute()})")
+        import yaml
+
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
+            raise ValueError(f"{where} is not valid YAML: {' '.join(str(exc).split())[:200]}"
+                             ) from None
+        missing = [k for k in ("farm", "flow_field", "wake") if not isinstance(data, dict)
+                   or k not in data]
+        if missing:
+            raise ValueError(f"{where} is not a FLORIS input file: no "
+                             f"{', '.join(missing)} section")
+    try:
+        with quiet():
+            return fl.FlorisModel(config)
+    except (AttributeError, KeyError, TypeError, ValueError, FileNotFoundError) as exc:
+        raise ValueError(f"{where}: {_floris_error(exc)}") from None
+
+
+def _floris_error(exc: Exception) -> str:
+    """FLORIS's complaint about an input, in one line a user can act on."""
+    import re
+
+    text = " ".join(str(exc).split())
+    m = re.search(r"initialization for (\w+) was given extraneous inputs: \[(.*?)\]", text)
+    if m:
+        keys = m.group(2).replace("'", "")
+        section = {"FlowField": "flow_field", "Farm": "farm", "WakeModelManager": "wake",
+                   "Turbine": "turbine definition"}.get(m.group(1), m.group(1).lower())
+        return f"unknown key(s) {keys} in its {section} section"
+    m = re.search(r"missing (\d+) required keyword-only argument[s]?: (.*)", text)
+    if m:
+        return f"missing key(s) {m.group(2).replace(chr(39), '')}"
+    if isinstance(exc, KeyError):
+        return (f"FLORIS does not know {text.strip(chr(39))} (a model name in wake."
+                f"model_strings or a turbine_type?)")
+    return f"FLORIS refused it: {text[:200]}"
 
 
 def turbines_from_floris(config="defaults") -> list[Turbine]:

@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from .northing import apply_northing, calibrate_northing
-from .scada import QualityReport, quality_filter, read_scada, shipped_path
+from .scada import QualityReport, naive_timezone, quality_filter, read_scada, shipped_path
 
 
 @dataclass
@@ -97,7 +97,8 @@ def _cache_key(source, farm, layout_table, time_range, northing, columns, rated_
             farm.x_m.tobytes(), farm.y_m.tobytes(),
             pd.util.hash_pandas_object(layout_table, index=False).sum(),
             None if time_range is None else tuple(map(str, time_range)), bool(northing),
-            None if columns is None else tuple(sorted(columns.items())), rated_power, period)
+            None if columns is None else tuple(sorted(columns.items())), rated_power, period,
+            naive_timezone())
 
 
 def prepare_scada(source, farm, layout_table: pd.DataFrame, time_range=None,

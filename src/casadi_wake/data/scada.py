@@ -77,7 +77,7 @@ def read_layout(source=None):
 
 
 def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = False,
-               timezone: str = "UTC") -> pd.DataFrame:
+               timezone: str | None = None) -> pd.DataFrame:
     """Read SCADA into the standard long table.
 
     Parameters
@@ -88,7 +88,9 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
         ``{"power_kw": "P_{turbine}"}``, and ``time`` a plain column name.
     turbines : sequence of str, the layout's turbine names; rows of other turbines and layout
         turbines absent from the data are errors.
-    timezone : the zone of naive time stamps (converted to UTC).
+    timezone : the zone of naive time stamps (converted to UTC); default
+        :func:`naive_timezone` (UTC unless ``--timezone`` set it). Stamps with offsets are
+        converted exactly; a mix of stamps with and without offsets is refused.
     """
     raw = source.copy() if isinstance(source, pd.DataFrame) else pd.read_csv(source)
     cols = dict(LA_HAUTE_BORNE_COLUMNS if columns is None else columns)
@@ -127,15 +129,66 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
     return df.sort_values(["time", "turbine"], ignore_index=True)
 
 
-def _parse_times(values: pd.Series, timezone: str) -> pd.Series:
-    t = pd.to_datetime(values, errors="coerce", utc=False, format="mixed")
-    bad = t.isna() & pd.Series(values).notna()
-    if bad.any() or t.isna().any():
-        idx = int(np.flatnonzero(bad | t.isna())[0])
-        raise ValueError(f"unparseable time stamp {str(values.iloc[idx])!r} at row {idx} "
-                         f"({int((bad | t.isna()).sum())} rows)")
+_NAIVE_TIMEZONE = "UTC"
+_OFFSET = r"(?:Z|[+-]\d{2}(?::?\d{2})?)$"
+
+
+def set_naive_timezone(zone: str | None) -> str:
+    """The zone in which SCADA time stamps *without* an offset are read (``--timezone``,
+    ``data.timezone``; default UTC): an IANA name such as ``Europe/Paris`` (daylight saving
+    included) or ``UTC``. Stamps with an offset (``+01:00``, ``Z``) are always exact."""
+    global _NAIVE_TIMEZONE
+    _NAIVE_TIMEZONE = check_timezone("UTC" if zone in (None, "") else str(zone))
+    return _NAIVE_TIMEZONE
+
+
+def check_timezone(zone: str) -> str:
+    """``zone`` if pandas knows it as a time zone, else ValueError in the user's words."""
+    try:
+        pd.Timestamp("2014-01-01").tz_localize(zone)
+    except Exception:     # noqa: BLE001 - pytz/zoneinfo raise several kinds
+        raise ValueError(f"{zone} is not a time zone (an IANA name such as Europe/Paris, or "
+                         f"UTC)") from None
+    return zone
+
+
+def naive_timezone() -> str:
+    return _NAIVE_TIMEZONE
+
+
+def _parse_times(values: pd.Series, timezone: str | None) -> pd.Series:
+    """UTC time stamps from ISO 8601 text or datetimes: stamps with offsets (e.g. daylight
+    saving's ``+01:00``/``+02:00``, or ``Z``) converted exactly, naive ones read in
+    ``timezone`` (default :func:`naive_timezone`); a mix of the two is refused."""
+    zone = timezone or _NAIVE_TIMEZONE
+    values = pd.Series(values).reset_index(drop=True)
+    if pd.api.types.is_datetime64_any_dtype(values):
+        t = values
+    else:
+        text = values.astype(str).str.strip()
+        aware = text.str.contains(_OFFSET, regex=True) & values.notna()
+        if aware.any() and not aware[values.notna()].all():
+            i = int(np.flatnonzero(~aware & values.notna())[0])
+            j = int(np.flatnonzero(aware)[0])
+            raise ValueError(f"time stamps mix offsets and none: {text.iloc[j]} (row {j}) has "
+                             f"one, {text.iloc[i]} (row {i}) has not; give every stamp an "
+                             f"offset, or none and --timezone")
+        t = pd.to_datetime(text.where(values.notna()), errors="coerce", format="mixed",
+                           utc=bool(aware.any()))
+    bad = t.isna()
+    if bad.any():
+        idx = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"unparseable time stamp {values.iloc[idx]} at row {idx} "
+                         f"({int(bad.sum())} rows)")
     if getattr(t.dt, "tz", None) is None:
-        t = t.dt.tz_localize(timezone)
+        local = t.dt.tz_localize(zone, ambiguous="NaT", nonexistent="NaT")
+        if local.isna().any():
+            i = int(np.flatnonzero(local.isna())[0])
+            raise ValueError(f"time stamp {t.iloc[i]} (row {i}) does not exist or is "
+                             f"ambiguous in {zone} ({int(local.isna().sum())} such rows: a "
+                             f"daylight-saving change); give the stamps in UTC or with their "
+                             f"offsets")
+        t = local
     return t.dt.tz_convert("UTC")
 
 

@@ -234,6 +234,9 @@ def case_study(cfg, out, scheduler="local", progress=False, resume=False,
     from .run import config_inputs
 
     cfg = load_config(cfg)
+    from ..data.scada import set_naive_timezone
+
+    set_naive_timezone(cfg.data.timezone)
     with OutputSet(out, "case-study", resume=resume, restart=restart, overwrite=overwrite,
                    inputs=config_inputs(cfg, config_path)) as work:
         res = run_case(cfg.case_study.name, cfg, work, scheduler=scheduler, progress=progress,

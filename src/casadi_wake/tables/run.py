@@ -164,6 +164,9 @@ def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False
     ``out`` (an output set the command owns: :class:`~casadi_wake.outputs.OutputSet`);
     returns the tidy table (one row per strategy, bin and turbine)."""
     cfg = load_config(cfg)
+    from ..data.scada import set_naive_timezone
+
+    set_naive_timezone(cfg.data.timezone)
     with OutputSet(out, "table", resume=resume, restart=restart, overwrite=overwrite,
                    inputs=config_inputs(cfg, config_path)) as work:
         return synthesize_into(cfg, work, calibration, scheduler=scheduler, resume=resume,
