@@ -398,7 +398,7 @@ def test_reliability_report_script_quick(tmp_path):
     assert list(df.exit_code) == [2, 2] and not df.traceback.any()
     assert (df.stderr_lines == 1).all()
     text = (tmp_path / "reliability.md").read_text()
-    assert "data.kw = '0.05'" in text and "is empty" in text
+    assert 'data.kw = "0.05"' in text and "is empty" in text
 
 
 def test_closed_loop_example_quick(tmp_path):

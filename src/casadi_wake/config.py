@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from .config_errors import format_errors, value_text
+from .messages import not_found
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, FiniteFloat,
                       PlainSerializer, ValidationError, field_validator, model_validator)
 
@@ -79,13 +80,6 @@ def _timestamp(x: str) -> str:
     except ValueError:
         raise ValueError(f"not an ISO date or time: {x!r}") from None
     return x
-
-
-def not_found(what: str, path) -> str:
-    """``what not found: path`` and, for a relative path, where it was looked for."""
-    p = Path(path)
-    return f"{what} not found: {path}" + ("" if p.is_absolute() else
-                                          f" (looked at {p.absolute()})")
 
 
 def _timezone(x: str) -> str:
@@ -428,77 +422,8 @@ def parse(data: dict, where: str = "config") -> RunConfig:
         raise ConfigError(_format(exc, where)) from None
 
 
-def _toml_hint(text: str) -> str:
-    import tomllib
-
-    try:
-        tomllib.loads(text)
-    except tomllib.TOMLDecodeError:
-        return ""
-    return " (the text is TOML: name the file .toml)"
-
-
-def read_config_file(path) -> dict:
-    """The plain dict of a TOML or YAML config file (errors name the file)."""
-    path = Path(path)
-    try:
-        found = path.is_file()
-    except OSError as exc:            # e.g. a name longer than the file system allows
-        raise ConfigError(f"config file {path}: {(exc.strerror or str(exc)).lower()}") from None
-    if not found:
-        raise ConfigError(not_found("config file", path))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config {path}: cannot read it ({exc})") from None
-    if path.suffix == ".toml":
-        import tomllib
-
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"config {path}: not valid TOML: {exc}") from None
-    elif path.suffix in (".yaml", ".yml"):
-        import yaml
-
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            first = " ".join(str(exc).split())
-            raise ConfigError(f"config {path}: not valid YAML{_toml_hint(text)}: {first}") \
-                from None
-        if data is not None and not isinstance(data, dict):
-            raise ConfigError(f"config {path}: the top level must be a table of sections, got "
-                              f"{type(data).__name__} {_value(data)}{_toml_hint(text)}")
-    else:
-        raise ConfigError(f"config must be .toml, .yaml or .yml, got {path.name}")
-    if data is None or data == {}:
-        raise ConfigError(f"config {path}: the file is empty; give at least one section "
-                          f"(examples in examples/configs/)")
-    return data
-
-
-#: ``(section, key)`` of values that name files, and the values that are not files
-PATH_KEYS = {("farm", "layout"): ("la_haute_borne",),
-             ("farm", "turbine"): ("none", "empirical"),
-             ("data", "scada"): (),
-             ("energy", "wind_rose"): ("none", "scada"),
-             ("closed_loop", "floris"): ("defaults",)}
-
-
-def resolve_paths(data: dict, base: Path) -> dict:
-    """``data`` with relative file paths taken relative to ``base`` (the config file's folder,
-    as a user writing ``layout = "turbines.csv"`` beside it means), not the current folder."""
-    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
-    for (section, key), special in PATH_KEYS.items():
-        sec = out.get(section)
-        if not isinstance(sec, dict):
-            continue
-        val = sec.get(key)
-        if (isinstance(val, str) and val and val not in special and not val.startswith("floris:")
-                and not Path(val).expanduser().is_absolute()):
-            sec[key] = str(base / Path(val).expanduser())
-    return out
+from .config_files import (PATH_KEYS, describe_changes, flat, read_config_file,  # noqa: E402,F401
+                           resolve_paths)
 
 
 def load_config(source) -> RunConfig:
@@ -512,25 +437,6 @@ def load_config(source) -> RunConfig:
     data = read_config_file(source)
     return parse(resolve_paths(data, Path(source).absolute().parent),
                  where=f"config {Path(source)}")
-
-
-def flat(d: dict, prefix: str = "") -> dict:
-    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``."""
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(flat(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
-def describe_changes(old: dict, new: dict) -> list[str]:
-    """Human-readable differences between two (nested) dicts: ``key: old -> new``."""
-    a, b = flat(old), flat(new)
-    return [f"{k}: {_value(a.get(k, '(absent)'))} -> {_value(b.get(k, '(absent)'))}"
-            for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
 
 
 _SECTION_BY_NAME.update({c.__name__: c for c in (GridSpec, InlineLayout, CustomStrategy,

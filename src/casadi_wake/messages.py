@@ -5,6 +5,7 @@ lists as comma-separated items (no Python reprs such as ``np.float64(...)`` or
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from numbers import Number
 
 import numpy as np
@@ -32,3 +33,10 @@ def words(value) -> str:
 def names(items) -> str:
     """A list of names as ``a, b, c``."""
     return ", ".join(str(i) for i in items)
+
+
+def not_found(what: str, path) -> str:
+    """``what not found: path`` and, for a relative path, where it was looked for."""
+    p = Path(path)
+    return f"{what} not found: {path}" + ("" if p.is_absolute() else
+                                          f" (looked at {p.absolute()})")

@@ -36,9 +36,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from .locks import FolderLock
+
 MANIFEST = "manifest.json"
 STAGE = ".casadi-wake-partial"
-LOCK = ".casadi-wake.lock"
+from .locks import LOCK  # noqa: E402
 RUN = ".casadi-wake-run.json"   # inside STAGE: command, fingerprint, pid, files being committed
 PACKAGE = "casadi-wake"
 OURS = {STAGE, LOCK}           # and MANIFEST, when it is this package's
@@ -155,85 +157,6 @@ def folder_state(out) -> dict:
     if cmd is not None:
         return {"kind": "legacy", "command": cmd}
     return {"kind": "foreign", "entries": sorted(e for e in entries if e not in OURS)}
-
-
-# --------------------------------------------------------------------------------- the lock
-class FolderLock:
-    """An exclusive, non-blocking lock on ``OUT/.casadi-wake.lock`` holding the owner's PID.
-    The kernel releases it when the process dies, so a crashed run never blocks the next."""
-
-    def __init__(self, folder: Path):
-        self.path = Path(folder) / LOCK
-        self.fd = None
-
-    def acquire(self):
-        for _ in range(3):
-            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                _lock(fd)
-            except OSError:
-                os.close(fd)
-                pid = _holder(self.path)
-                raise OutputError(f"--out {_show(self.path.parent)} is in use by another "
-                                  f"casadi-wake run (PID {pid}); wait for it to finish or "
-                                  f"choose another --out") from None
-            try:   # the file may have been removed by its last owner in between: retry
-                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
-            except FileNotFoundError:
-                same = False
-            if same:
-                os.ftruncate(fd, 0)
-                os.write(fd, f"{os.getpid()}\n".encode())
-                self.fd = fd
-                return self
-            os.close(fd)
-        raise OutputError(f"--out {_show(self.path.parent)}: could not take its lock")
-
-    def check_free(self) -> None:
-        """Refuse (one line, with the holder's PID) when a live run holds the lock; writes
-        nothing (a missing lock file is free)."""
-        try:
-            fd = os.open(self.path, os.O_RDWR)
-        except OSError:
-            return
-        try:
-            _lock(fd)
-        except OSError:
-            raise OutputError(f"--out {_show(self.path.parent)} is in use by another "
-                              f"casadi-wake run (PID {_holder(self.path)}); wait for it to "
-                              f"finish or choose another --out") from None
-        finally:
-            os.close(fd)
-
-    def release(self, remove: bool = True):
-        if self.fd is None:
-            return
-        if remove:
-            try:
-                os.unlink(self.path)
-            except OSError:
-                pass
-        os.close(self.fd)         # closing releases the lock
-        self.fd = None
-
-
-def _holder(path: Path) -> str:
-    try:
-        return path.read_text().strip() or "unknown"
-    except OSError:
-        return "unknown"
-
-
-if os.name == "nt":  # pragma: no cover - exercised on Windows only
-    import msvcrt
-
-    def _lock(fd):
-        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
-else:
-    import fcntl
-
-    def _lock(fd):
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 # ----------------------------------------------------------------------------- output sets
