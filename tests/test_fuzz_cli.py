@@ -1,6 +1,8 @@
 """Property-based: random malformed configurations and SCADA tables fed to the CLI give either
 a one-line error with exit code 2 and no output folder, or a complete, valid output set —
-never a traceback, never a half-written folder."""
+never a traceback, never a half-written folder; and whatever an --out folder holds (nothing,
+user files, another command's result, an unfinished or a live run, an own result), no flag
+makes a command change or remove a user's file."""
 
 import contextlib
 import io
@@ -174,4 +176,91 @@ def test_random_scada(muts):
         check_outcome(rc, err, out, ["bins.csv", "scenarios.csv", "conditions.csv", "qc.csv",
                                      "northing.csv", "summary.md", "metadata.json"])
     finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# ------------------------------------------------------------------------- --out states
+OUT_STATES = ("absent", "empty", "user files", "foreign result", "unfinished", "locked",
+              "own result", "own result + user file")
+
+
+def _make_state(out: Path, state: str):
+    import json as _json
+
+    from casadi_wake.outputs import FolderLock, OutputSet
+
+    if state == "absent":
+        return None
+    out.mkdir()
+    if state == "user files":
+        (out / "notes.txt").write_text("mine")
+        (out / "table.csv").write_text("my,table\n")
+    if state == "foreign result":
+        (out / "runs.csv").write_text("x\n")
+        (out / "manifest.json").write_text(_json.dumps(
+            {"package": "casadi-wake", "command": "closed-loop", "files": {"runs.csv": ""}}))
+    if state == "unfinished":            # a real run that failed after storing its bins
+        from unittest import mock
+
+        with mock.patch("casadi_wake.plotting.plot_table", side_effect=OSError("disk full")):
+            assert run(["table", "--config", str(OWN_CFG), "--out", str(out), "--scheduler",
+                        "inprocess", "--no-progress"])[0] == 2
+        assert (out / ".casadi-wake-partial" / "bins").is_dir()
+    if state in ("own result", "own result + user file", "locked"):
+        assert run(["table", "--config", str(OWN_CFG), "--out", str(out), "--scheduler",
+                    "inprocess", "--no-progress"])[0] == 0
+    if state == "own result + user file":
+        (out / "notes.txt").write_text("mine")
+    if state == "locked":
+        return FolderLock(out).acquire()
+    return None
+
+
+OWN_CFG = Path(tempfile.mkdtemp(prefix="cw-fuzz-")) / "own.toml"
+OWN_CFG.write_text(toml_text(BASE))
+
+
+@settings(max_examples=examples(60), deadline=None, suppress_health_check=list(HealthCheck))
+@given(state=st.sampled_from(OUT_STATES),
+       flags=st.sampled_from([[], ["--resume"], ["--restart"], ["--overwrite"],
+                              ["--resume", "--overwrite"]]))
+def test_out_states_never_lose_a_users_file(state, flags):
+    """Whatever the folder holds and whatever the flags: a user's file is never changed or
+    removed, a refusal is one line with exit code 2 and leaves the folder as it was, and a
+    success is a complete result with its manifest."""
+    tmp = Path(tempfile.mkdtemp())
+    lock = None
+    try:
+        out = tmp / "out"
+        lock = _make_state(out, state)
+        mine = ["notes.txt"] + (["table.csv"] if state == "user files" else []) + (
+            ["runs.csv"] if state == "foreign result" else [])
+        user = {out / n: (out / n).read_bytes() for n in mine if (out / n).is_file()}
+        if state in ("user files", "foreign result"):
+            before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+        rc, err = run(["table", "--config", str(OWN_CFG), "--out", str(out), "--scheduler",
+                       "inprocess", "--no-progress"] + flags)
+        assert "Traceback" not in err
+        for p, data in user.items():
+            assert p.exists() and p.read_bytes() == data, f"{p.name} changed ({state})"
+        expect_ok = {"absent": True, "empty": True, "user files": False,
+                     "foreign result": False, "locked": False,
+                     "unfinished": bool({"--resume", "--restart"} & set(flags)),
+                     "own result": bool({"--overwrite", "--resume"} & set(flags)),
+                     "own result + user file": bool({"--overwrite", "--resume"} & set(flags))
+                     }[state]
+        if "--resume" in flags and "--restart" in flags:
+            expect_ok = False
+        if expect_ok:
+            assert rc == 0, (state, flags, err)
+            assert (out / "table.csv").exists() and (out / "manifest.json").exists()
+            assert not (out / ".casadi-wake-partial").exists()
+        else:
+            lines = [ln for ln in err.strip().splitlines() if "WARNING" not in ln]
+            assert rc == 2 and len(lines) == 1 and "error" in lines[0], (state, flags, err)
+            if state in ("user files", "foreign result"):
+                assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    finally:
+        if lock is not None:
+            lock.release()
         shutil.rmtree(tmp, ignore_errors=True)

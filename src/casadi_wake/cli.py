@@ -29,9 +29,9 @@ def _say(args, text: str) -> None:
 def _demo(args) -> int:
     from .demo import run_demo
 
-    summary = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
-                       resume=args.resume, restart=args.restart, overwrite=args.overwrite)
-    _say(args, summary)
+    headline = run_demo(Path(args.out), quick=args.quick, scheduler=_scheduler(args),
+                        resume=args.resume, restart=args.restart, overwrite=args.overwrite)
+    _say(args, headline)
     log.info("results written to %s (summary.md, figures, la_haute_borne/)",
              Path(args.out).resolve())
     return 0
@@ -273,6 +273,11 @@ def _verbosity_parent() -> argparse.ArgumentParser:
     return p
 
 
+LAYOUT_HELP = ("turbine table csv: turbine, x_m, y_m, rotor_diameter_m, rated_power_kw, and "
+               "latitude, longitude for the day/night method (default: the shipped La Haute "
+               "Borne table)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = _verbosity_parent()
     parser = argparse.ArgumentParser(prog="casadi-wake", description=__doc__,
@@ -300,13 +305,13 @@ def build_parser() -> argparse.ArgumentParser:
                          formatter_class=_Help,
                          description="Calibrate the wake model on SCADA: quality control, "
                          "northing calibration, binning and EnKF parameter scenarios per bin. "
-                         "Writes bins.csv, scenarios.csv, conditions.csv, northing.csv, qc.csv, "
-                         "skipped.csv, alignment_rmse.csv, figures and metadata.json.")
+                         "Writes summary.md, bins.csv, scenarios.csv, conditions.csv, "
+                         "northing.csv, spells.csv, misalignment.csv, qc.csv, skipped.csv, "
+                         "alignment_rmse.csv, pair_*.png figures, metadata.json and "
+                         "manifest.json.")
     cal.add_argument("--scada", default=None,
                      help="SCADA csv (La Haute Borne column names; default: the shipped 2014 file)")
-    cal.add_argument("--layout", default=None,
-                     help="turbine table csv with turbine, x_m, y_m, rotor_diameter_m, "
-                     "rated_power_kw (default: shipped La Haute Borne)")
+    cal.add_argument("--layout", default=None, help=LAYOUT_HELP)
     cal.add_argument("--out", required=True, help="output folder")
     cal.add_argument("--scenarios", type=int, default=9, help="parameter scenarios per bin")
     cal.add_argument("--seed", type=int, default=0, help="EnKF seed")
@@ -329,10 +334,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "cross-validation over training months, scored against persistence, "
                          "'no wake' and FLORIS defaults (with the floris extra). Writes "
                          "summary.md, validation.csv, scores.csv, cross_validation.csv, "
-                         "misalignment.csv, predicted_vs_observed.png and metadata.json.")
+                         "misalignment.csv, predicted_vs_observed.png, metadata.json and "
+                         "manifest.json.")
     val.add_argument("--scada", default=None, help="SCADA csv (default: the shipped 2014 file)")
-    val.add_argument("--layout", default=None,
-                     help="turbine table csv with latitude/longitude (default: shipped)")
+    val.add_argument("--layout", default=None, help=LAYOUT_HELP)
     val.add_argument("--train", nargs=2, metavar=("START", "END"),
                      default=["2014-01-01", "2014-09-01"], help="training period [START, END) UTC")
     val.add_argument("--test", nargs=2, metavar=("START", "END"),

@@ -135,12 +135,13 @@ def _energy_lines(work: Path, cfg, calibration, quick: bool, resume: bool) -> li
 
 def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: bool = False,
              restart: bool = False, overwrite: bool = False) -> str:
-    """Run the demo into ``out`` (an output set the command owns); returns the summary text
-    (also written to ``out/summary.md``)."""
+    """Run the demo into ``out`` (an output set the command owns): the whole report is
+    ``out/summary.md``; returns its headline (a few lines: what the command prints)."""
     from .outputs import OutputSet
     from .tables.case_study import run_case, table1_markdown
     from .tables.run import table_summary
 
+    from .messages import words
     from .progress import counter, log
     from .tables.run import calibration_for
 
@@ -165,7 +166,7 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
         lines = [
             "# casadi-wake demo: La Haute Borne 2014", "",
             f"Training {TRAIN[0]} to {TRAIN[1]}, testing {TEST[0]} to {TEST[1]} (UTC); model "
-            f"{MODEL_OPTS}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
+            f"{words(MODEL_OPTS)}; {'quick mode, ' if quick else ''}run time {elapsed:.0f} s.", "",
             "## 1. Calibration (QC, northing, bins, EnKF scenarios) on the training period", "",
             "Bins of 5-15 m/s (+-1 m/s) and 5 deg; the case-study tables use its 7 m/s bins, "
             "the energy table all of them.", "",
@@ -193,7 +194,31 @@ def run_demo(out: Path, quick: bool = False, scheduler: str = "local", resume: b
             "Figures: `flow_aligned.png`, `flow_optimised.png`.", ""]
         summary = "\n".join(lines)
         (work / "summary.md").write_text(summary)
+        headline = _headline(out, elapsed, table, res, work)
         write_metadata(work, config={**cfg.section_dump(), "quick": quick,
                                      "scheduler": scheduler}, seeds={"enkf": cfg.seed},
                        command="demo")
-    return summary
+    return headline
+
+
+def _headline(out: Path, elapsed: float, table: pd.DataFrame, res, work: Path) -> str:
+    """The few lines the command prints: where the summary is and its headline numbers."""
+    from .tables.run import table_summary
+
+    ts = table_summary(table)
+    best = ts.mean_expected_gain_pct.idxmax()
+    summ = res.summary.set_index("strategy")
+    aep = pd.read_csv(work / "energy" / "aep.csv")
+    top = aep.loc[aep.aep_gain_mwh.idxmax()]
+    lines = [f"casadi-wake demo: La Haute Borne 2014 in {elapsed:.0f} s",
+             f"  tables: {len(ts)} strategies x {int(ts.bins.iloc[0])} bins at 7 m/s "
+             f"({int(ts.failed.sum())} failed solves); largest mean expected gain {best} "
+             f"{ts.mean_expected_gain_pct.max():+.2f} %",
+             f"  open-loop test Sep-Dec ({res.n_samples} samples): power change vs aligned "
+             + ", ".join(f"{k} {summ.loc[k, 'power_change_pct']:+.2f} %"
+                         for k in summ.index[:3]) + (" ..." if len(summ) > 3 else ""),
+             f"  AEP gain: {top.strategy} {top.aep_gain_mwh:+,.0f} MWh/yr "
+             f"[{top.aep_gain_low_mwh:+,.0f}, {top.aep_gain_high_mwh:+,.0f}] "
+             f"({top.aep_gain_pct:+.2f} %)",
+             f"  the whole summary, figures and tables: {Path(out) / 'summary.md'}"]
+    return "\n".join(lines)

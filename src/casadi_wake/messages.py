@@ -40,3 +40,16 @@ def not_found(what: str, path) -> str:
     p = Path(path)
     return f"{what} not found: {path}" + ("" if p.is_absolute() else
                                           f" (looked at {p.absolute()})")
+
+
+def natural_key(name: str) -> tuple:
+    """Sort key that reads numbers as numbers: ``a2.5_det`` before ``a10_param``."""
+    import re
+
+    parts = re.split(r"(\d+(?:\.\d+)?)", str(name))
+    return tuple((0, float(p), "") if i % 2 else (1, 0.0, p) for i, p in enumerate(parts))
+
+
+def strategy_order(names) -> list:
+    """Strategy names in natural order (``a0_det, a0_param, a2.5_det, ..., a10_param``)."""
+    return sorted(dict.fromkeys(names), key=natural_key)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -84,6 +85,9 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
             ax.fill_between(bx[o], band["min"].to_numpy()[o], band["max"].to_numpy()[o],
                             color="C0", alpha=0.25, label="9 parameter scenarios")
         ax.axvline(pr.bearing_deg, color="0.6", ls=":", lw=1)
+        # the axis runs continuously through north; its labels are compass directions
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(
+            lambda v, _: f"{v % 360:g}"))
         ax.set_xlabel("wind direction, northing-corrected (deg)")
         ax.set_ylabel(f"P({pr.down}) / P(ref)")
         ax.set_title(f"{pr.up} → {pr.down}, {pr.spacing_d:.2f} D, {speed_ms:g} ± 1 m/s",
@@ -96,11 +100,17 @@ def plot_pair_fits(cal, out_dir, speed_ms: float = 7.0, window_deg: float = 30.0
     return paths
 
 
+MAX_TABLE_TURBINES = 6   # turbines drawn per panel of the set-point figure
+
+
 def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
-    """Paper Figs. 6-7 analogue as small multiples: one panel per strategy with the set-point
-    of one turbine (the one with the largest set-points, or ``turbine``) against direction at
-    one speed (default: the middle table speed); the first strategy is drawn in grey in every
-    other panel for reference."""
+    """Paper Figs. 6-7 analogue as small multiples: one panel per strategy (in natural order:
+    ``a0_det, a0_param, a2.5_det, ..., a10_param``) with the set-points of the steering
+    turbines (those with the largest set-points, at most :data:`MAX_TABLE_TURBINES`, one
+    colour each in every panel; or only ``turbine``) against direction at one speed (default:
+    the middle table speed)."""
+    from .messages import strategy_order
+
     t = table[table.status != "empty bin"]
     if t.empty:
         return Path(path)
@@ -108,35 +118,43 @@ def plot_table(table, path, turbine=None, speed_ms=None) -> Path:
     if speed_ms is None:   # the middle speed (the lower middle one of an even count)
         speed_ms = float(speeds[(len(speeds) - 1) // 2])
     elif speed_ms not in speeds:
-        raise ValueError(f"speed_ms {speed_ms!r} is not a table speed; speeds {speeds.tolist()}")
+        raise ValueError(f"speed_ms {speed_ms:g} is not a table speed; speeds "
+                         f"{', '.join(f'{x:g}' for x in speeds)}")
     t = t[t.wind_speed_ms == speed_ms]
-    turbine = turbine or t.groupby("turbine").yaw_deg.apply(lambda y: np.nanmax(np.abs(y))
-                                                            ).idxmax()
-    groups = [(name, g.sort_values("wind_direction_deg"))
-              for name, g in t[t.turbine == turbine].groupby("strategy", sort=False)]
-    n = len(groups)
+    size = t.groupby("turbine").yaw_deg.apply(lambda y: np.nanmax(np.abs(y)))
+    if turbine is not None:
+        turbines = [turbine]
+    else:
+        steering = size[size > 0.5].sort_values(ascending=False)
+        turbines = list(steering.index[:MAX_TABLE_TURBINES]) or [size.idxmax()]
+    names = strategy_order(t.strategy)
+    n = len(names)
     cols = min(n, 4)
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.4 * rows), sharex=True,
                              sharey=True, constrained_layout=True, squeeze=False)
-    ref_name, ref = groups[0]
-    for k, (name, g) in enumerate(groups):
+    for k, name in enumerate(names):
         ax = axes[k // cols, k % cols]
-        if k:
-            ax.plot(ref.wind_direction_deg, ref.yaw_deg, "-", color="0.75", lw=1,
-                    label=ref_name)
-            ax.legend(fontsize=6, loc="upper right", frameon=False)
-        ax.plot(g.wind_direction_deg, g.yaw_deg, "-o" if name.endswith("_rate") else "-",
-                ms=2, lw=1.3, color=f"C{k % 10}")
+        g = t[t.strategy == name]
+        for c, tb in enumerate(turbines):
+            gt = g[g.turbine == tb].sort_values("wind_direction_deg")
+            ax.plot(gt.wind_direction_deg, gt.yaw_deg, "-o" if name.endswith("_rate") else "-",
+                    ms=2, lw=1.2, color=f"C{c % 10}", label=str(tb))
         ax.axhline(0.0, color="0.6", lw=0.6)
         ax.set_title(name, fontsize=8)
+    axes[0, 0].legend(fontsize=6, loc="upper right", frameon=False,
+                      title="turbine", title_fontsize=6)
     for k in range(n, rows * cols):
         axes[k // cols, k % cols].axis("off")
     for ax in axes[-1]:
         ax.set_xlabel("wind direction (deg)", fontsize=8)
     for ax in axes[:, 0]:
-        ax.set_ylabel(f"{turbine} yaw (deg)", fontsize=8)
-    fig.suptitle(f"lookup tables at {speed_ms:g} m/s: set-point of {turbine}", fontsize=9)
+        ax.set_ylabel("yaw set-point (deg)", fontsize=8)
+    left = size.size - len(turbines)
+    fig.suptitle(f"lookup tables at {speed_ms:g} m/s: set-points of "
+                 + ", ".join(map(str, turbines))
+                 + (f" (the {left} other turbines steer less)" if left and turbine is None
+                    else ""), fontsize=9)
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -200,14 +218,23 @@ def plot_inflow(inflow, farm, path, hours: float = 3.0) -> Path:
 def plot_setpoint_steps(results: dict, farm, path, kind: str) -> Path:
     """Paper Figs. 12-14 analogue: set-points of the front-row turbines vs update time."""
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2), sharey=True, constrained_layout=True)
+    drawn = []
     for ax, idx in zip(axes, range(3)):
         for j, (period, res) in enumerate(sorted(results.items())):
+            if len(res.update_time_s) == 0:
+                continue                  # no update in this run: nothing to draw or label
             ax.step(res.update_time_s / 3600.0, res.setpoints_kn[:, idx], where="post",
                     label=f"T = {period:g} min", color=f"C{j}")
+            drawn.append(period)
         ax.set_title(f"{kind}: {farm.names[idx]}", fontsize=9)
         ax.set_xlabel("time (h)")
     axes[0].set_ylabel("yaw set-point (deg)")
-    axes[0].legend(fontsize=7)
+    if drawn:
+        axes[0].legend(fontsize=7)
+    missing = sorted(set(results) - set(drawn))
+    if missing:
+        fig.suptitle("no update within the run for T = " + ", ".join(f"{p:g}" for p in missing)
+                     + " min", fontsize=8)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

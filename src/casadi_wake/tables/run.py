@@ -181,7 +181,10 @@ def table_summary(table: pd.DataFrame) -> pd.DataFrame:
     per_bin["empty_bin"] = is_empty
     per_bin["failed_solve"] = ~per_bin["success"].astype(bool) & ~is_empty
     per_bin["not_operating"] = per_bin["status"].isin(["above cut-out", "below cut-in"])
-    return per_bin.groupby("strategy").agg(
+    out = per_bin.groupby("strategy").agg(
         bins=("key", "size"), empty=("empty_bin", "sum"), failed=("failed_solve", "sum"),
         not_operating=("not_operating", "sum"),
         mean_expected_gain_pct=("expected_gain", lambda g: 100 * np.nanmean(g)))
+    from ..messages import strategy_order
+
+    return out.loc[strategy_order(out.index)]
