@@ -4,7 +4,8 @@
 
 Runs each case as a user would (a fresh ``python -m casadi_wake`` process) in a scratch folder
 and writes ``results/reliability.md`` (+ ``reliability.csv``, ``reliability_metadata.json``).
-About two minutes on 2 cores.
+About five minutes on 2 cores (it mounts a bind mount for the mount-point case when run
+as root, and skips that case otherwise).
 """
 
 from __future__ import annotations
@@ -73,16 +74,27 @@ class Runner:
         self.tmp = tmp
         self.rows = []
 
-    def cli(self, args, label, group, signal_after=None, sig=signal.SIGINT, to_group=True):
+    def cli(self, args, label, group, signal_after=None, sig=signal.SIGINT, to_group=True,
+            cwd=None, watch=None, kill_after_s=None):
+        """Run one case; ``watch``: the folder (relative to the scratch folder) whose files
+        are listed before and after (default: the ``--out`` folder)."""
         argv = [sys.executable, "-m", "casadi_wake", *args]
+        cwd = Path(cwd) if cwd is not None else self.tmp
+        if watch is None and "--out" in args:
+            watch = cwd / args[args.index("--out") + 1]
+        watch = None if watch is None else Path(watch)
+        before = listing(watch)
         t0 = time.time()
-        proc = subprocess.Popen(argv, cwd=self.tmp, stdout=subprocess.PIPE,
+        proc = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
         t_sig = None
         if signal_after is not None:
-            bins = self.tmp / args[args.index("--out") + 1] / ".casadi-wake-partial" / "bins"
+            bins = cwd / args[args.index("--out") + 1] / ".casadi-wake-partial" / "bins"
             while len(list(bins.glob("*.json"))) < signal_after and time.time() - t0 < 120:
                 time.sleep(0.2)
+        if kill_after_s is not None:
+            time.sleep(kill_after_s)
+        if signal_after is not None or kill_after_s is not None:
             t_sig = time.time()
             (os.killpg if to_group else os.kill)(proc.pid, sig)
         out, err = proc.communicate(timeout=900)
@@ -92,12 +104,42 @@ class Runner:
         cmd = "casadi-wake " + " ".join(a if len(a) < 40 else "…" for a in args)
         self.rows.append(dict(group=group, input=label, command=cmd, exit_code=proc.returncode,
                               stderr_lines=len(lines), user_sees=seen + stopped,
+                              files_before=before, files_after=listing(watch),
                               traceback="Traceback" in err))
         return proc.returncode, out, err
+
+    def start(self, args, cwd=None):
+        """A run left going (for the concurrent-run case)."""
+        return subprocess.Popen([sys.executable, "-m", "casadi_wake", *args],
+                                cwd=cwd or self.tmp, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True)
 
     def write(self, name: str, text: str) -> str:
         (self.tmp / name).write_text(text)
         return name
+
+
+def listing(folder) -> str:
+    """A folder's top-level entries as a user would list them (``-`` if it does not exist);
+    the package's own hidden entries shown as they are."""
+    if folder is None:
+        return ""
+    folder = Path(folder)
+    if not folder.exists():
+        return "(absent)"
+    names = sorted(p.name + ("/" if p.is_dir() else "") for p in folder.iterdir())
+    if not names:
+        return "(empty)"
+    shown = ", ".join(names[:6])
+    return shown + (f" +{len(names) - 6} more" if len(names) > 6 else "")
+
+
+def user_folder(tmp: Path, name: str) -> str:
+    d = tmp / name
+    (d / "notes").mkdir(parents=True)
+    (d / "report.txt").write_text("draft")
+    (d / "notes" / "summary.md").write_text("mine")
+    return name
 
 
 def scada_variant(tmp: Path, name: str, mutate) -> str:
@@ -211,9 +253,12 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
     r.cli(["calibrate", "--scada", scada_variant(tmp, "nocol.csv", lambda d: d.pop("pitch_deg")),
            "--out", "c_nocol"], "a missing column", "SCADA")
     r.cli(["calibrate", "--scenarios", "0", "--out", "c_s0"], "`--scenarios 0`", "SCADA")
+    output_folder_cases(r, tmp, base, big)
+    plausibility_cases(r, tmp, base)
+    message_cases(r, tmp, base)
     # ---------------------------------------------------------------- closed loop
     r.cli(["closed-loop", "--seeds", "0", "--out", "cl0"], "`--seeds 0`", "closed loop")
-    rc, out, _ = r.cli(["closed-loop", "--plant", "model", "--hours", "0.2", "--out", "cl1",
+    rc, out, _ = r.cli(["closed-loop", "--plant", "model", "--hours", "0.25", "--out", "cl1",
                         "--no-progress"], "`--plant model` on a short run", "closed loop")
     text = (tmp / "cl1" / "summary.md").read_text() if (tmp / "cl1").exists() else ""
     r.rows[-1]["user_sees"] = (
@@ -223,6 +268,175 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
     return pd.DataFrame(r.rows)
 
 
+def output_folder_cases(r: "Runner", tmp: Path, base: str, big: str) -> None:
+    g = "output folder"
+    commands = {"table": ["table", "--config", base], "case-study": ["case-study", "--config",
+                                                                   base],
+                "calibrate": ["calibrate"], "validate": ["validate"], "demo": ["demo"],
+                "closed-loop": ["closed-loop", "--hours", "0.25", "--plant", "model"]}
+    for name, argv in commands.items():
+        proj = user_folder(tmp, f"proj_{name}")
+        r.cli(argv + ["--out", proj], f"`{name}` into a folder of user files", g)
+    proj = user_folder(tmp, "proj_flags")
+    for flag in ("--restart", "--resume", "--overwrite"):
+        r.cli(["table", "--config", base, "--out", proj, flag],
+              f"`table {flag}` on a folder of user files", g)
+    r.cli(["closed-loop", "--hours", "0.25", "--plant", "model", "--out", "t"],
+          "`closed-loop --out` on a table's result", g)
+    r.cli(["closed-loop", "--hours", "0.25", "--plant", "model", "--out", "clr",
+           "--no-progress"], "a closed-loop result (reference run)", g)
+    r.cli(["table", "--config", base, "--out", "clr", "--resume"],
+          "`table --resume` on a closed-loop result", g)
+    (tmp / "t" / "my_notes.txt").write_text("keep me")
+    r.cli(["table", "--config", base, "--out", "t", "--overwrite", "--scheduler", "inprocess",
+           "--no-progress"], "`--overwrite` of a finished table beside a file the user added",
+          g)
+    r.rows[-1]["user_sees"] += ("; my_notes.txt kept" if (tmp / "t" / "my_notes.txt").exists()
+                                else "; my_notes.txt LOST")
+    first = r.start(["table", "--config", big, "--out", "live", "--scheduler", "inprocess",
+                     "--no-progress"])
+    bins = tmp / "live" / ".casadi-wake-partial" / "bins"
+    t0 = time.time()
+    while len(list(bins.glob("*.json"))) < 5 and time.time() - t0 < 120:
+        time.sleep(0.2)
+    r.cli(["table", "--config", big, "--out", "live", "--restart"],
+          "a second run with `--restart` while the first is live", g)
+    r.rows[-1]["user_sees"] += ("; the first run kept running" if first.poll() is None
+                                else "; THE FIRST RUN STOPPED")
+    os.killpg(first.pid, signal.SIGINT)
+    first.communicate(timeout=60)
+    pd.DataFrame({"name": ["A"], "x": [1]}).to_csv(tmp / "badlayout.csv", index=False)
+    lay = r.write("lay.toml", edit(TINY, "farm", 'layout = "badlayout.csv"').replace(
+        "grid = { rows = 1, cols = 2, spacing_d = 5.0, diameter_m = 100.0 }\n", ""))
+    r.cli(["table", "--config", lay, "--out", "o_lay", "--scheduler", "inprocess"],
+          "a layout error found after the folder step", g)
+    d = user_folder(tmp, "withscada")
+    pd.read_csv(shipped_path(), nrows=100).to_csv(tmp / d / "scada.csv", index=False)
+    r.cli(["calibrate", "--scada", f"{d}/scada.csv", "--out", d], "`--scada` inside `--out`", g)
+    (tmp / "here").mkdir()
+    r.cli(["table", "--config", str(tmp / base), "--out", ".", "--scheduler", "inprocess",
+           "--no-progress"], "`--out .` in an empty folder", g, cwd=tmp / "here")
+    (tmp / "here" / "sub").mkdir()
+    r.cli(["table", "--config", str(tmp / base), "--out", "..", "--overwrite", "--scheduler",
+           "inprocess", "--no-progress"], "`--out ..` (the earlier result, `--overwrite`)", g,
+          cwd=tmp / "here" / "sub", watch=tmp / "here")
+    vol, mnt = tmp / "volume", tmp / "mnt"
+    vol.mkdir()
+    mnt.mkdir()
+    ok = subprocess.run(["mount", "--bind", str(vol), str(mnt)], capture_output=True).returncode
+    if ok == 0:
+        try:
+            r.cli(["table", "--config", base, "--out", "mnt", "--scheduler", "inprocess",
+                   "--no-progress"], "`--out` at a mount point (a bind mount)", g)
+        finally:
+            subprocess.run(["umount", str(mnt)], capture_output=True)
+    df = pd.read_csv(shipped_path())
+    df[df.time_utc < "2014-04-01"].to_csv(tmp / "q1.csv", index=False)
+    r.cli(["calibrate", "--scada", "q1.csv", "--out", "c_q1", "--no-figures"],
+          "`calibrate` on three months (Jan-Mar 2014)", g)
+
+
+def plausibility_cases(r: "Runner", tmp: Path, base: str) -> None:
+    g = "plausibility"
+    for i, (sec, line, label) in enumerate([
+            ("bins", "speeds_ms = [300.0]", "speed bin at 300 m/s"),
+            ("table", "yaw_bounds_deg = [10.0, 10.0]", "`yaw_bounds_deg = [10, 10]`"),
+            ("table", 'rate_aware_strategies = ["a0_det"]',
+             "`rate_aware_strategies` without a step limit")]):
+        f = r.write(f"pl{i}.toml", edit(TINY, sec, line))
+        r.cli(["table", "--config", f, "--out", f"pl{i}"], label, g)
+    cut = r.write("cut.toml", edit(edit(TINY, "farm", 'turbine = "floris:nrel_5MW"'), "bins",
+                                   "speeds_ms = [8.0, 27.0]").replace(
+        "grid = { rows = 1, cols = 2, spacing_d = 5.0, diameter_m = 100.0 }",
+        "grid = { rows = 1, cols = 2, spacing_d = 5.0 }"))
+    r.cli(["table", "--config", cut, "--out", "cut", "--scheduler", "inprocess",
+           "--no-progress"], "bins above the turbine's cut-out (27 m/s)", g)
+    if (tmp / "cut" / "table.csv").exists():
+        st = pd.read_csv(tmp / "cut" / "table.csv").groupby("wind_speed_ms").status.first()
+        r.rows[-1]["user_sees"] += f"; status at 27 m/s: {st.get(27.0)}"
+    r.cli(["closed-loop", "--hours", "0.25", "--seeds", "2", "--plant", "model", "--out",
+           "cl2", "--no-progress"], "closed loop with 2 seeds", g)
+    text = (tmp / "cl2" / "summary.md").read_text() if (tmp / "cl2").exists() else ""
+    r.rows[-1]["user_sees"] += ("; summary: no significance claimed from 2 seeds"
+                                if "no significance claimed from 2 seeds" in text else
+                                "; summary CLAIMS SIGNIFICANCE")
+    r.cli(["closed-loop", "--hours", "0.1", "--out", "cl3"],
+          "closed loop shorter than one update period", g)
+    r.cli(["closed-loop", "--hours", "1000", "--seeds", "20", "--out", "cl4"],
+          "closed loop of 1000 h x 20 seeds", g)
+    r.cli(["closed-loop", "--hours", "40", "--plant", "model", "--out", "cl5",
+           "--no-progress"], "closed loop estimated over 10 minutes (stopped after 8 s)", g,
+          kill_after_s=8)
+    r.cli(["closed-loop", "--hours", "0.25", "--plant", "floris", "--out", "cl6",
+           "--no-progress"], "a short FLORIS closed loop (15 min)", g)
+    text = (tmp / "cl6" / "summary.md").read_text() if (tmp / "cl6").exists() else ""
+    r.rows[-1]["user_sees"] += ("; summary warns: E_r above 1" if "E_r above 1" in text
+                                else "; no E_r above 1")
+
+
+def message_cases(r: "Runner", tmp: Path, base: str) -> None:
+    g = "messages"
+    try:
+        import floris
+        import yaml
+
+        def plain(x):
+            if isinstance(x, dict):
+                return {k: plain(v) for k, v in x.items()}
+            if isinstance(x, (list, tuple)):
+                return [plain(v) for v in x]
+            if isinstance(x, np.ndarray):
+                return x.tolist()
+            if isinstance(x, np.generic):
+                return x.item()
+            return str(x) if isinstance(x, Path) else x
+
+        d = plain(floris.FlorisModel("defaults").core.as_dict())
+        d["farm"]["layout_xx"] = d["farm"].pop("layout_x")
+        (tmp / "farm.yaml").write_text(yaml.safe_dump(d))
+        r.cli(["closed-loop", "--floris", "farm.yaml", "--hours", "0.25", "--out", "fy"],
+              "a FLORIS YAML with a typo (`layout_xx`)", g)
+    except ImportError:
+        pass
+    r.cli(["table", "--config", "x" * 6000 + ".toml", "--out", "long"],
+          "a 6000-character config file name", g)
+    (tmp / "sub").mkdir()
+    pd.DataFrame({"turbine": ["A", "B"], "x_m": [0.0, 500.0], "y_m": [0.0, 0.0],
+                  "rotor_diameter_m": [100.0, 100.0]}).to_csv(tmp / "sub" / "turbines.csv",
+                                                              index=False)
+    (tmp / "sub" / "rel.toml").write_text(edit(TINY, "farm", 'layout = "turbines.csv"').replace(
+        "grid = { rows = 1, cols = 2, spacing_d = 5.0, diameter_m = 100.0 }\n", ""))
+    r.cli(["table", "--config", "sub/rel.toml", "--out", "rel", "--scheduler", "inprocess",
+           "--no-progress"], "a config naming `turbines.csv` beside it, run from elsewhere", g)
+    df = pd.read_csv(shipped_path())
+    apr = df[(df.time_utc >= "2014-03-25") & (df.time_utc < "2014-04-10")].copy()
+    t = pd.to_datetime(apr.time_utc, utc=True).dt.tz_convert("Europe/Paris")
+    apr["time_utc"] = t.map(lambda x: x.isoformat())
+    apr.to_csv(tmp / "dst.csv", index=False)
+    r.cli(["calibrate", "--scada", "dst.csv", "--out", "c_dst", "--no-figures"],
+          "SCADA with daylight-saving offsets (+01:00 then +02:00)", g)
+    mixed = apr.iloc[:50].copy()
+    mixed.iloc[0, 0] = "2014-03-25 00:00:00"
+    mixed.to_csv(tmp / "mixed.csv", index=False)
+    r.cli(["calibrate", "--scada", "mixed.csv", "--out", "c_mixed"],
+          "SCADA mixing stamps with and without offsets", g)
+    r.cli(["calibrate", "--timezone", "Nowhere/City", "--out", "c_tz"],
+          "`--timezone Nowhere/City`", g)
+    r.cli(["table", "--config", base, "--out", "tls", "--scheduler", "tls://127.0.0.1:1"],
+          "a `tls://` scheduler without certificates", g)
+    import socket
+
+    sock = socket.socket()
+    try:
+        sock.bind(("127.0.0.1", 8787))
+        sock.listen()
+    except OSError:
+        pass
+    r.cli(["table", "--config", base, "--out", "p8787", "--no-progress", "-q"],
+          "local cluster while port 8787 is taken", g)
+    sock.close()
+
+
 def markdown(df: pd.DataFrame, wall: float) -> str:
     lines = ["# Reliability: every bad input tried, what the user sees, the exit code", "",
              "Generated by `python benchmarks/reliability.py` (each case a fresh "
@@ -230,11 +444,12 @@ def markdown(df: pd.DataFrame, wall: float) -> str:
              f"interrupted, 0 = done). {len(df)} cases, {int(df.traceback.sum())} tracebacks, "
              f"wall time {wall:.0f} s.", ""]
     for group, g in df.groupby("group", sort=False):
-        lines += [f"## {group}", "", "| input | exit | lines on stderr | what the user sees |",
-                  "|---|---|---|---|"]
+        lines += [f"## {group}", "", "| input | exit | lines on stderr | what the user sees | "
+                  "files in --out before | after |", "|---|---|---|---|---|---|"]
         for row in g.itertuples():
             seen = str(row.user_sees).replace("|", "\\|")
-            lines.append(f"| {row.input} | {row.exit_code} | {row.stderr_lines} | {seen} |")
+            lines.append(f"| {row.input} | {row.exit_code} | {row.stderr_lines} | {seen} | "
+                         f"{row.files_before} | {row.files_after} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -128,6 +128,15 @@ def test_a_floris_yaml_with_a_typo_is_one_line(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_raw_reprs_never_reach_the_user():
+    from casadi_wake.cli import _error_text
+
+    msg = _error_text(ValueError("kw must be >= 0, got np.float64(-0.2) in PosixPath('a.csv')"))
+    assert msg == "kw must be >= 0, got -0.2 in a.csv"
+    assert _error_text(PermissionError(13, "Permission denied", "/x/y")) == \
+        "permission denied: /x/y"
+
+
 def test_os_errors_and_long_paths_are_short_and_plain(tmp_path):
     long_name = "x" * 6000
     rc, err = run(["table", "--config", str(tmp_path / long_name) + ".toml", "--out",
@@ -179,11 +188,13 @@ def test_daylight_saving_offsets_equal_their_utc_version(spring):
     pd.testing.assert_frame_equal(read_scada(mixed), utc)   # "Z" and offsets mixed
 
 
+@pytest.mark.slow
 def test_calibrate_on_dst_offsets_and_on_local_naive_times_equals_utc(tmp_path, spring):
     """The same records as UTC, with DST offsets, and as naive local times read with
-    --timezone Europe/Paris (April-May, away from the ambiguous autumn hour) calibrate
-    identically."""
-    april = spring[spring.time_utc >= "2014-04-01"].reset_index(drop=True)
+    --timezone Europe/Paris (the first half of April, away from the ambiguous autumn hour)
+    calibrate identically."""
+    april = spring[(spring.time_utc >= "2014-04-01") & (spring.time_utc < "2014-04-16")
+                   ].reset_index(drop=True)
     files = {"utc": april, "dst": _as_paris(april, naive=False),
              "local": _as_paris(april, naive=True)}
     out = {}

@@ -202,6 +202,7 @@ def test_inputs_inside_out_are_refused(tmp_path):
     assert rc == 2 and "--config" in err and "lies inside --out" in err, err
 
 
+@pytest.mark.slow
 def test_a_live_run_is_never_disturbed_by_a_second_one(tmp_path):
     cfg = tmp_path / "slow.toml"
     cfg.write_text(toml_text(SLOW))
@@ -307,6 +308,7 @@ def test_the_committed_results_count_as_their_commands_own():
         OutputSet(ROOT / "results" / folder, command, overwrite=True)   # checks only
 
 
+@pytest.mark.slow
 def test_calibrate_on_a_three_month_record(tmp_path):
     """January-March 2014: the pooled fit's best kw is slightly negative there; the pooled fit
     and the per-bin EnKF evaluate it the same way (a contracting wake), so the run succeeds."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 from pathlib import Path
 
@@ -434,6 +435,9 @@ def _error_text(exc: BaseException) -> str:
     else:
         msg = str(exc)
     msg = " ".join(msg.split()) or type(exc).__name__
+    # a safety net for messages built from raw values: numbers and paths as a user writes them
+    msg = re.sub(r"np\.(?:float|int|uint|bool_?)\d*\(([^()]*)\)", r"\1", msg)
+    msg = re.sub(r"(?:Posix|Windows)?Path\('([^']*)'\)", r"\1", msg)
     if len(msg) > MAX_MESSAGE:
         half = MAX_MESSAGE // 2 - 2
         msg = msg[:half] + " ... " + msg[-half:]

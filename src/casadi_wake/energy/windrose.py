@@ -153,6 +153,12 @@ class WindRose:
         grid = df.pivot(index="wind_direction_deg", columns="wind_speed_ms",
                         values="frequency").fillna(0.0).sort_index().sort_index(axis=1)
         f = grid.to_numpy(float)
+        bad = df[~np.isfinite(df.frequency.to_numpy(float)) | (df.frequency.to_numpy(float) < 0)]
+        if len(bad):
+            r = bad.iloc[0]
+            raise ValueError(f"wind rose csv {path.name}: frequency must be a number >= 0, got "
+                             f"{float(r.frequency):g} at {float(r.wind_direction_deg):g} deg, "
+                             f"{float(r.wind_speed_ms):g} m/s (row {int(bad.index[0]) + 2})")
         if f.sum() <= 0:
             raise ValueError(f"wind rose csv {path.name}: frequencies sum to zero")
         wd, ws = grid.index.to_numpy(float), grid.columns.to_numpy(float)
