@@ -127,6 +127,8 @@ def listing(folder) -> str:
     folder = Path(folder)
     if not folder.exists():
         return "(absent)"
+    if not folder.is_dir():
+        return "(a file)"
     names = sorted(p.name + ("/" if p.is_dir() else "") for p in folder.iterdir())
     if not names:
         return "(empty)"

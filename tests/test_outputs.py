@@ -130,6 +130,20 @@ def test_a_user_file_in_the_way_stops_the_commit_before_anything_moves(tmp_path,
     assert (out / MANIFEST).exists()                        # the old result still stands
 
 
+def test_a_refused_resume_leaves_the_finished_result_as_it_was(tmp_path, config):
+    out = tmp_path / "o"
+    assert run(commands(out, config)["table"])[0] == 0
+    before = snapshot(out)
+    changed = tmp_path / "kw.toml"
+    changed.write_text(toml_text({**TINY, "data": {**TINY["data"], "kw": 0.08}}))
+    rc, err = run(["table", "--config", str(changed), "--out", str(out), "--resume"])
+    assert rc == 2 and "--resume refused" in err and f"--out {out}" in err, err
+    assert ".casadi-wake-partial" not in err
+    assert snapshot(out) == before and folder_state(out)["kind"] == "finished"
+    rc, err = run(commands(out, config)["table"])
+    assert rc == 2 and "finished casadi-wake table result" in err, err
+
+
 def test_another_commands_result_is_refused(tmp_path, config):
     out = tmp_path / "cl"
     assert run(commands(out, config)["closed-loop"])[0] == 0

@@ -130,7 +130,7 @@ def test_resume_with_changed_config_refuses_and_says_what(tmp_path):
     with pytest.raises(ValueError, match="--resume"):   # no silent recompute either
         synthesize_table(TINY, tmp_path / "t", scheduler="inprocess", progress=False)
     fresh = synthesize_table(changed, tmp_path / "t", scheduler="inprocess", progress=False,
-                             restart=True)
+                             overwrite=True)       # a finished result: replaced, not restarted
     assert json.loads((tmp_path / "t" / "run.json").read_text())["reused"] == 0
     direct = synthesize_table(changed, tmp_path / "u", scheduler="inprocess", progress=False)
     pd.testing.assert_frame_equal(fresh, direct)

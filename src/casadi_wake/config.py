@@ -56,13 +56,13 @@ class ConfigError(ValueError):
 # --------------------------------------------------------------------------- field types
 def _positive(x):
     if x <= 0:
-        raise ValueError(f"must be > 0, got {x!r}")
+        raise ValueError(f"must be > 0, got {value_text(x)}")
     return x
 
 
 def _non_negative(x):
     if x < 0:
-        raise ValueError(f"must be >= 0, got {x!r}")
+        raise ValueError(f"must be >= 0, got {value_text(x)}")
     return x
 
 
@@ -70,7 +70,7 @@ def _non_empty_unique(x):
     if len(x) == 0:
         raise ValueError("must list at least one value")
     if len(set(x)) != len(x):
-        raise ValueError(f"lists a value twice: {list(x)}")
+        raise ValueError(f"lists a value twice: {value_text(list(x))}")
     return tuple(x)
 
 
@@ -78,7 +78,7 @@ def _timestamp(x: str) -> str:
     try:
         datetime.fromisoformat(x)
     except ValueError:
-        raise ValueError(f"not an ISO date or time: {x!r}") from None
+        raise ValueError(f"not an ISO date or time: {value_text(x)}") from None
     return x
 
 
@@ -90,10 +90,10 @@ def _timezone(x: str) -> str:
 
 def _period(x):
     if len(x) != 2:
-        raise ValueError(f"must be [start, end], got {list(x)}")
+        raise ValueError(f"must be [start, end], got {value_text(list(x))}")
     a, b = (datetime.fromisoformat(v).replace(tzinfo=None) for v in x)
     if not a < b:
-        raise ValueError(f"start must precede end, got {list(x)}")
+        raise ValueError(f"start must precede end, got {value_text(list(x))}")
     return tuple(x)
 
 
@@ -130,7 +130,7 @@ def _turbine_source(x: str) -> str:
         return x
     if Path(x).suffix.lower() not in (".yaml", ".yml", ".csv"):
         raise ValueError(f"must be 'none', 'empirical', 'floris:<library name>' or a FLORIS "
-                         f"turbine .yaml / .csv file, got {x!r}")
+                         f"turbine .yaml / .csv file, got {value_text(x)}")
     if not Path(x).is_file():
         raise ValueError(not_found("turbine file", x))
     return x
@@ -249,7 +249,7 @@ class YawError(Section):
 
 def _preset(name: str) -> str:
     if name not in PRESETS:
-        raise ValueError(f"unknown strategy preset {name!r}; presets {list(PRESETS)}")
+        raise ValueError(f"unknown strategy preset {value_text(name)}; presets {', '.join(PRESETS)}")
     return name
 
 
@@ -297,7 +297,7 @@ class TableConfig(Section):
 
 def _folder_name(x: str) -> str:
     if not x or any(c in x for c in "/\\:") or x in (".", ".."):
-        raise ValueError(f"must be a plain folder name, got {x!r}")
+        raise ValueError(f"must be a plain folder name, got {value_text(x)}")
     return x
 
 
@@ -311,7 +311,7 @@ class CaseStudyConfig(Section):
     @model_validator(mode="after")
     def _check(self):
         if self.sector_deg is not None and len(self.sector_deg) != 2:
-            raise ValueError(f"sector_deg must be [lo, hi] deg, got {list(self.sector_deg)}")
+            raise ValueError(f"sector_deg must be [lo, hi] deg, got {value_text(list(self.sector_deg))}")
         return self
 
 
@@ -367,7 +367,7 @@ class RunConfig(Section):
         if self.data.source == "prescribed":
             par = [n for n, _, p, _ in self.table.strategy_specs() if p]
             if par:
-                raise ValueError(f"table.strategies {par} need parameter scenarios, which "
+                raise ValueError(f"table.strategies {value_text(par)} need parameter scenarios, which "
                                  f"need data.source = 'calibration'")
         return self
 

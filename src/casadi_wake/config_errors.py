@@ -90,7 +90,7 @@ def format_errors(exc: ValidationError, where: str, root, sections: dict, models
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             allowed = sc.allowed_keys(path + branch[:-1] if tag else loc[:-1], tag)
-            msg = "unknown key" + (f"; allowed {allowed}" if allowed else "")
+            msg = "unknown key" + (f"; allowed {', '.join(allowed)}" if allowed else "")
         val = err.get("input")
         text = f"{key}: {msg}" if isinstance(val, dict) else f"{key} = {value_text(val)}: {msg}"
         chosen.setdefault(key, []).append(text)

@@ -285,6 +285,9 @@ class OutputSet:
                 if src.is_file():
                     (self.work / rel).parent.mkdir(parents=True, exist_ok=True)
                     shutil.copy2(src, self.work / rel)
+            # copies of a finished result are no unfinished work: a refused or failed resume
+            # that added nothing leaves the folder as it was
+            self._copied = {rel: file_digest(self.work / rel) for rel in _files(self.work)}
         _write_json(self.work / RUN, dict(package=PACKAGE, command=self.command,
                                           fingerprint=self.fingerprint, pid=os.getpid(),
                                           started_utc=_now(), committing=[]))
@@ -314,10 +317,14 @@ class OutputSet:
         return False
 
     def _holds_work(self) -> bool:
-        """Whether the staging folder holds anything worth resuming (beyond its records)."""
+        """Whether the staging folder holds anything worth resuming: beyond its records and
+        beyond unchanged copies of a finished result this run resumed from."""
         if not self.work.is_dir():
             return False
-        return any(Path(rel).name not in (RUN, MANIFEST) for rel in _files(self.work))
+        copied = getattr(self, "_copied", {})
+        return any(Path(rel).name not in (RUN, MANIFEST) and
+                   (rel not in copied or file_digest(self.work / rel) != copied[rel])
+                   for rel in _files(self.work))
 
     def _cleanup(self, keep: bool):
         if not keep:

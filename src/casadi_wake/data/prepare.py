@@ -50,19 +50,19 @@ def load_scada_table(source) -> pd.DataFrame:
         return source
     path = Path(shipped_path() if source is None else source)
     if not path.is_file():
-        raise FileNotFoundError(f"SCADA file not found: {str(path)!r}")
+        raise FileNotFoundError(f"SCADA file not found: {path}")
     try:
         df = pd.read_csv(path)
     except pd.errors.EmptyDataError:
-        raise ValueError(f"SCADA file {str(path)!r} is empty") from None
+        raise ValueError(f"SCADA file {path} is empty") from None
     except (EOFError, gzip.BadGzipFile, zlib.error) as exc:
-        raise ValueError(f"SCADA file {str(path)!r} is truncated or not valid gzip ({exc})") \
+        raise ValueError(f"SCADA file {path} is truncated or not valid gzip ({exc})") \
             from None
     except (UnicodeDecodeError, pd.errors.ParserError) as exc:
         msg = " ".join(str(exc).split())[:120]
-        raise ValueError(f"SCADA file {str(path)!r} is not a readable csv ({msg})") from None
+        raise ValueError(f"SCADA file {path} is not a readable csv ({msg})") from None
     if df.empty:
-        raise ValueError(f"SCADA file {str(path)!r} has a header but no rows")
+        raise ValueError(f"SCADA file {path} has a header but no rows")
     return df
 
 

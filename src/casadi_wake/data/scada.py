@@ -98,15 +98,16 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
         cols.update({k: c for k, c in LA_HAUTE_BORNE_OPTIONAL.items() if c in raw.columns})
     for name in cols:
         if name not in STANDARD + OPTIONAL:
-            raise ValueError(f"unknown standard column {name!r}; allowed {STANDARD + OPTIONAL}")
+            raise ValueError(f"unknown standard column {name}; allowed "
+                             f"{', '.join(STANDARD + OPTIONAL)}")
     if wide:
         raw = _wide_to_long(raw, cols, turbines)
         cols = {k: k for k in cols} | {"turbine": "turbine"}
-    missing = [f"{std} (column {src!r})" for std, src in cols.items() if src not in raw.columns]
+    missing = [f"{std} (column {src})" for std, src in cols.items() if src not in raw.columns]
     missing += [f"{std} (no mapping)" for std in STANDARD if std not in cols]
     if missing:
         raise ValueError(f"SCADA table is missing column(s): {', '.join(missing)}; it has "
-                         f"{list(raw.columns)}")
+                         f"{', '.join(map(str, raw.columns))}")
     df = pd.DataFrame({std: raw[src].to_numpy() for std, src in cols.items()})
     df["time"] = _parse_times(df["time"], timezone)
     df["turbine"] = df["turbine"].astype(str)

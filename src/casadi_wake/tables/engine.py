@@ -58,7 +58,8 @@ class BinStore:
             shutil.rmtree(self.dir)
             files = []
         if files and not resume:
-            raise StaleStoreError(f"{self.dir} already holds {len(files)} finished bins; pass "
+            raise StaleStoreError(f"{_where(self.dir)} already holds {len(files)} finished bins; "
+                                  f"pass "
                                   f"--resume to continue, --restart to start over, or choose "
                                   f"another --out")
         if files or self.manifest.exists():
@@ -67,7 +68,7 @@ class BinStore:
             if old.get("fingerprint") != self.fingerprint:
                 changes = describe_changes(old.get("description", {}), self.description)
                 raise StaleStoreError(
-                    f"--resume refused: the {len(files)} stored bins in {self.dir} were "
+                    f"--resume refused: the {len(files)} stored bins in {_where(self.dir)} were "
                     f"computed under another configuration or data ("
                     + ("; ".join(changes[:6]) + ("; ..." if len(changes) > 6 else "")
                        if changes else "fingerprint differs")
@@ -228,6 +229,17 @@ def check_scheduler(scheduler: str) -> str:
                          f"--tls-ca-file, --tls-cert and --tls-key (or Dask's configuration "
                          f"distributed.comm.tls.*)")
     return scheduler
+
+
+def _where(store_dir: Path) -> str:
+    """A bin store as the user names it: ``--out OUT`` (not the staging folder inside)."""
+    from ..outputs import STAGE
+
+    d = Path(store_dir)
+    for parent in d.parents:
+        if parent.name == STAGE:
+            return f"--out {parent.parent}"
+    return str(d)
 
 
 def _package_version() -> str:
