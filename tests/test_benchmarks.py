@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -49,3 +51,15 @@ def test_bench_setpoints_smoke(tmp_path):
     robust = res["3x3_5D_robust_405"]["ours"]
     assert robust["pruned"] and robust["graph_pairs"] < 36
     assert (tmp_path / "setpoints.md").is_file()
+
+
+@pytest.mark.slow
+def test_mutation_check_catches_every_blind_spot(tmp_path):
+    """The tests issue's seven one-line bugs, each applied alone to a copy of src/: the suite's
+    independent checks catch every one (benchmarks/mutation_check.py)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "mutation_check.py"),
+                           "--out", str(tmp_path / "m.md")], capture_output=True, text=True,
+                          timeout=900)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    text = (tmp_path / "m.md").read_text()
+    assert text.count("| caught |") == 7 and "NOT CAUGHT" not in text and "not applied" not in text

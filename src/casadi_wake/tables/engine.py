@@ -72,7 +72,8 @@ class BinStore:
                     f"computed under another configuration or data ("
                     + ("; ".join(changes[:6]) + ("; ..." if len(changes) > 6 else "")
                        if changes else "fingerprint differs")
-                    + "); pass --restart to start over")
+                    + "); pass --overwrite (a finished result) or --restart (an unfinished "
+                      "run) to start over")
         self.dir.mkdir(parents=True, exist_ok=True)
         tmp = self.manifest.with_suffix(".tmp")
         tmp.write_text(json.dumps({"fingerprint": self.fingerprint,
