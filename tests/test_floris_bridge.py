@@ -1,5 +1,10 @@
 """The FLORIS bridge: farms in, tables out and back, AEP evaluated in FLORIS."""
 
+import dataclasses
+import json
+
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -147,3 +152,125 @@ def _plain(x):
     if isinstance(x, np.generic):
         return x.item()
     return str(x) if isinstance(x, Path) else x
+
+
+def test_a_turbine_round_trips_whole_to_floris_powers():
+    """IEA 15 MW with its yaw-loss exponent set to 3.0 and its reference density to 1.10: the
+    package's FLORIS model of that turbine gives the powers of FLORIS run on the YAML itself,
+    aligned and yawed, to 1e-9 (relative)."""
+    import yaml
+
+    raw = yaml.safe_load(floris_library_yaml("iea_15MW").read_text())
+    raw["power_thrust_table"]["cosine_loss_exponent_yaw"] = 3.0
+    raw["power_thrust_table"]["ref_air_density"] = 1.10
+    t = Turbine.from_floris_dict(raw)
+    x, y = np.array([0.0, 7 * t.rotor_diameter_m]), np.array([0.0, 0.3 * t.rotor_diameter_m])
+    farm = WindFarm(x, y, t.rotor_diameter_m, ("A", "B"), [t, t])
+    ours = floris_model_for(farm)
+    own = floris.FlorisModel("defaults")
+    own.set(layout_x=x, layout_y=y, turbine_type=[raw, raw])
+    own.assign_hub_height_to_ref_height()
+    for yaw in (0.0, 20.0):
+        powers = []
+        for fm in (ours, own):
+            fm.set(wind_directions=[270.0], wind_speeds=[9.0], turbulence_intensities=[0.06],
+                   yaw_angles=np.array([[yaw, 0.0]]))
+            fm.run()
+            powers.append(fm.get_turbine_powers()[0])
+        np.testing.assert_allclose(powers[0], powers[1], rtol=1e-9)
+    # the density and exponent matter: the package's default turbine would differ
+    plain = dataclasses.replace(t, cosine_loss_exponent_yaw=1.88, ref_air_density=1.225)
+    fm = floris_model_for(WindFarm(x, y, t.rotor_diameter_m, ("A", "B"), [plain, plain]))
+    fm.set(wind_directions=[270.0], wind_speeds=[9.0], turbulence_intensities=[0.06],
+           yaw_angles=np.array([[20.0, 0.0]]))
+    fm.run()
+    assert abs(fm.get_turbine_powers()[0][0] / powers[1][0] - 1) > 0.02
+
+
+def test_exported_df_opt_is_complete_ordered_and_in_farm_order(tmp_path):
+    """A 12-turbine table with an empty bin, a failed bin and a missing (direction, speed):
+    the df_opt lists every combination in direction-then-speed order, in the farm's turbine
+    order (T0 ... T11, not T0, T1, T10, ...), with zero yaw and ``setpoints_solved = False``
+    where nothing was solved, no NaN, no -0.0, and it passes the df_opt checks hycon 0.8
+    applies (written here from its documented conditions)."""
+    from casadi_wake.floris import check_df_opt, write_floris_table
+
+    names = [f"T{i}" for i in range(12)]
+    rows = []
+    for wd in (260.0, 270.0, 280.0):
+        for ws in (6.0, 8.0):
+            if (wd, ws) == (280.0, 8.0):
+                continue                                      # no row at all
+            status = {(260.0, 6.0): "empty bin", (270.0, 8.0): "Maximum_Iterations_Exceeded"
+                      }.get((wd, ws), "Solve_Succeeded")
+            for j, n in enumerate(sorted(names)):             # alphabetical row order
+                rows.append(dict(strategy="s", wind_direction_deg=wd, wind_speed_ms=ws,
+                                 turbine=n, yaw_deg=np.nan if status == "empty bin" else
+                                 (-0.0 if j == 0 else float(names.index(n))),
+                                 success=status == "Solve_Succeeded", status=status))
+    table = pd.DataFrame(rows)
+    df = table_to_floris(table, "s", names=names)
+    check_df_opt(df)
+    assert len(df) == 6 and list(df.wind_direction) == [260, 260, 270, 270, 280, 280]
+    assert list(df.wind_speed) == [6, 8] * 3
+    yaw = np.vstack(df.yaw_angles_opt)
+    assert np.isfinite(yaw).all() and not np.signbit(yaw).any()
+    assert list(df.setpoints_solved) == [False, True, True, False, True, False]
+    ok = yaw[1]                                              # (260, 8): solved
+    assert list(ok[1:]) == [float(i) for i in range(1, 12)]  # farm order, T1 ... T11
+    assert (yaw[[0, 3, 5]] == 0).all()
+    assert df.attrs["turbine_names"] == names
+    default = table_to_floris(table, "s")                    # natural order without names
+    assert default.attrs["turbine_names"] == names
+    path = write_floris_table(df, tmp_path / "table_floris.csv")
+    back = pd.read_csv(path)
+    assert json.loads(back.turbine_names.iloc[0]) == names
+    assert json.loads(back.yaw_angles_opt.iloc[1]) == list(ok)
+    shuffled = df.iloc[[1, 0, 2, 3, 4, 5]].reset_index(drop=True)
+    with pytest.raises(ValueError, match="ordered"):
+        check_df_opt(shuffled)
+    with pytest.raises(ValueError, match="every combination"):
+        check_df_opt(df.iloc[:5])
+
+
+def test_floris_farm_yaml_to_table_and_df_opt_from_the_command_line(tmp_path):
+    """The worked example: a FLORIS farm YAML in (`farm.floris`), a table, its AEP in MWh/yr
+    and `table_floris.csv` out; each strategy's df_opt passes the hycon ordering checks and
+    its angles drive FLORIS directly."""
+    from casadi_wake.cli import main
+    from casadi_wake.floris import check_df_opt
+
+    root = Path(__file__).resolve().parents[1] / "examples" / "configs"
+    out = tmp_path / "ft"
+    assert main(["-q", "table", "--config", str(root / "table_floris_farm.toml"), "--out",
+                 str(out), "--scheduler", "inprocess", "--no-progress"]) == 0
+    aep = pd.read_csv(out / "aep.csv")
+    assert set(aep.strategy) == {"a0_det", "a5_det"} and (aep.aep_baseline_mwh > 0).all()
+    flo = pd.read_csv(out / "table_floris.csv")
+    fm = floris.FlorisModel(str(root / "floris_farm.yaml"))
+    for strategy, df in flo.groupby("strategy"):
+        df = df.assign(yaw_angles_opt=[np.array(json.loads(a)) for a in df.yaw_angles_opt])
+        check_df_opt(df.reset_index(drop=True))
+        assert json.loads(df.turbine_names.iloc[0]) == [f"T{i}" for i in range(6)]
+        assert (df.turbulence_intensity == 0.06).all()        # the YAML's own TI
+    row = df[(df.wind_direction == 270.0) & (df.wind_speed == 8.0)].iloc[0]
+    fm.set(wind_directions=[270.0], wind_speeds=[8.0], turbulence_intensities=[0.06],
+           yaw_angles=np.atleast_2d(row.yaw_angles_opt))
+    fm.run()
+    steered = fm.get_farm_power()[0]
+    fm.set(yaw_angles=np.zeros((1, 6)))
+    fm.run()
+    assert steered > fm.get_farm_power()[0]               # the table's steering pays in FLORIS
+    # --floris with a config that also names a layout: one line
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('[farm]\nlayout = "x.csv"\n[data]\nsource = "prescribed"\n'
+                   '[table]\nstrategies = ["a0_det"]\n')
+    (tmp_path / "x.csv").write_text("turbine,x_m,y_m,rotor_diameter_m\nA,0,0,100\n")
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = main(["table", "--config", str(cfg), "--floris", str(root / "floris_farm.yaml"),
+                   "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--floris gives the layout and turbines" in err.getvalue()

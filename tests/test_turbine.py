@@ -26,9 +26,31 @@ def test_floris_yaml_fields(nrel):
     assert nrel.rated_power_kw == 5000.0
     assert nrel.cut_in_ms == 3.0 and nrel.cut_out_ms == 25.0
     assert 11.0 <= nrel.rated_speed_ms <= 11.5
-    # the NREL 5 MW's Ct of 1.13 at 3 m/s is capped (and says so)
-    assert max(nrel.thrust_coefficient) == CT_MAX
+    # the NREL 5 MW's Ct of 1.13 at 3 m/s: the table is kept as given, the model's curve is
+    # capped (and the notes say so)
+    pt = raw["power_thrust_table"]
+    assert list(nrel.thrust_coefficient) == list(pt["thrust_coefficient"])
+    assert max(nrel.thrust_coefficient) > 1.1
+    assert float(nrel.ct(3.0)) == CT_MAX and float(nrel.ct(10.0)) == pytest.approx(
+        float(np.interp(10.0, pt["wind_speed"], pt["thrust_coefficient"])), rel=1e-12)
     assert any("capped" in n for n in nrel.notes)
+    # the FLORIS fields the model does not use are read too
+    assert nrel.cosine_loss_exponent_yaw == pt["cosine_loss_exponent_yaw"]
+    assert nrel.ref_air_density == pt["ref_air_density"] and nrel.ref_tilt == pt["ref_tilt"]
+    assert nrel.operation_model == raw["operation_model"]
+
+
+def test_export_keeps_the_tables_and_fields_as_read(nrel):
+    import yaml
+
+    raw = yaml.safe_load(NREL.read_text())
+    out = nrel.to_floris_dict()
+    pt, opt = raw["power_thrust_table"], out["power_thrust_table"]
+    for key in ("wind_speed", "power", "thrust_coefficient", "ref_air_density", "ref_tilt",
+                "cosine_loss_exponent_yaw", "cosine_loss_exponent_tilt"):
+        assert opt[key] == pt[key], key            # NREL's Ct table survives export unchanged
+    assert out["operation_model"] == raw["operation_model"] and out["TSR"] == raw["TSR"]
+    assert Turbine.from_dict(nrel.to_dict()) == nrel
 
 
 def test_floris_yaml_round_trip(nrel, tmp_path):

@@ -124,6 +124,12 @@ def _table(args) -> int:
     from .tables.run import table_summary
 
     cfg = _with_timezone(load_config(args.config), args)   # strict: fails before any work
+    if args.floris is not None:
+        try:
+            cfg = cfg.replace(farm={"floris": str(Path(args.floris).absolute())})
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("config: ", "", 1).replace(
+                "farm.floris gives", "--floris gives")) from None
     table = synthesize_table(cfg, Path(args.out), scheduler=_scheduler(args), resume=args.resume,
                              restart=args.restart, progress=not args.no_progress,
                              overwrite=args.overwrite, config_path=args.config)
@@ -359,11 +365,16 @@ def build_parser() -> argparse.ArgumentParser:
                          formatter_class=_Help,
                          description="Synthesise lookup tables (one robust IPOPT solve per "
                          "bin and strategy) from a TOML/YAML config; unknown keys are errors. "
-                         "Writes table.csv, table.parquet, setpoints_vs_direction.png, "
+                         "Writes table.csv, table.parquet, table_floris.csv (FLORIS's and "
+                         "hycon's df_opt per strategy), setpoints_vs_direction.png, "
                          "metadata.json, bins/ (the store --resume continues) and, with "
                          "[energy] wind_rose and a farm.turbine, aep.csv, aep.md and "
                          "wind_rose.csv (AEP per strategy in MWh/yr).")
     tab.add_argument("--config", required=True, help="TOML or YAML file")
+    tab.add_argument("--floris", default=None,
+                     help="a FLORIS v4 input YAML: the farm's layout, turbines and turbulence "
+                     "intensity come from it (sets farm.floris; the config then gives no "
+                     "farm.layout, grid or turbine)")
     tab.add_argument("--out", required=True, help="output folder")
     _scheduler_flags(tab)
     _resume_flags(tab)

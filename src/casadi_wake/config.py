@@ -144,6 +144,32 @@ class FarmConfig(Section):
     # casadi_wake.data.power_curve), "floris:nrel_5MW" (FLORIS's library), a FLORIS turbine
     # YAML or a csv (wind_speed_ms, power_kw, thrust_coefficient, rotor_diameter_m, hub_height_m)
     turbine: Annotated[str, AfterValidator(_turbine_source)] = "none"
+    # a FLORIS v4 input YAML: the farm's layout, turbines (and, for table_floris.csv, its
+    # turbulence intensity) come from it; excludes layout, grid and turbine
+    floris: str | None = None
+
+    @field_validator("floris")
+    @classmethod
+    def _floris_exists(cls, path):
+        if path is not None and not Path(path).is_file():
+            raise ValueError(not_found("FLORIS input file", path))
+        return path
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if self.floris is not None:
+            other = [k for k, is_set in (("layout", self.layout != "la_haute_borne"),
+                                         ("grid", self.grid is not None),
+                                         ("turbine", self.turbine != "none")) if is_set]
+            if other:
+                raise ValueError(f"farm.floris gives the layout and turbines; leave out "
+                                 f"farm.{', farm.'.join(other)}")
+        return self
+
+    @property
+    def has_curves(self) -> bool:
+        """Whether the farm carries power/thrust curves (a turbine source or a FLORIS farm)."""
+        return self.turbine != "none" or self.floris is not None
 
     @field_validator("layout")
     @classmethod
@@ -358,7 +384,11 @@ class RunConfig(Section):
 
     @model_validator(mode="after")
     def _cross(self):
-        if self.farm.turbine == "none":
+        if self.farm.floris is not None and self.data.source == "calibration":
+            raise ValueError("farm.floris needs data.source = 'prescribed' (with kw, sigma0): "
+                             "a calibration needs SCADA of the farm's turbines, named in a "
+                             "farm.layout csv")
+        if not self.farm.has_curves:
             if self.bins.speeds_ms == "turbine":
                 raise ValueError("bins.speeds_ms = 'turbine' needs farm.turbine")
             if self.energy.wind_rose != "none":

@@ -72,6 +72,7 @@ def read_config_file(path) -> dict:
 
 #: ``(section, key)`` of values that name files, and the values that are not files
 PATH_KEYS = {("farm", "layout"): ("la_haute_borne",),
+             ("farm", "floris"): (),
              ("farm", "turbine"): ("none", "empirical"),
              ("data", "scada"): (),
              ("energy", "wind_rose"): ("none", "scada"),

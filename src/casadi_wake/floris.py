@@ -19,6 +19,7 @@ small yaw angles.
 
 from __future__ import annotations
 
+import json
 import logging
 import warnings
 from contextlib import contextmanager
@@ -99,6 +100,12 @@ def _floris_error(exc: Exception) -> str:
         section = {"FlowField": "flow_field", "Farm": "farm", "WakeModelManager": "wake",
                    "Turbine": "turbine definition"}.get(m.group(1), m.group(1).lower())
         return f"unknown key(s) {keys} in its {section} section"
+    m = re.search(r"class definition for (\w+) is missing the following inputs: \[(.*?)\]",
+                  text)
+    if m:
+        where = {"Core": "at the top level", "FlowField": "in flow_field", "Farm": "in farm",
+                 "WakeModelManager": "in wake"}.get(m.group(1), f"in {m.group(1).lower()}")
+        return f"missing key(s) {m.group(2).replace(chr(39), '')} {where}"
     m = re.search(r"missing (\d+) required keyword-only argument[s]?: (.*)", text)
     if m:
         return f"missing key(s) {m.group(2).replace(chr(39), '')}"
@@ -152,21 +159,76 @@ def floris_model_for(farm: WindFarm, config="defaults", turbulence_intensity: fl
 
 def table_to_floris(table: pd.DataFrame, strategy: str | None = None, names=None,
                     turbulence_intensity: float = 0.06) -> pd.DataFrame:
-    """One strategy of a tidy table as FLORIS's yaw-optimiser DataFrame: one row per bin with
-    ``wind_direction, wind_speed, turbulence_intensity, yaw_angles_opt`` ((N,) deg, in the
-    turbine order ``names``, default the table's order of appearance)."""
+    """One strategy of a tidy table as FLORIS's yaw-optimiser DataFrame (the ``df_opt`` that
+    FLORIS's tools and NREL's hycon ``LookupBasedWakeSteeringController`` read).
+
+    One row per (direction, speed) of the full grid of the table's directions and speeds,
+    ordered by direction, then speed (hycon's ``check_df_opt_ordering``), with
+    ``wind_direction`` (deg), ``wind_speed`` (m/s), ``turbulence_intensity``,
+    ``yaw_angles_opt`` ((N,) deg, in the turbine order ``names``: pass the farm's,
+    ``farm.names``; default the turbine names in natural order, ``T2`` before ``T10``) and
+    ``setpoints_solved`` (False where the table had no set-point, an empty or failed bin, or
+    no row: exported as zero yaw, aligned operation, never NaN). The names travel in
+    ``df.attrs["turbine_names"]`` (and a ``turbine_names`` column in ``table_floris.csv``).
+    """
+    from .messages import names as listed, strategy_order
+
     sub = _one_strategy(table, strategy)
-    names = list(names) if names is not None else list(dict.fromkeys(sub.turbine))
+    names = list(names) if names is not None else strategy_order(sub.turbine.astype(str))
+    missing = [n for n in names if n not in set(sub.turbine)]
+    if missing:
+        raise ValueError(f"table has no turbine(s) {listed(missing)}")
     grid = sub.pivot_table(index=["wind_direction_deg", "wind_speed_ms"], columns="turbine",
                            values="yaw_deg", aggfunc="first", dropna=False)
-    missing = [n for n in names if n not in grid.columns]
-    if missing:
-        raise ValueError(f"table has no turbine(s) {missing}")
-    grid = grid[names]
-    return pd.DataFrame({"wind_direction": grid.index.get_level_values(0).to_numpy(float),
-                         "wind_speed": grid.index.get_level_values(1).to_numpy(float),
-                         "turbulence_intensity": float(turbulence_intensity),
-                         "yaw_angles_opt": list(grid.to_numpy(float))})
+    full = pd.MultiIndex.from_product([np.sort(sub.wind_direction_deg.unique()),
+                                       np.sort(sub.wind_speed_ms.unique())],
+                                      names=["wind_direction_deg", "wind_speed_ms"])
+    yaw = grid.reindex(full)[names].to_numpy(float)
+    solved = np.isfinite(yaw).all(1)
+    if "success" in sub:
+        ok = sub.assign(ok=sub.success.astype(bool)).groupby(
+            ["wind_direction_deg", "wind_speed_ms"]).ok.all().reindex(full, fill_value=False)
+        solved &= ok.to_numpy(bool)
+    yaw = np.where(solved[:, None], np.nan_to_num(yaw, nan=0.0), 0.0) + 0.0   # no -0.0
+    df = pd.DataFrame({"wind_direction": full.get_level_values(0).to_numpy(float),
+                       "wind_speed": full.get_level_values(1).to_numpy(float),
+                       "turbulence_intensity": float(turbulence_intensity),
+                       "yaw_angles_opt": list(yaw), "setpoints_solved": solved})
+    df.attrs["turbine_names"] = list(names)
+    return df
+
+
+def check_df_opt(df: pd.DataFrame) -> None:
+    """Refuse a ``df_opt`` that FLORIS or hycon would misread: NaN angles, a missing
+    (direction, speed, TI) combination, or rows not ordered by direction, then speed, then
+    TI (the conditions of hycon 0.8's ``check_df_opt_ordering``)."""
+    cols = ["wind_direction", "wind_speed", "turbulence_intensity"]
+    x = df[cols].to_numpy(float)
+    uniq = [np.unique(x[:, i]) for i in range(3)]
+    if x.shape[0] != np.prod([u.size for u in uniq]):
+        raise ValueError("df_opt must list every combination of wind direction, speed and "
+                         "turbulence intensity")
+    shaped = [x[:, i].reshape(tuple(u.size for u in uniq)) for i in range(3)]
+    if not (np.all(shaped[0] == uniq[0][:, None, None]) and
+            np.all(shaped[1] == uniq[1][None, :, None]) and
+            np.all(shaped[2] == uniq[2][None, None, :])):
+        raise ValueError("df_opt must be ordered by wind direction, then speed, then "
+                         "turbulence intensity")
+    yaw = np.vstack(df.yaw_angles_opt.to_numpy())
+    if not np.all(np.isfinite(yaw)):
+        raise ValueError("df_opt has NaN or infinite yaw angles")
+
+
+def write_floris_table(df: pd.DataFrame, path) -> Path:
+    """``df_opt`` as a csv FLORIS/hycon users load (``yaw_angles_opt`` as a list per row,
+    ``turbine_names`` the order of its entries)."""
+    check_df_opt(df)
+    out = df.copy()
+    out["yaw_angles_opt"] = [json.dumps([float(v) for v in a]) for a in df.yaw_angles_opt]
+    out["turbine_names"] = json.dumps(df.attrs.get("turbine_names", []))
+    path = Path(path)
+    out.to_csv(path, index=False)
+    return path
 
 
 def table_from_floris(df: pd.DataFrame, names, strategy: str = "floris") -> pd.DataFrame:

@@ -11,9 +11,13 @@ Loaders: :meth:`Turbine.from_floris_yaml` (a FLORIS v4 turbine-library YAML, rea
 :meth:`Turbine.from_csv` (columns ``wind_speed_ms, power_kw, thrust_coefficient``) and
 :func:`casadi_wake.data.power_curve.empirical_turbine` (SCADA, method of bins).
 
-The lifting-line induction ``a = (1 - sqrt(1 - Ct cos^2 gamma)) / 2`` needs ``Ct < 1``;
-tabulated values above :data:`CT_MAX` (e.g. the NREL 5 MW's 1.13 at 3 m/s) are capped there and
-the cap is reported in :attr:`Turbine.notes`.
+The lifting-line induction ``a = (1 - sqrt(1 - Ct cos^2 gamma)) / 2`` needs ``Ct < 1``: inside
+the model (:attr:`Turbine.thrust_curve`, :meth:`Turbine.ct`) tabulated values above
+:data:`CT_MAX` (e.g. the NREL 5 MW's 1.13 at 3 m/s) are capped there, and the cap is reported in
+:attr:`Turbine.notes`. The table itself (:attr:`Turbine.thrust_coefficient`) is kept as given,
+so a turbine exported to FLORIS is the turbine that was read. The FLORIS fields the model does
+not use (yaw- and tilt-loss exponents, reference air density and tilt, operation model, TSR)
+are carried too, so a FLORIS turbine round-trips whole.
 """
 
 from __future__ import annotations
@@ -73,6 +77,12 @@ class Turbine:
     power_kw : array (K,), kW, >= 0: electrical power at zero yaw
     thrust_coefficient : array (K,), >= 0
     notes : tuple of str, provenance and assumptions (shown in reports)
+    cosine_loss_exponent_yaw, cosine_loss_exponent_tilt : float, FLORIS's ``cos^p`` power
+        loss exponents (carried for FLORIS; the model's own yaw loss is its
+        ``power_exponent``)
+    ref_air_density : float, kg/m^3, the density the power table is for (FLORIS scales power
+        by the flow's density against it)
+    ref_tilt : float, deg; operation_model : str (FLORIS's, e.g. ``"cosine-loss"``); tsr : float
     """
 
     name: str
@@ -82,6 +92,12 @@ class Turbine:
     power_kw: tuple
     thrust_coefficient: tuple
     notes: tuple = field(default=())
+    cosine_loss_exponent_yaw: float = 1.88
+    cosine_loss_exponent_tilt: float = 1.88
+    ref_air_density: float = 1.225
+    ref_tilt: float = 0.0
+    operation_model: str = "cosine-loss"
+    tsr: float = 8.0
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -111,11 +127,24 @@ class Turbine:
         if not np.any(p > 0):
             raise ValueError(f"power_kw of turbine {self.name!r} is zero at every speed")
         notes = tuple(self.notes)
-        if np.any(ct > CT_MAX):
-            notes += (f"thrust coefficients above {CT_MAX} (max {ct.max():.3g}, at "
-                      f"{u[ct > CT_MAX].min():g}-{u[ct > CT_MAX].max():g} m/s) capped at "
-                      f"{CT_MAX}: the lifting-line induction needs Ct < 1",)
-            ct = np.minimum(ct, CT_MAX)
+        cap = (f"thrust coefficients above {CT_MAX} (max {ct.max():.3g}, at "
+               f"{u[ct > CT_MAX].min():g}-{u[ct > CT_MAX].max():g} m/s) capped at {CT_MAX} "
+               f"inside the model (the lifting-line induction needs Ct < 1); the table is "
+               f"kept as given") if np.any(ct > CT_MAX) else None
+        if cap and cap not in notes:
+            notes += (cap,)
+        for name in ("cosine_loss_exponent_yaw", "cosine_loss_exponent_tilt",
+                     "ref_air_density", "tsr"):
+            val = getattr(self, name)
+            if not (isinstance(val, (int, float, np.number)) and np.isfinite(val) and val > 0):
+                raise ValueError(f"{name} of turbine {self.name} must be a positive number, "
+                                 f"got {val}")
+            object.__setattr__(self, name, float(val))
+        if not (isinstance(self.ref_tilt, (int, float, np.number)) and np.isfinite(self.ref_tilt)):
+            raise ValueError(f"ref_tilt of turbine {self.name} must be a number, got "
+                             f"{self.ref_tilt}")
+        object.__setattr__(self, "ref_tilt", float(self.ref_tilt))
+        object.__setattr__(self, "operation_model", str(self.operation_model))
         for name, val in (("rotor_diameter_m", d), ("hub_height_m", h),
                           ("wind_speed_ms", tuple(u.tolist())), ("power_kw", tuple(p.tolist())),
                           ("thrust_coefficient", tuple(ct.tolist())), ("notes", notes)):
@@ -150,7 +179,8 @@ class Turbine:
 
     @cached_property
     def thrust_curve(self) -> Curve:
-        return Curve.pchip(self.wind_speed_ms, self.thrust_coefficient)
+        """The model's Ct(U): the table capped at :data:`CT_MAX`."""
+        return Curve.pchip(self.wind_speed_ms, np.minimum(self.thrust_coefficient, CT_MAX))
 
     def power(self, wind_speed_ms) -> np.ndarray:
         """Zero-yaw power (kW) at rotor speeds ``wind_speed_ms`` (m/s, any shape): the
@@ -158,7 +188,8 @@ class Turbine:
         return self.power_curve(wind_speed_ms)
 
     def ct(self, wind_speed_ms) -> np.ndarray:
-        """Thrust coefficient at rotor speeds ``wind_speed_ms`` (m/s, any shape)."""
+        """The model's thrust coefficient (capped at :data:`CT_MAX`) at rotor speeds
+        ``wind_speed_ms`` (m/s, any shape)."""
         return self.thrust_curve(wind_speed_ms)
 
     @property
@@ -167,17 +198,22 @@ class Turbine:
         return (self.rotor_diameter_m, self.wind_speed_ms, self.power_kw,
                 self.thrust_coefficient)
 
+    _FLORIS_FIELDS = ("cosine_loss_exponent_yaw", "cosine_loss_exponent_tilt",
+                      "ref_air_density", "ref_tilt", "operation_model", "tsr")
+
     def to_dict(self) -> dict:
         return dict(name=self.name, rotor_diameter_m=self.rotor_diameter_m,
                     hub_height_m=self.hub_height_m, wind_speed_ms=list(self.wind_speed_ms),
                     power_kw=list(self.power_kw),
-                    thrust_coefficient=list(self.thrust_coefficient), notes=list(self.notes))
+                    thrust_coefficient=list(self.thrust_coefficient), notes=list(self.notes),
+                    **{k: getattr(self, k) for k in self._FLORIS_FIELDS})
 
     @classmethod
     def from_dict(cls, d: dict) -> "Turbine":
         return cls(d["name"], d["rotor_diameter_m"], d["hub_height_m"],
                    tuple(d["wind_speed_ms"]), tuple(d["power_kw"]),
-                   tuple(d["thrust_coefficient"]), tuple(d.get("notes", ())))
+                   tuple(d["thrust_coefficient"]), tuple(d.get("notes", ())),
+                   **{k: d[k] for k in cls._FLORIS_FIELDS if k in d})
 
     # ------------------------------------------------------------------ loaders
     @classmethod
@@ -196,9 +232,15 @@ class Turbine:
         if missing:
             raise ValueError(f"{where}: power_thrust_table is missing {missing} (multi-"
                              f"dimensional Cp/Ct tables are not supported)")
+        extra = {k: t[k] for k in ("cosine_loss_exponent_yaw", "cosine_loss_exponent_tilt",
+                                   "ref_air_density", "ref_tilt") if t.get(k) is not None}
+        if d.get("operation_model") is not None:
+            extra["operation_model"] = d["operation_model"]
+        if d.get("TSR") is not None:
+            extra["tsr"] = d["TSR"]
         return cls(str(d["turbine_type"]), d["rotor_diameter"], d["hub_height"],
                    tuple(t["wind_speed"]), tuple(t["power"]), tuple(t["thrust_coefficient"]),
-                   (f"from {where}",))
+                   (f"from {where}",), **extra)
 
     @classmethod
     def from_floris_yaml(cls, path) -> "Turbine":
@@ -216,19 +258,23 @@ class Turbine:
                 from None
         return cls.from_floris_dict(d, where=f"turbine YAML {path.name}")
 
-    def to_floris_dict(self, cosine_loss_exponent_yaw: float = 1.88) -> dict:
-        """A FLORIS v4 turbine definition (``cosine-loss`` operation model)."""
+    def to_floris_dict(self, cosine_loss_exponent_yaw: float | None = None) -> dict:
+        """A FLORIS v4 turbine definition: the tables as given (Ct uncapped) and the
+        turbine's own operation model, loss exponents, reference density and tilt
+        (``cosine_loss_exponent_yaw`` overrides the turbine's)."""
+        p_yaw = self.cosine_loss_exponent_yaw if cosine_loss_exponent_yaw is None \
+            else float(cosine_loss_exponent_yaw)
         return {"turbine_type": self.name, "hub_height": self.hub_height_m,
-                "rotor_diameter": self.rotor_diameter_m, "TSR": 8.0,
-                "operation_model": "cosine-loss",
+                "rotor_diameter": self.rotor_diameter_m, "TSR": self.tsr,
+                "operation_model": self.operation_model,
                 "power_thrust_table": {
-                    "ref_air_density": 1.225, "ref_tilt": 0.0,
-                    "cosine_loss_exponent_yaw": float(cosine_loss_exponent_yaw),
-                    "cosine_loss_exponent_tilt": 1.88,
+                    "ref_air_density": self.ref_air_density, "ref_tilt": self.ref_tilt,
+                    "cosine_loss_exponent_yaw": p_yaw,
+                    "cosine_loss_exponent_tilt": self.cosine_loss_exponent_tilt,
                     "wind_speed": list(self.wind_speed_ms), "power": list(self.power_kw),
                     "thrust_coefficient": list(self.thrust_coefficient)}}
 
-    def to_floris_yaml(self, path, cosine_loss_exponent_yaw: float = 1.88) -> Path:
+    def to_floris_yaml(self, path, cosine_loss_exponent_yaw: float | None = None) -> Path:
         import yaml
 
         path = Path(path)

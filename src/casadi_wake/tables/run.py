@@ -82,6 +82,10 @@ def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=N
     desc = {"config": cfg.section_dump(TABLE_SECTIONS),
             "turbines": [t.to_dict() for t in farm_from_config(cfg).turbine_types],
             "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")}}
+    if cfg.farm.floris is not None:     # the YAML's layout is not in the config's text
+        from ..outputs import file_digest
+
+        desc["farm_floris_sha256"] = file_digest(cfg.farm.floris)
     if cfg.data.source == "calibration":
         from ..data.scada import shipped_path
 
@@ -95,6 +99,41 @@ def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=N
                                        "static_misalignment", "n_scenarios", "seed",
                                        "northing")}, default=str))
     return desc
+
+
+def floris_turbulence_intensity(cfg) -> tuple[float, str]:
+    """The turbulence intensity a table's df_opt is labelled with, and where it came from:
+    the first of ``farm.floris``'s ``flow_field.turbulence_intensities``, else FLORIS's
+    default 0.06 (the lifting-line model itself has no turbulence intensity)."""
+    if cfg.farm.floris is not None:
+        from ..floris import floris_model
+
+        ti = np.atleast_1d(floris_model(cfg.farm.floris).core.flow_field.turbulence_intensities)
+        if ti.size and np.isfinite(ti[0]):
+            return float(ti[0]), f"farm.floris {Path(cfg.farm.floris).name}"
+    return 0.06, "FLORIS's default (the table was not built for a turbulence intensity)"
+
+
+def write_table_floris(cfg, table: pd.DataFrame, path: Path) -> Path:
+    """``table_floris.csv``: every strategy's df_opt (FLORIS's and hycon's lookup-table
+    format; :func:`casadi_wake.floris.table_to_floris`) stacked with a leading ``strategy``
+    column, each complete, ordered by direction then speed, in the farm's turbine order, with
+    zero yaw and ``setpoints_solved = False`` where a bin has no set-point."""
+    from ..floris import check_df_opt, table_to_floris
+    from .synthesis import farm_from_config
+
+    names = list(farm_from_config(cfg).names)
+    ti, _ = floris_turbulence_intensity(cfg)
+    parts = []
+    for strategy in table.strategy.unique():
+        df = table_to_floris(table, strategy, names=names, turbulence_intensity=ti)
+        check_df_opt(df)
+        df.insert(0, "strategy", strategy)
+        df["yaw_angles_opt"] = [json.dumps([float(v) for v in a]) for a in df.yaw_angles_opt]
+        df["turbine_names"] = json.dumps(names)
+        parts.append(df)
+    pd.concat(parts, ignore_index=True).to_csv(path, index=False)
+    return path
 
 
 def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, time_range=None,
@@ -117,6 +156,7 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
         rows += _rate_aware(cfg, tasks, work, fingerprint_of(desc), float(limit))
     table = to_frame(rows)
     table.to_csv(work / "table.csv", index=False)
+    write_table_floris(cfg, table, work / "table_floris.csv")
     table.to_parquet(work / "table.parquet", index=False)
     write_metadata(work, config={**cfg.section_dump(ENERGY_SECTIONS), "store": desc},
                    seeds={"enkf": cfg.seed}, name="metadata.json", command="table")
@@ -152,6 +192,8 @@ def config_inputs(cfg: RunConfig, config_path=None) -> dict:
         paths["farm.layout"] = cfg.farm.layout
     if cfg.farm.turbine.lower().endswith((".csv", ".yaml", ".yml")):
         paths["farm.turbine"] = cfg.farm.turbine
+    if cfg.farm.floris is not None:
+        paths["farm.floris"] = cfg.farm.floris
     if cfg.energy.wind_rose.lower().endswith(".csv"):
         paths["energy.wind_rose"] = cfg.energy.wind_rose
     return paths

@@ -23,6 +23,10 @@ from .config import strategy_list
 def farm_from_config(cfg) -> WindFarm:
     """The configured layout, with the configured turbine's curves (``farm.turbine``)."""
     f = cfg.farm
+    if f.floris is not None:            # layout and turbines from a FLORIS input YAML
+        from ..floris import farm_from_floris
+
+        return farm_from_floris(f.floris)
     if f.grid is not None:
         g = f.grid
         farm = WindFarm.grid(g.rows, g.cols, g.spacing_d, g.diameter_m)
