@@ -128,6 +128,21 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                           progress, advection_delay, controller_power_exponent, floris_config)
 
 
+def _say_layout_ignored(plant, floris_config, farm) -> None:
+    """The study runs on the paper's LES layout: a FLORIS YAML's own layout is not used (its
+    turbine, wake model and settings are), and the user is told so."""
+    if plant != "floris" or not isinstance(floris_config, (str, Path)) or \
+            str(floris_config) == "defaults":
+        return
+    from ..floris import floris_model
+    from ..progress import log
+
+    n = len(floris_model(floris_config).layout_x)
+    log.warning("closed-loop: the study runs on the paper's LES layout (%d turbines); the "
+                "%d-turbine layout in %s is not used (its turbine, wake model and settings "
+                "are)", farm.n_turbines, n, Path(floris_config).name)
+
+
 def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                controllers=CONTROLLERS, plant: str = "floris", progress=True,
                advection_delay: bool = False, controller_power_exponent: float | None = None,
@@ -147,6 +162,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
     # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
     farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant == "floris"
                                else 126.0)
+    _say_layout_ignored(plant, floris_config, farm)
     ref = farm.names.index("R")
     spec = InflowSpec(duration_s=int(round(hours * 3600)))
     plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
