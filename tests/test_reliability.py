@@ -97,8 +97,10 @@ def test_bad_config_files(tmp_path, capsys, text, suffix, words):
 
 
 def test_example_configs_and_readme_configs_parse():
-    files = sorted((ROOT / "examples" / "configs").glob("*"))
-    assert len(files) >= 4
+    # floris_* are the FLORIS example's inputs (a FLORIS farm YAML, a wind rose), not configs
+    files = sorted(f for f in (ROOT / "examples" / "configs").glob("*")
+                   if not f.name.startswith("floris_"))
+    assert len(files) >= 5
     for f in files:
         load_config(f)
     readme = (ROOT / "README.md").read_text()
