@@ -274,3 +274,35 @@ def test_floris_farm_yaml_to_table_and_df_opt_from_the_command_line(tmp_path):
         rc = main(["table", "--config", str(cfg), "--floris", str(root / "floris_farm.yaml"),
                    "--out", str(tmp_path / "o")])
     assert rc == 2 and "--floris gives the layout and turbines" in err.getvalue()
+
+
+def test_the_bridge_leaves_a_callers_floris_model_alone(nrel):
+    farm = WindFarm.grid(1, 2, 7.0, turbine=nrel)
+    fm = floris_model_for(farm)
+    fm.set(wind_directions=[250.0], wind_speeds=[7.0], turbulence_intensities=[0.08])
+    rose = WindRose(np.array([270.0]), np.array([8.0]), np.array([[1.0]]), 2.5, 0.5)
+    evaluate_in_floris({"s": np.full((1, 1, 2), 10.0)}, fm, rose)
+    assert list(fm.core.flow_field.wind_directions) == [250.0]     # not the rose's 270
+    assert list(fm.core.flow_field.turbulence_intensities) == [0.08]
+    other = floris.FlorisModel("defaults")
+    before = list(other.layout_x)
+    floris_model_for(farm, other)
+    assert list(other.layout_x) == before                          # copied, not moved
+    assert "power_kw" not in repr(farm) and len(repr(farm)) < 200
+
+
+def test_bins_with_nothing_to_gain_get_zero_yaw(tmp_path, nrel):
+    """At the NREL 5 MW's cut-in (3 m/s) no turbine makes power to speak of: the objective is
+    flat, and the table says zero yaw instead of IPOPT's tie-breaking start."""
+    from casadi_wake.tables import synthesize_table
+
+    cfg = {"farm": {"grid": {"rows": 1, "cols": 3, "spacing_d": 6.0},
+                    "turbine": "floris:nrel_5MW"},
+           "data": {"source": "prescribed", "kw": 0.05, "sigma0": 0.25},
+           "bins": {"speeds_ms": [3.0, 8.0], "speed_half_width_ms": 0.5,
+                    "directions_deg": [268.0, 270.0, 272.0]},
+           "table": {"strategies": ["a0_det"]}}
+    tab = synthesize_table(cfg, tmp_path / "t", scheduler="inprocess", progress=False)
+    low = tab[tab.wind_speed_ms == 3.0]
+    assert (low.yaw_deg == 0.0).all() and (low.expected_gain == 0.0).all()
+    assert (tab[tab.wind_speed_ms == 8.0].yaw_deg.abs() > 1.0).any()   # real steering at 8

@@ -34,6 +34,13 @@ class WindFarm:
     names: tuple[str, ...] = field(default=())
     turbines: tuple = field(default=())
 
+    def __repr__(self) -> str:
+        """One line: the size, rotor, extent and turbine types (not every curve point)."""
+        kinds = ", ".join(sorted({t.name for t in self.turbines})) or "abstract (constant Ct)"
+        return (f"WindFarm({self.n_turbines} turbines, D = {self.diameter_m:g} m, "
+                f"x {self.x_m.min():g}..{self.x_m.max():g} m, y {self.y_m.min():g}.."
+                f"{self.y_m.max():g} m, turbines: {kinds})")
+
     def __post_init__(self):
         x = v.finite_array("x_m", self.x_m, ndim=(0, 1)).reshape(-1)
         y = v.finite_array("y_m", self.y_m, ndim=(0, 1)).reshape(-1)

@@ -136,9 +136,12 @@ def farm_from_floris(config="defaults", names=None) -> WindFarm:
 
 def floris_model_for(farm: WindFarm, config="defaults", turbulence_intensity: float = 0.06):
     """A ``FlorisModel`` (its wake model from ``config``) with ``farm``'s layout and, if the
-    farm has curves, its turbines (``cosine-loss`` operation model, FLORIS's yaw-loss exponent
-    1.88 unless the turbine came from FLORIS with another)."""
+    farm has curves, its turbines (each with its own operation model, loss exponents and
+    reference density: :meth:`Turbine.to_floris_dict`). A ``FlorisModel`` passed in is
+    copied, never changed."""
     fm = floris_model(config)
+    if fm is config:
+        fm = fm.copy()
     if not 0 < turbulence_intensity < 1:
         raise ValueError(f"turbulence_intensity must lie in (0, 1), got "
                          f"{turbulence_intensity!r}")
@@ -276,6 +279,7 @@ def evaluate_in_floris(setpoints, fmodel, wind_rose, names=None,
     """
     fl = _floris()
     rose = wind_rose if isinstance(wind_rose, WindRose) else WindRose.from_floris(wind_rose)
+    fmodel = fmodel.copy()          # the caller's model keeps its own conditions and yaw
     n = int(np.asarray(fmodel.layout_x).size)
     names = list(names) if names is not None else [f"T{i}" for i in range(n)]
     if isinstance(setpoints, dict):
@@ -312,5 +316,4 @@ def evaluate_in_floris(setpoints, fmodel, wind_rose, names=None,
                          aep_gain_mwh=a - base, aep_gain_pct=100 * (a / base - 1),
                          freq_without_setpoint=missing.get(strategy, 0.0),
                          freq_outside_rose_bins=rose.outside))
-    fmodel.reset_operation()
     return pd.DataFrame(rows)

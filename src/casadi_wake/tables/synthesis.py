@@ -259,6 +259,9 @@ def wake_reaches_a_turbine(model, farm, t: dict, sc: ScenarioSet, tol: float = 1
     return bool(ue.min() < 1.0 - tol)
 
 
+NO_GAIN = 1e-9     # expected gains at or below this (relative) are reported as zero yaw
+
+
 def solve_task(t: dict) -> list[dict]:
     """Solve one bin; returns tidy rows (one per turbine), each with the bin's static
     correction beside its set-point. Never raises for a failed solve."""
@@ -297,9 +300,17 @@ def _solve_bin(t: dict) -> list[dict]:
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
-    return [dict(base, turbine=name, yaw_deg=float(res.yaw_deg[j]),
-                 expected_power=res.expected_power, baseline_power=res.baseline_power,
-                 expected_gain=res.gain, status=res.status, success=res.success,
+    yaw = np.asarray(res.yaw_deg, float)
+    if res.success and not res.gain > NO_GAIN:
+        # a flat objective (e.g. at cut-in, where no turbine makes power) leaves IPOPT at its
+        # tie-breaking start: nothing to gain, so nothing to steer
+        yaw = np.zeros_like(yaw)
+    zeroed = not np.any(yaw)
+    return [dict(base, turbine=name, yaw_deg=float(yaw[j]) + 0.0,
+                 expected_power=res.baseline_power if zeroed else res.expected_power,
+                 baseline_power=res.baseline_power,
+                 expected_gain=0.0 if zeroed else res.gain, status=res.status,
+                 success=res.success,
                  iterations=res.iterations, n_scenarios=sc.n)
             for j, name in enumerate(names)]
 
