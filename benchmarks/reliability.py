@@ -379,21 +379,11 @@ def plausibility_cases(r: "Runner", tmp: Path, base: str) -> None:
 def message_cases(r: "Runner", tmp: Path, base: str) -> None:
     g = "messages"
     try:
-        import floris
         import yaml
 
-        def plain(x):
-            if isinstance(x, dict):
-                return {k: plain(v) for k, v in x.items()}
-            if isinstance(x, (list, tuple)):
-                return [plain(v) for v in x]
-            if isinstance(x, np.ndarray):
-                return x.tolist()
-            if isinstance(x, np.generic):
-                return x.item()
-            return str(x) if isinstance(x, Path) else x
+        from casadi_wake.floris import floris_input_dict
 
-        d = plain(floris.FlorisModel("defaults").core.as_dict())
+        d = floris_input_dict("defaults")
         d["farm"]["layout_xx"] = d["farm"].pop("layout_x")
         (tmp / "farm.yaml").write_text(yaml.safe_dump(d))
         r.cli(["closed-loop", "--floris", "farm.yaml", "--hours", "0.25", "--out", "fy"],

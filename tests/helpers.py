@@ -25,3 +25,25 @@ def toml_text(cfg: dict) -> str:
         if isinstance(v, dict):
             lines += [f"[{k}]"] + [f"{a} = {val(b)}" for a, b in v.items()]
     return "\n".join(lines) + "\n"
+
+
+def start_table_run(cfg_path, out, n_bins: int, scheduler: str = "inprocess",
+                    quiet: bool = False, new_session: bool = True):
+    """A ``casadi-wake table`` process left running until ``n_bins`` bins are stored in its
+    staging folder (at most 120 s); returns the process (still running: the caller checks)."""
+    import subprocess
+    import sys
+    import time
+
+    from casadi_wake.outputs import stage_path
+
+    cmd = [sys.executable, "-m", "casadi_wake", *(["-q"] if quiet else []), "table",
+           "--config", str(cfg_path), "--out", str(out), "--scheduler", scheduler,
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=new_session)
+    bins = stage_path(out) / "bins"
+    t0 = time.time()
+    while len(list(bins.glob("*.json"))) < n_bins and time.time() - t0 < 120:
+        time.sleep(0.1)
+    return proc

@@ -13,8 +13,9 @@ floris = pytest.importorskip("floris")
 
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints  # noqa: E402
 from casadi_wake.energy import WindRose  # noqa: E402
-from casadi_wake.floris import (evaluate_in_floris, farm_from_floris, floris_model_for,  # noqa: E402
-                                table_from_floris, table_to_floris, turbines_from_floris)
+from casadi_wake.floris import (evaluate_in_floris, farm_from_floris,  # noqa: E402
+                                floris_input_dict, floris_model_for, table_from_floris,
+                                table_to_floris, turbines_from_floris)
 from casadi_wake.turbine import Turbine, floris_library_yaml  # noqa: E402
 
 
@@ -40,7 +41,7 @@ def test_farm_from_floris_yaml(tmp_path):
     fm = floris.FlorisModel("defaults")
     fm.set(layout_x=[0.0, 882.0], layout_y=[0.0, 0.0])
     path = tmp_path / "farm.yaml"
-    path.write_text(yaml.safe_dump(_plain(fm.core.as_dict())))
+    path.write_text(yaml.safe_dump(floris_input_dict(fm)))
     farm = farm_from_floris(path)
     assert farm.n_turbines == 2 and np.allclose(farm.x_m, [0.0, 882.0])
     assert turbines_from_floris(path)[0].name == "nrel_5MW"
@@ -119,15 +120,14 @@ def test_floris_plant_from_a_floris_yaml(tmp_path):
     from casadi_wake.closedloop.plant import FlorisPlant
     from casadi_wake.config import ConfigError, load_config
 
-    fm = floris.FlorisModel("defaults")
-    d = fm.core.as_dict()
+    d = floris_input_dict("defaults")
     d["wake"]["model_strings"]["velocity_model"] = "jensen"
     d["wake"]["model_strings"]["deflection_model"] = "jimenez"
     d["wake"]["model_strings"]["turbulence_model"] = "crespo_hernandez"
     d["wake"]["model_strings"]["combination_model"] = "sosfs"
     d["farm"].pop("turbine_library_path", None)
     path = tmp_path / "jensen.yaml"
-    path.write_text(yaml.safe_dump(_plain(d)))
+    path.write_text(yaml.safe_dump(d))
     farm = WindFarm([0.0, 882.0], [0.0, 0.0], 125.88)
     plant = FlorisPlant(farm, 0.08, config=path)
     assert "jensen" in plant.describe()
@@ -136,22 +136,6 @@ def test_floris_plant_from_a_floris_yaml(tmp_path):
     assert load_config({"closed_loop": {"floris": str(path)}}).closed_loop.floris == str(path)
     with pytest.raises(ConfigError, match="closed_loop.floris"):
         load_config({"closed_loop": {"floris": str(tmp_path / "none.yaml")}})
-
-
-def _plain(x):
-    """A FLORIS dict as plain YAML types (FLORIS's own ``to_file`` writes Path objects its
-    loader cannot read back)."""
-    from pathlib import Path
-
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.generic):
-        return x.item()
-    return str(x) if isinstance(x, Path) else x
 
 
 def test_a_turbine_round_trips_whole_to_floris_powers():

@@ -96,28 +96,18 @@ def test_relative_paths_in_a_config_are_relative_to_the_config_file(tmp_path, mo
 
 def test_a_floris_yaml_with_a_typo_is_one_line(tmp_path):
     pytest.importorskip("floris")
-    import floris
     import yaml
 
-    def plain(x):
-        if isinstance(x, dict):
-            return {k: plain(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [plain(v) for v in x]
-        if isinstance(x, np.ndarray):
-            return x.tolist()
-        if isinstance(x, np.generic):
-            return x.item()
-        return str(x) if isinstance(x, Path) else x
+    from casadi_wake.floris import floris_input_dict
 
-    d = plain(floris.FlorisModel("defaults").core.as_dict())
+    d = floris_input_dict("defaults")
     d["farm"]["layout_xx"] = d["farm"].pop("layout_x")
     typo = tmp_path / "farm.yaml"
     typo.write_text(yaml.safe_dump(d))
     argv = ["closed-loop", "--floris", str(typo), "--hours", "0.25", "--out",
             str(tmp_path / "o")]
     one_line(*run(argv), "farm.yaml", "layout_xx", "farm section")
-    d = plain(floris.FlorisModel("defaults").core.as_dict())
+    d = floris_input_dict("defaults")
     d["wake"]["model_strings"]["velocity_model"] = "gausss"
     typo.write_text(yaml.safe_dump(d))
     one_line(*run(argv), "farm.yaml", "gausss")

@@ -22,7 +22,7 @@ from casadi_wake.cli import main
 from casadi_wake.data.scada import shipped_path
 from casadi_wake.outputs import (MANIFEST, FolderLock, OutputError, OutputSet, file_digest,
                                  folder_state, stage_path)
-from helpers import toml_text
+from helpers import start_table_run, toml_text
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"farm": {"grid": {"rows": 1, "cols": 2, "spacing_d": 5.0, "diameter_m": 100.0}},
@@ -221,14 +221,7 @@ def test_a_live_run_is_never_disturbed_by_a_second_one(tmp_path):
     cfg = tmp_path / "slow.toml"
     cfg.write_text(toml_text(SLOW))
     out = tmp_path / "o"
-    first = subprocess.Popen([sys.executable, "-m", "casadi_wake", "-q", "table", "--config",
-                              str(cfg), "--out", str(out), "--scheduler", "inprocess",
-                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True)
-    bins = stage_path(out) / "bins"
-    t0 = time.time()
-    while len(list(bins.glob("*.json"))) < 3 and time.time() - t0 < 120:
-        time.sleep(0.1)
+    first = start_table_run(cfg, out, n_bins=3, quiet=True, new_session=False)
     assert first.poll() is None, first.communicate()
     for flags in ([], ["--restart"], ["--resume"], ["--overwrite"]):
         rc, err = run(["table", "--config", str(cfg), "--out", str(out), "--scheduler",

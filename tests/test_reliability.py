@@ -26,7 +26,7 @@ from casadi_wake.tables import synthesize_table
 from casadi_wake.tables.engine import StaleStoreError, run_tasks
 from casadi_wake.tables.run import table_summary
 from casadi_wake.tables.synthesis import build_tasks
-from helpers import toml_text
+from helpers import start_table_run, toml_text
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"farm": {"grid": {"rows": 1, "cols": 2, "spacing_d": 5.0, "diameter_m": 100.0}},
@@ -177,14 +177,8 @@ def test_signal_stops_within_seconds_exit_130_and_resume_continues(tmp_path, sch
     cfg = tmp_path / "c.toml"
     cfg.write_text(toml_text(INTERRUPT_CFG))
     out = tmp_path / "o"
-    cmd = [sys.executable, "-m", "casadi_wake", "table", "--config", str(cfg), "--out",
-           str(out), "--scheduler", scheduler, "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = start_table_run(cfg, out, n_bins=20, scheduler=scheduler)
     bins = stage_path(out) / "bins"
-    t0 = time.time()
-    while len(list(bins.glob("*.json"))) < 20 and time.time() - t0 < 120:
-        time.sleep(0.2)
     assert proc.poll() is None, proc.communicate()
     t_sig = time.time()
     (os.killpg if group else os.kill)(proc.pid, sig)    # a terminal's Ctrl-C hits the group

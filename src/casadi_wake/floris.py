@@ -115,6 +115,24 @@ def _floris_error(exc: Exception) -> str:
     return f"FLORIS refused it: {text[:200]}"
 
 
+def floris_input_dict(config="defaults") -> dict:
+    """A FLORIS model's input as a dict of plain YAML types (``yaml.safe_dump`` writes it and
+    ``FlorisModel`` reads it back; FLORIS's own ``as_dict`` holds numpy values and ``Path``
+    objects its loader cannot read)."""
+    def plain(x):
+        if isinstance(x, dict):
+            return {k: plain(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [plain(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        if isinstance(x, np.generic):
+            return x.item()
+        return str(x) if isinstance(x, Path) else x
+
+    return plain(floris_model(config).core.as_dict())
+
+
 def turbines_from_floris(config="defaults") -> list[Turbine]:
     """One :class:`Turbine` per turbine of a FLORIS model (its turbine definitions)."""
     fm = floris_model(config)
