@@ -126,6 +126,7 @@ def test_case_study_command(tmp_path):
     assert not (out / ".casadi-wake-partial").exists() and (out / "manifest.json").exists()
 
 
+@pytest.mark.slow
 def test_demo_quick(tmp_path):
     assert main(["demo", "--quick", "--out", str(tmp_path), "--scheduler", "inprocess"]) == 0
     text = (tmp_path / "summary.md").read_text()
@@ -170,6 +171,7 @@ def test_closed_loop_command(tmp_path):
     assert len(pd.read_csv(tmp_path / "robustness.csv")) == 9
 
 
+@pytest.mark.slow
 def test_aep_study_quick(tmp_path):
     """Smoke run of the AEP study: both farms, both evaluating models, one row each."""
     import importlib.util
