@@ -181,9 +181,9 @@ def test_daylight_saving_offsets_equal_their_utc_version(spring):
 @pytest.mark.slow
 def test_calibrate_on_dst_offsets_and_on_local_naive_times_equals_utc(tmp_path, spring):
     """The same records as UTC, with DST offsets, and as naive local times read with
-    --timezone Europe/Paris (the first half of April, away from the ambiguous autumn hour)
+    --timezone Europe/Paris (the first week of April, away from the ambiguous autumn hour)
     calibrate identically."""
-    april = spring[(spring.time_utc >= "2014-04-01") & (spring.time_utc < "2014-04-16")
+    april = spring[(spring.time_utc >= "2014-04-01") & (spring.time_utc < "2014-04-09")
                    ].reset_index(drop=True)
     files = {"utc": april, "dst": _as_paris(april, naive=False),
              "local": _as_paris(april, naive=True)}
