@@ -240,15 +240,20 @@ def check_df_opt(df: pd.DataFrame) -> None:
         raise ValueError("df_opt has NaN or infinite yaw angles")
 
 
-def write_floris_table(df: pd.DataFrame, path) -> Path:
-    """``df_opt`` as a csv FLORIS/hycon users load (``yaw_angles_opt`` as a list per row,
-    ``turbine_names`` the order of its entries)."""
+def df_opt_for_csv(df: pd.DataFrame) -> pd.DataFrame:
+    """A checked ``df_opt`` ready for a csv: ``yaw_angles_opt`` as a JSON list per row and
+    ``turbine_names`` (from ``df.attrs``) the order of its entries."""
     check_df_opt(df)
     out = df.copy()
     out["yaw_angles_opt"] = [json.dumps([float(v) for v in a]) for a in df.yaw_angles_opt]
     out["turbine_names"] = json.dumps(df.attrs.get("turbine_names", []))
+    return out
+
+
+def write_floris_table(df: pd.DataFrame, path) -> Path:
+    """``df_opt`` as a csv FLORIS/hycon users load (:func:`df_opt_for_csv`)."""
     path = Path(path)
-    out.to_csv(path, index=False)
+    df_opt_for_csv(df).to_csv(path, index=False)
     return path
 
 

@@ -8,14 +8,11 @@ from pathlib import Path
 LOCK = ".casadi-wake.lock"
 
 
-def _show(p) -> str:
-    return str(p)
-
-
-def _error(msg: str) -> ValueError:
+def _in_use(path: Path) -> ValueError:
     from .outputs import OutputError
 
-    return OutputError(msg)
+    return OutputError(f"--out {path.parent} is in use by another casadi-wake run (PID "
+                       f"{_holder(path)}); wait for it to finish or choose another --out")
 
 
 class FolderLock:
@@ -33,10 +30,7 @@ class FolderLock:
                 _lock(fd)
             except OSError:
                 os.close(fd)
-                pid = _holder(self.path)
-                raise _error(f"--out {_show(self.path.parent)} is in use by another "
-                                  f"casadi-wake run (PID {pid}); wait for it to finish or "
-                                  f"choose another --out") from None
+                raise _in_use(self.path) from None
             try:   # the file may have been removed by its last owner in between: retry
                 same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
             except FileNotFoundError:
@@ -47,7 +41,9 @@ class FolderLock:
                 self.fd = fd
                 return self
             os.close(fd)
-        raise _error(f"--out {_show(self.path.parent)}: could not take its lock")
+        from .outputs import OutputError
+
+        raise OutputError(f"--out {self.path.parent}: could not take its lock")
 
     def check_free(self) -> None:
         """Refuse (one line, with the holder's PID) when a live run holds the lock; writes
@@ -59,9 +55,7 @@ class FolderLock:
         try:
             _lock(fd)
         except OSError:
-            raise _error(f"--out {_show(self.path.parent)} is in use by another "
-                              f"casadi-wake run (PID {_holder(self.path)}); wait for it to "
-                              f"finish or choose another --out") from None
+            raise _in_use(self.path) from None
         finally:
             os.close(fd)
 

@@ -61,10 +61,6 @@ class OutputError(ValueError):
     """The output folder cannot be used (one line naming it and saying what to do)."""
 
 
-def _show(p) -> str:
-    return str(p)
-
-
 def stage_path(out) -> Path:
     """Where a command's unfinished work lives: ``OUT/.casadi-wake-partial``."""
     return Path(out) / STAGE
@@ -82,14 +78,14 @@ def check_out_path(out) -> Path:
         raise OutputError("--out is empty: name a folder")
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {_show(out)} exists and is not a folder")
+        raise OutputError(f"--out {out} exists and is not a folder")
     if len(out.name.encode()) > 255 or len(str(out.absolute()).encode()) > 4000:
         raise OutputError(f"--out is too long a path ({len(str(out))} characters)")
     base = _nearest_existing(out.absolute())
     if not base.is_dir():
-        raise OutputError(f"--out {_show(out)}: {_show(base)} is a file, not a folder")
+        raise OutputError(f"--out {out}: {base} is a file, not a folder")
     if not os.access(base, os.W_OK | os.X_OK):
-        raise OutputError(f"--out {_show(out)}: no permission to write in {_show(base)}")
+        raise OutputError(f"--out {out}: no permission to write in {base}")
     return out
 
 
@@ -215,12 +211,12 @@ class OutputSet:
                 continue
             p = Path(path).resolve()
             if p == root or root in p.parents:
-                raise OutputError(f"{label} {_show(path)} lies inside --out {_show(self.out)}: "
+                raise OutputError(f"{label} {path} lies inside --out {self.out}: "
                                   f"a run may replace what is there; choose an --out that "
                                   f"does not contain its inputs")
 
     def _check_state(self, st: dict) -> dict:
-        kind, cmd, out = st["kind"], st.get("command"), _show(self.out)
+        kind, cmd, out = st["kind"], st.get("command"), self.out
         mine = f"casadi-wake {self.command}"
         if kind == "foreign":
             shown = ", ".join(st["entries"][:3]) + (" ..." if len(st["entries"]) > 3 else "")
@@ -351,13 +347,10 @@ class OutputSet:
         if (self.out / MANIFEST).exists() and old is None:
             in_the_way.append(MANIFEST)
         if in_the_way:
-            raise OutputError(f"--out {_show(self.out)}: {in_the_way[0]} is in the way and was "
-                              f"not written by casadi-wake {self.command}; move it, or choose "
-                              f"another --out (the finished work is kept for --resume)"
-                              if self.resumable else
-                              f"--out {_show(self.out)}: {in_the_way[0]} is in the way and was "
-                              f"not written by casadi-wake {self.command}; move it, or choose "
-                              f"another --out")
+            raise OutputError(f"--out {self.out}: {in_the_way[0]} is in the way and was not "
+                              f"written by casadi-wake {self.command}; move it, or choose "
+                              f"another --out" + (" (the finished work is kept for --resume)"
+                                                  if self.resumable else ""))
         digests = {rel: file_digest(self.work / rel) for rel in staged}
         run["committing"] = sorted(set(run.get("committing", [])) | set(staged))
         _write_json(self.work / RUN, run)

@@ -119,18 +119,16 @@ def write_table_floris(cfg, table: pd.DataFrame, path: Path) -> Path:
     format; :func:`casadi_wake.floris.table_to_floris`) stacked with a leading ``strategy``
     column, each complete, ordered by direction then speed, in the farm's turbine order, with
     zero yaw and ``setpoints_solved = False`` where a bin has no set-point."""
-    from ..floris import check_df_opt, table_to_floris
+    from ..floris import df_opt_for_csv, table_to_floris
     from .synthesis import farm_from_config
 
     names = list(farm_from_config(cfg).names)
     ti, _ = floris_turbulence_intensity(cfg)
     parts = []
     for strategy in table.strategy.unique():
-        df = table_to_floris(table, strategy, names=names, turbulence_intensity=ti)
-        check_df_opt(df)
+        df = df_opt_for_csv(table_to_floris(table, strategy, names=names,
+                                            turbulence_intensity=ti))
         df.insert(0, "strategy", strategy)
-        df["yaw_angles_opt"] = [json.dumps([float(v) for v in a]) for a in df.yaw_angles_opt]
-        df["turbine_names"] = json.dumps(names)
         parts.append(df)
     pd.concat(parts, ignore_index=True).to_csv(path, index=False)
     return path
