@@ -77,10 +77,17 @@ def lhb_config(quick: bool):
         "energy": {"wind_rose": "scada", "bootstrap": 50 if quick else 200}, "seed": 0})
 
 
-def lhb_case(out: Path, quick: bool, scheduler: str) -> tuple[pd.DataFrame, dict]:
+def _table(cfg, out: Path, scheduler: str, overwrite: bool):
+    """The study's table: its stored bins reused (``--resume``), or recomputed and the earlier
+    table replaced (``--overwrite``, needed when the code changed what determines a bin)."""
+    return synthesize_table(cfg, out / "table", scheduler=scheduler, resume=not overwrite,
+                            overwrite=overwrite, progress=False)
+
+
+def lhb_case(out: Path, quick: bool, scheduler: str, overwrite: bool = False
+             ) -> tuple[pd.DataFrame, dict]:
     cfg = lhb_config(quick)
-    table = synthesize_table(cfg, out / "table", scheduler=scheduler, resume=True,
-                             progress=False)
+    table = _table(cfg, out, scheduler, overwrite)
     farm = farm_from_config(cfg)
     ours = pd.read_csv(out / "table" / "aep.csv").assign(model="casadi-wake")
     rose = table_rose(cfg, farm)
@@ -175,7 +182,8 @@ def floris_serial_refine(fm, rose: WindRose, names, speeds_max: float) -> pd.Dat
     return table_from_floris(df, names, strategy="floris_sr")
 
 
-def nrel_case(out: Path, quick: bool, scheduler: str) -> tuple[pd.DataFrame, dict]:
+def nrel_case(out: Path, quick: bool, scheduler: str, overwrite: bool = False
+              ) -> tuple[pd.DataFrame, dict]:
     turbine = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW"))
     farm = WindFarm.grid(3, 3, 7.0, turbine=turbine)
     model = LiftingLineModel(power_exponent=1.88, negative_kw="allow")
@@ -197,8 +205,7 @@ def nrel_case(out: Path, quick: bool, scheduler: str) -> tuple[pd.DataFrame, dic
                  "directions_deg": dirs},
         "table": {"strategies": STRATEGIES_NREL, "yaw_error": "none"},
         "energy": {"wind_rose": str(rose_csv), "bootstrap": 50 if quick else 200}, "seed": 0})
-    table = synthesize_table(cfg, out / "table", scheduler=scheduler, resume=True,
-                             progress=False)
+    table = _table(cfg, out, scheduler, overwrite)
     sr = floris_serial_refine(fm, rose, list(farm.names), float(speeds.max()))
     sr.to_csv(out / "floris_sr_table.csv", index=False)
     both = pd.concat([table[["strategy", "wind_speed_ms", "wind_direction_deg", "turbine",
@@ -278,12 +285,16 @@ def main(argv=None) -> int:
                     help="a few waking directions and speeds (smoke test)")
     ap.add_argument("--scheduler", default="local",
                     help="'local' (Dask cluster), 'inprocess' or a scheduler address")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="recompute the tables and replace the earlier ones (default: reuse "
+                    "their stored bins)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    lhb, lhb_info = lhb_case(out / "la_haute_borne", args.quick, args.scheduler)
-    nrel, nrel_info = nrel_case(out / "nrel_3x3", args.quick, args.scheduler)
+    lhb, lhb_info = lhb_case(out / "la_haute_borne", args.quick, args.scheduler,
+                             args.overwrite)
+    nrel, nrel_info = nrel_case(out / "nrel_3x3", args.quick, args.scheduler, args.overwrite)
     res = pd.concat([lhb, nrel], ignore_index=True)
     res.to_csv(out / "aep.csv", index=False)
     text = summary(res, {"La Haute Borne": lhb_info, "3x3 NREL 5 MW, 7 D": nrel_info},
