@@ -47,7 +47,7 @@ OURS = {STAGE, LOCK}           # and MANIFEST, when it is this package's
 
 # files that identify a folder one of our commands wrote before manifests existed
 LEGACY_SIGNATURES = {
-    "table": ("table.csv", "bins"),
+    "table": ("table.csv", "table.parquet"),     # bins/ may be left out of a repository
     "calibrate": ("scenarios.csv", "bins.csv", "conditions.csv"),
     "validate": ("scores.csv", "cross_validation.csv"),
     "demo": ("summary.md", "flow_aligned.png"),
