@@ -14,12 +14,20 @@ _PACKAGES = ("casadi-wake", "casadi", "numpy", "scipy", "pandas", "matplotlib", 
 
 
 def git_revision(path: Path | None = None) -> str:
-    """The git revision of the working tree (with ``-dirty`` if modified), or ``unknown``."""
+    """The git revision of the code (with ``-dirty`` if a tracked file outside ``results/``
+    is modified: a study rewrites its own results before this is asked), or ``unknown``."""
     cwd = Path(path or Path(__file__).resolve().parent)
     try:
-        rev = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
-                             cwd=cwd, capture_output=True, text=True, timeout=10)
-        return rev.stdout.strip() or "unknown"
+        rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=cwd,
+                             capture_output=True, text=True, timeout=10).stdout.strip()
+        if not rev:
+            return "unknown"
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=cwd,
+                             capture_output=True, text=True, timeout=10).stdout.strip()
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                  ".", ":(exclude)results"], cwd=top or cwd,
+                                 capture_output=True, text=True, timeout=10).stdout.strip()
+        return rev + ("-dirty" if changed else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
