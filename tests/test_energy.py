@@ -34,11 +34,40 @@ def test_regrid_conserves_frequency_and_csv_round_trip(tmp_path):
     assert coarse.freq_dv.sum() + coarse.outside == pytest.approx(1.0)
     assert coarse.freq_dv.sum() == pytest.approx(rose.freq_dv[:, 3:].sum())
     back = WindRose.from_csv(coarse.to_csv(tmp_path / "rose.csv"))
-    assert np.allclose(back.freq_dv * coarse.freq_dv.sum(), coarse.freq_dv)
+    # frequencies that sum to less than one are kept as they are: the rest stays outside
+    assert np.allclose(back.freq_dv, coarse.freq_dv)
+    assert back.outside == pytest.approx(coarse.outside)
+    assert "moved by up to 2 deg" in coarse.source
+    # counts (a sum above one) are divided by their sum, and the rose says so
+    counts = coarse.to_frame().assign(frequency=lambda d: d.frequency * 1000)
+    counts.to_csv(tmp_path / "counts.csv", index=False)
+    c = WindRose.from_csv(tmp_path / "counts.csv")
+    assert c.freq_dv.sum() == pytest.approx(1.0) and "divided by their sum" in c.source
     bad = tmp_path / "bad.csv"
     pd.DataFrame({"wind_direction_deg": [0.0], "wind_speed_ms": [8.0]}).to_csv(bad, index=False)
     with pytest.raises(ValueError, match="bad.csv: missing column"):
         WindRose.from_csv(bad)
+
+
+def test_regrid_refuses_to_move_frequency_it_cannot_place(tmp_path):
+    one = WindRose(np.arange(0.0, 360.0, 30.0), np.array([8.0]), np.full((12, 1), 1 / 12),
+                   15.0, 0.5, "csv one_speed.csv")
+    with pytest.raises(ValueError, match=r"one_speed.csv has a single wind speed \(8 m/s\)"):
+        one.regrid(np.arange(0.0, 360.0, 30.0), np.arange(3.0, 26.0), 15.0, 0.5)
+    with pytest.raises(ValueError, match="direction bins 30 deg wide, wider than the 5 deg"):
+        one.regrid(np.arange(0.0, 360.0, 5.0), np.array([8.0]), 2.5, 0.5)
+
+
+def test_turbulence_intensity_per_bin_survives_csv_and_regrid(tmp_path):
+    f = np.full((4, 2), 1 / 8)
+    ti = np.array([[0.05, 0.06], [0.07, 0.08], [0.09, 0.10], [0.11, 0.12]])
+    rose = WindRose(np.array([0.0, 1.0, 90.0, 91.0]), np.array([8.0, 9.0]), f, 0.5, 0.5,
+                    "fine", ti_dv=ti)
+    back = WindRose.from_csv(rose.to_csv(tmp_path / "ti.csv"))
+    assert np.allclose(back.ti_dv, ti)
+    coarse = rose.regrid(np.array([0.0, 90.0]), np.array([8.0, 9.0]), 5.0, 0.5)
+    # equal frequencies: each coarse bin's TI is the mean of its two sources
+    assert np.allclose(coarse.ti_dv, [[0.06, 0.07], [0.10, 0.11]])
 
 
 def test_bootstrap_by_days_and_multinomial():

@@ -83,7 +83,7 @@ def test_evaluate_in_floris_matches_a_direct_floris_call(nrel):
     for i, wd in enumerate(rose.wind_direction_deg):
         for k, ws in enumerate(rose.wind_speed_ms):
             yaw[i, k] = solve_setpoints(m, farm, wd, ws, 0.05, 0.25).yaw_deg
-    res = evaluate_in_floris({"opt": yaw}, floris_model_for(farm), rose).iloc[0]
+    res = evaluate_in_floris({"opt": yaw}, floris_model_for(farm), rose, nodes=(1, 1)).iloc[0]
     fm = floris.FlorisModel("defaults")
     wd = np.array([270.0, 270.0, 275.0, 275.0])
     ws = np.array([8.0, 9.0, 8.0, 9.0])
@@ -258,6 +258,57 @@ def test_floris_farm_yaml_to_table_and_df_opt_from_the_command_line(tmp_path):
         rc = main(["table", "--config", str(cfg), "--floris", str(root / "floris_farm.yaml"),
                    "--out", str(tmp_path / "o")])
     assert rc == 2 and "--floris gives the layout and turbines" in err.getvalue()
+
+
+def test_aep_keeps_frequency_outside_the_bins_like_get_farm_aep_with_explicit_freq(nrel):
+    """A rose whose bins hold 90 % of the record: the AEP equals FLORIS's own get_farm_AEP
+    with the same frequency array F passed explicitly (a FLORIS WindRose would renormalise
+    it to 100 %), at the 5 x 3 Gauss nodes of each bin built here by hand."""
+    farm = WindFarm.grid(1, 2, 7.0, turbine=nrel)
+    f = np.array([[0.3, 0.2], [0.3, 0.1]])
+    rose = WindRose(np.array([270.0, 275.0]), np.array([8.0, 9.0]), f, 2.5, 0.5)
+    assert rose.outside == pytest.approx(0.1)
+    res = evaluate_in_floris({"zero": np.zeros((2, 2, 2))}, floris_model_for(farm), rose)
+    xd, wd_w = np.polynomial.legendre.leggauss(5)
+    xs, ws_w = np.polynomial.legendre.leggauss(3)
+    wd, ws, freq = [], [], []
+    for i, c in enumerate([270.0, 275.0]):
+        for k, u in enumerate([8.0, 9.0]):
+            for a, wa in zip(xd, wd_w):
+                for b, wb in zip(xs, ws_w):
+                    wd.append(c + 2.5 * a), ws.append(u + 0.5 * b)
+                    freq.append(f[i, k] * wa * wb / 4)
+    fm = floris.FlorisModel("defaults")
+    fm.set(layout_x=farm.x_m, layout_y=farm.y_m, wind_directions=wd, wind_speeds=ws,
+           turbulence_intensities=np.full(len(wd), 0.06))
+    fm.run()
+    direct = fm.get_farm_AEP(freq=np.array(freq), hours_per_year=8766) / 1e6
+    assert sum(freq) == pytest.approx(0.9)
+    assert res.aep_baseline_mwh.iloc[0] == pytest.approx(direct, rel=1e-9)
+    with pytest.raises(ValueError, match="10 % of its frequency lies outside its bins"):
+        rose.to_floris()
+    assert rose.to_floris(renormalise=True).freq_table.sum() == pytest.approx(1.0)
+
+
+def test_evaluate_in_floris_uses_the_roses_turbulence_per_bin(nrel):
+    farm = WindFarm.grid(1, 2, 7.0, turbine=nrel)
+    rose = WindRose(np.array([270.0]), np.array([8.0, 9.0]), np.array([[0.5, 0.5]]), 2.5,
+                    0.5, ti_dv=np.array([[0.06, 0.12]]))
+    fm = floris_model_for(farm)
+    got = evaluate_in_floris({"zero": np.zeros((1, 2, 2))}, fm, rose, nodes=(1, 1))
+    direct = []
+    for u, ti in ((8.0, 0.06), (9.0, 0.12)):
+        g = floris.FlorisModel("defaults")
+        g.set(layout_x=farm.x_m, layout_y=farm.y_m, wind_directions=[270.0],
+              wind_speeds=[u], turbulence_intensities=[ti])
+        g.run()
+        direct.append(float(g.get_farm_power()[0]))
+    assert got.aep_baseline_mwh.iloc[0] == pytest.approx(0.5 * sum(direct) * 8766 / 1e6,
+                                                         rel=1e-9)
+    with pytest.raises(ValueError, match="carries its own turbulence intensity"):
+        evaluate_in_floris({"zero": np.zeros((1, 2, 2))}, fm, rose, turbulence_intensity=0.1)
+    back = WindRose.from_floris(rose.to_floris())
+    assert np.allclose(back.ti_dv, rose.ti_dv)
 
 
 def test_the_bridge_leaves_a_callers_floris_model_alone(nrel):

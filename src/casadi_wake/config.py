@@ -207,6 +207,9 @@ class ModelConfig(Section):
     quadrature: Literal["accurate", "paper"] = "accurate"
     negative_kw: Literal["error", "clip", "allow"] = "allow"
     jit: bool = False
+    # FLORIS's rotor averaging of a sheared inflow (FLORIS: 0.12 and 3); 0 and 1: uniform
+    shear_exponent: Annotated[FiniteFloat, Field(gt=-1.0, lt=1.0)] = 0.0
+    rotor_points: Annotated[int, Field(ge=1, le=20)] = 1
 
     def options(self) -> dict:
         """Keyword arguments of :class:`~casadi_wake.LiftingLineModel`."""

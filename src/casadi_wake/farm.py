@@ -105,6 +105,18 @@ class WindFarm:
         return max((t.rated_power_kw for t in self.turbine_types), default=1.0)
 
     @property
+    def reference_height_m(self) -> float | None:
+        """Height (m) at which the free-stream speed ``U`` is given: the turbines' common hub
+        height, or the mean of their hub heights when they differ (:func:`~casadi_wake.floris.
+        floris_model_for` sets FLORIS's ``reference_wind_height`` to the same); None for an
+        abstract farm."""
+        if not self.turbines:
+            return None
+        h = np.unique([t.hub_height_m for t in self.turbines])
+        return float(h[0]) if h.size == 1 else float(np.mean([t.hub_height_m
+                                                              for t in self.turbines]))
+
+    @property
     def turbine_key(self) -> tuple:
         """What a graph built for this farm depends on beyond its size."""
         return (tuple(t.key for t in self._types), self._type_index)

@@ -172,7 +172,8 @@ def floris_model_for(farm: WindFarm, config="defaults", turbulence_intensity: fl
     with quiet():
         fm.set(**kwargs)
         if farm.has_turbines:
-            fm.assign_hub_height_to_ref_height()
+            # the free-stream speed is given at the farm's reference height, as in the model
+            fm.core.flow_field.reference_wind_height = farm.reference_height_m
     fm.set(wind_directions=[270.0], wind_speeds=[8.0],
            turbulence_intensities=[float(turbulence_intensity)])
     return fm
@@ -290,17 +291,80 @@ def _one_strategy(table: pd.DataFrame, strategy):
     return sub
 
 
+def floris_conditions(rose: WindRose, nodes: tuple[int, int] = (5, 3),
+                      turbulence_intensity: float | None = None):
+    """A FLORIS ``TimeSeries`` of a rose's bins at the quadrature nodes of the package's bin
+    average (:func:`casadi_wake.energy.bin_nodes`; ``nodes=(1, 1)`` the bin centres), and the
+    frequency ``F`` (n_findex,) of each condition, for ``get_farm_AEP(freq=F,
+    hours_per_year=8766)``.
+
+    ``F`` sums to the rose's populated frequency, ``1 - outside``: FLORIS's own ``WindRose``
+    would renormalise it. The TI of each condition is the rose's ``ti_dv`` of its bin, else
+    ``turbulence_intensity``, else 0.06; a ``turbulence_intensity`` given while the rose
+    carries its own is an error (say which one holds).
+
+    Returns ``(time_series, freq, (di, ui))``: ``di, ui`` (B,) the populated bins, each
+    repeated over the Q nodes in the condition order."""
+    from .energy.aep import bin_nodes
+
+    fl = _floris()
+    if rose.ti_dv is not None and turbulence_intensity is not None:
+        raise ValueError("the wind rose carries its own turbulence intensity per bin; "
+                         "turbulence_intensity must not be given as well")
+    di, ui, wd, ws, w = bin_nodes(rose, nodes)
+    q = w.size
+    freq = (rose.freq_dv[di, ui][:, None] * w[None, :]).ravel()
+    if rose.ti_dv is not None:
+        ti = np.repeat(rose.ti_dv[di, ui], q)
+    else:
+        ti = np.full(freq.size, 0.06 if turbulence_intensity is None
+                     else float(turbulence_intensity))
+    if not np.all((ti > 0) & (ti < 1)):
+        raise ValueError(f"turbulence_intensity must lie in (0, 1), got {ti[0]!r}")
+    ts = fl.TimeSeries(wind_directions=np.mod(wd.ravel(), 360.0), wind_speeds=ws.ravel(),
+                       turbulence_intensities=ti)
+    return ts, freq, (np.repeat(di, q), np.repeat(ui, q))
+
+
+def free_stream_floris(fmodel):
+    """A copy of ``fmodel`` without wakes (FLORIS's ``none`` velocity, deflection and
+    turbulence models): its powers are the farm's free-stream part, rotor-averaged over
+    FLORIS's grid with its shear."""
+    d = floris_input_dict(fmodel)
+    d["wake"]["model_strings"].update(velocity_model="none", deflection_model="none",
+                                      turbulence_model="none")
+    for flag in ("enable_secondary_steering", "enable_yaw_added_recovery",
+                 "enable_transverse_velocities", "enable_active_wake_mixing"):
+        if flag in d["wake"]:
+            d["wake"][flag] = False
+    types = d["farm"].get("turbine_type", [])
+    first: dict = {}
+    # one dict object per type name: FLORIS adds a key to the first definition it caches and
+    # would then find an equal-named second copy "different"
+    d["farm"]["turbine_type"] = [first.setdefault(t.get("turbine_type"), t)
+                                 if isinstance(t, dict) else t for t in types]
+    fl = _floris()
+    with quiet():
+        return fl.FlorisModel(d)
+
+
 def evaluate_in_floris(setpoints, fmodel, wind_rose, names=None,
-                       turbulence_intensity: float = 0.06) -> pd.DataFrame:
+                       turbulence_intensity: float | None = None,
+                       nodes: tuple[int, int] = (5, 3)) -> pd.DataFrame:
     """AEP (MWh/yr, 8766 h) in FLORIS of set-points over a wind rose, against zero yaw.
 
     ``setpoints``: a tidy table (every strategy in it is evaluated), a FLORIS yaw-optimiser
     DataFrame, or a dict ``strategy -> (D, V, N)`` array on the rose's bins; ``fmodel``: a
     ``FlorisModel`` holding the farm (:func:`floris_model_for`); ``wind_rose``: a
-    :class:`WindRose` or a FLORIS ``WindRose``. Bins without a set-point run at zero yaw;
-    their frequency is reported. One row per strategy.
+    :class:`WindRose` or a FLORIS ``WindRose``. Each bin is averaged over the same Gauss
+    nodes as :func:`casadi_wake.energy.aep_table` (``nodes``; ``(1, 1)`` runs FLORIS at the
+    bin centres), with the bin's set-points held, so the two models' numbers are like for
+    like. The rose's frequencies are used as they are (:func:`floris_conditions`); its TI per
+    bin if it has one, else ``turbulence_intensity`` (default 0.06). Bins without a set-point
+    run at zero yaw; their frequency is reported. Beside the AEP: the free-stream AEP (FLORIS
+    without wakes, :func:`free_stream_floris`) and the zero-yaw wake loss (%). One row per
+    strategy.
     """
-    fl = _floris()
     rose = wind_rose if isinstance(wind_rose, WindRose) else WindRose.from_floris(wind_rose)
     fmodel = fmodel.copy()          # the caller's model keeps its own conditions and yaw
     n = int(np.asarray(fmodel.layout_x).size)
@@ -316,27 +380,26 @@ def evaluate_in_floris(setpoints, fmodel, wind_rose, names=None,
             tidy = table_from_floris(setpoints, names)
         yaw_by, missing = setpoints_from_table(tidy, rose, names)
     d, u = rose.freq_dv.shape
-    keep = rose.freq_dv.ravel() > 0
-    dd, uu = np.meshgrid(rose.wind_direction_deg, rose.wind_speed_ms, indexing="ij")
-    wd, ws, freq = dd.ravel()[keep], uu.ravel()[keep], rose.freq_dv.ravel()[keep]
-    ts = fl.TimeSeries(wind_directions=wd, wind_speeds=ws,
-                       turbulence_intensities=np.full(wd.size, float(turbulence_intensity)))
+    ts, freq, (di, ui) = floris_conditions(rose, nodes, turbulence_intensity)
 
-    def aep(yaw_fn):
+    def aep(model, yaw):
         with quiet():
-            fmodel.set(wind_data=ts, yaw_angles=yaw_fn)
-            fmodel.run()
-            return float(fmodel.get_farm_AEP(freq=freq, hours_per_year=HOURS_PER_YEAR)) / 1e6
+            model.set(wind_data=ts, yaw_angles=yaw)
+            model.run()
+            return float(model.get_farm_AEP(freq=freq, hours_per_year=HOURS_PER_YEAR)) / 1e6
 
-    base = aep(np.zeros((wd.size, n)))
+    base = aep(fmodel, np.zeros((freq.size, n)))
+    free = aep(free_stream_floris(fmodel), np.zeros((freq.size, n)))
     rows = []
     for strategy, yaw in yaw_by.items():
         if yaw.shape != (d, u, n):
             raise ValueError(f"set-points of {strategy!r} have shape {yaw.shape}, expected "
                              f"({d}, {u}, {n})")
-        a = aep(yaw.reshape(d * u, n)[keep])
+        a = aep(fmodel, yaw[di, ui])
         rows.append(dict(strategy=strategy, aep_mwh=a, aep_baseline_mwh=base,
                          aep_gain_mwh=a - base, aep_gain_pct=100 * (a / base - 1),
+                         aep_free_stream_mwh=free, wake_loss_pct=100 * (1 - base / free),
                          freq_without_setpoint=missing.get(strategy, 0.0),
-                         freq_outside_rose_bins=rose.outside))
+                         freq_outside_rose_bins=rose.outside,
+                         quadrature=f"{nodes[0]}x{nodes[1]} Gauss nodes per bin"))
     return pd.DataFrame(rows)

@@ -71,6 +71,16 @@ class LiftingLineModel:
         Compile the graph's numeric functions to C with the system compiler (about 2x faster
         batched evaluation and gradients; a one-off compile of ~0.5-1 s per function; falls
         back, with a warning, to CasADi's SX virtual machine when no compiler is found).
+    shear_exponent : float
+        Power-law shear exponent ``alpha`` of the inflow, ``U(z) = U (z / z_ref)^alpha`` with
+        ``z_ref`` the farm's :attr:`~casadi_wake.WindFarm.reference_height_m` (only with turbine
+        curves). Default 0: uniform inflow, today's model exactly.
+    rotor_points : int
+        Points per side of FLORIS's rotor grid over which a rotor's free-stream speed is
+        averaged (cubic mean, :func:`~casadi_wake.turbine.rotor_speed_factor`): each turbine's
+        power and thrust are taken at ``c_j ue_j U`` with ``c_j`` its rotor-averaged shear
+        factor. FLORIS's defaults are ``shear_exponent=0.12, rotor_points=3`` (``c`` = 0.9967
+        for the NREL 5 MW); default 1 (the hub: ``c = 1`` at the reference height).
     negative_kw : {"error", "clip", "allow"}
         What to do with ``kw < 0`` (an EnKF can produce it): raise; clip to 0 (a wake that does
         not grow, ``d_w = 1``); or allow it (the wake contracts, ``d_w < 1``; where ``d_w`` would
@@ -80,7 +90,8 @@ class LiftingLineModel:
     def __init__(self, ct: float = 0.75, power_exponent: float = 2.5,
                  superposition: str = "modified-linear", secondary_steering: bool = True,
                  footprint: bool = True, yaw_mode: str = "ct", ct_prime: float | None = None,
-                 quadrature: str = "accurate", negative_kw: str = "error", jit: bool = False):
+                 quadrature: str = "accurate", negative_kw: str = "error", jit: bool = False,
+                 shear_exponent: float = 0.0, rotor_points: int = 1):
         ct = float(v.finite_array("ct", ct, ndim=(0,)))
         if not 0.0 < ct < 1.0:
             raise ValueError(f"ct must lie in (0, 1), got {ct!r}")
@@ -105,6 +116,15 @@ class LiftingLineModel:
         elif ct_prime is not None:
             raise ValueError(f"ct_prime={ct_prime!r} needs yaw_mode='ct-prime', got "
                              f"yaw_mode={yaw_mode!r}")
+        alpha = float(v.finite_array("shear_exponent", shear_exponent, ndim=(0,)))
+        if not -1.0 < alpha < 1.0:
+            raise ValueError(f"shear_exponent must lie in (-1, 1), got {shear_exponent!r}")
+        if isinstance(rotor_points, bool) or not float(rotor_points).is_integer() or \
+                not 1 <= int(rotor_points) <= 20:
+            raise ValueError(f"rotor_points must be a whole number from 1 to 20, got "
+                             f"{rotor_points!r}")
+        self.shear_exponent = alpha
+        self.rotor_points = int(rotor_points)
         self.ct = ct
         self.ct_prime = ct_prime
         self.power_exponent = pp
@@ -123,7 +143,8 @@ class LiftingLineModel:
         return dict(ct=self.ct, power_exponent=self.power_exponent,
                     superposition=self.superposition, secondary_steering=self.secondary_steering,
                     footprint=self.footprint, yaw_mode=self.yaw_mode, ct_prime=self.ct_prime,
-                    quadrature=self.quadrature, negative_kw=self.negative_kw, jit=self.jit)
+                    quadrature=self.quadrature, negative_kw=self.negative_kw, jit=self.jit,
+                    shear_exponent=self.shear_exponent, rotor_points=self.rotor_points)
 
     def __repr__(self) -> str:
         return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
@@ -134,12 +155,25 @@ class LiftingLineModel:
         curves = ()
         if farm is not None and farm.has_turbines:
             scale = farm.power_scale_kw
-            curves = tuple(TurbineCurves(t.thrust_curve.knots, t.thrust_curve.coefficients,
-                                         t.power_curve.knots, t.power_curve.coefficients, scale)
-                           for t in farm.turbine_types)
+            c = self.rotor_factors(farm)
+            curves = tuple(TurbineCurves(*_scaled(t.thrust_curve, c[k]),
+                                         *_scaled(t.power_curve, c[k]), scale)
+                           for k, t in enumerate(farm.turbine_types))
         return GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
                             self.power_exponent, self.superposition, self.secondary_steering,
                             self.jit, curves)
+
+    def rotor_factors(self, farm: WindFarm) -> tuple:
+        """Per turbine type of ``farm``, its rotor-averaged free-stream speed per unit ``U``
+        (:func:`~casadi_wake.turbine.rotor_speed_factor`; 1.0 each in uniform inflow)."""
+        from .turbine import rotor_speed_factor
+
+        if not farm.has_turbines:
+            return ()
+        z_ref = farm.reference_height_m
+        return tuple(rotor_speed_factor(t.rotor_diameter_m, t.hub_height_m,
+                                        self.shear_exponent, self.rotor_points, z_ref)
+                     for t in farm.turbine_types)
 
     def graph(self, n_turbines: int, farm: WindFarm | None = None,
               structure: PairStructure | None = None) -> WakeGraph:
@@ -294,6 +328,12 @@ class LiftingLineModel:
         scale = farm.power_scale_kw
         grad = _unsort(grad, order_sn) * (np.pi / 180.0) * scale
         return val * scale, (grad[0] if cond.single else grad)
+
+
+def _scaled(curve, factor: float) -> tuple:
+    """``(knots, coefficients)`` of ``u -> curve(factor * u)``."""
+    c = curve.of_scaled_speed(factor)
+    return c.knots, c.coefficients
 
 
 def _unsort(a_sn: np.ndarray, order_sn: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ import numpy as np
 from . import _validate as v
 
 CT_MAX = 0.96
+INTERPOLATIONS = ("pchip", "linear")
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,25 @@ class Curve:
         c = PchipInterpolator(x, y).c          # (4, K-1), highest power first
         return cls(tuple(x.tolist()), tuple(map(tuple, c[::-1].T.tolist())))
 
+    @classmethod
+    def linear(cls, x, y, corner_ms: float = 0.05) -> "Curve":
+        """The piecewise-linear interpolant of a table (FLORIS's reading of a turbine table) as
+        a C1 PCHIP: PCHIP reproduces straight runs exactly, so knots are added ``corner_ms``
+        either side of every interior corner (at most a quarter of its intervals) and the
+        curve differs from the linear one only within them."""
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.size < 3:
+            return cls.pchip(x, y)
+        slope = np.diff(y) / np.diff(x)
+        pts = [x]
+        for i in range(1, x.size - 1):
+            if abs(slope[i] - slope[i - 1]) <= 1e-12 * max(1.0, abs(slope[i]), abs(slope[i - 1])):
+                continue
+            h = min(corner_ms, 0.25 * (x[i] - x[i - 1]), 0.25 * (x[i + 1] - x[i]))
+            pts.append(np.array([x[i] - h, x[i] + h]))
+        xs = np.unique(np.concatenate(pts))
+        return cls.pchip(xs, np.interp(xs, x, y))
+
     def __call__(self, u) -> np.ndarray:
         """Numeric value at speeds ``u`` (m/s, any shape), end values outside the table."""
         k = np.asarray(self.knots)
@@ -62,6 +82,40 @@ class Curve:
         i = np.clip(np.searchsorted(k, u, side="right") - 1, 0, k.size - 2)
         t = u - k[i]
         return c[i, 0] + t * (c[i, 1] + t * (c[i, 2] + t * c[i, 3]))
+
+    def of_scaled_speed(self, factor: float) -> "Curve":
+        """The curve ``u -> self(factor * u)``, exactly (knots divided by ``factor``, the
+        coefficient of ``t^m`` multiplied by ``factor^m``); ``factor = 1`` returns ``self``."""
+        c = float(factor)
+        if c == 1.0:
+            return self
+        if not c > 0:
+            raise ValueError(f"a speed factor must be > 0, got {c!r}")
+        knots = tuple(k / c for k in self.knots)
+        coefficients = tuple(tuple(a * c ** m for m, a in enumerate(row))
+                             for row in self.coefficients)
+        return Curve(knots, coefficients)
+
+
+def rotor_speed_factor(rotor_diameter_m: float, hub_height_m: float, shear_exponent: float,
+                       rotor_points: int, reference_height_m: float) -> float:
+    """A rotor's effective speed per unit speed at ``reference_height_m`` (m) in a power-law
+    shear profile ``U(z) = U_ref (z / z_ref)^alpha``, averaged as FLORIS 4 averages a rotor:
+    the cubic mean over its ``rotor_points`` x ``rotor_points`` grid of points, which spans
+    +-D/4 about the hub (FLORIS's ``TurbineGrid``, radius ratio 0.5; one point: the hub).
+    Across the rotor the profile is uniform, so only the heights count. NREL 5 MW at
+    ``alpha = 0.12``, 3 x 3 points, ``z_ref`` = hub height: 0.99670.
+    """
+    n = int(rotor_points)
+    if n < 1:
+        raise ValueError(f"rotor_points must be >= 1, got {rotor_points!r}")
+    dz = (np.linspace(-0.25, 0.25, n) if n > 1 else np.zeros(1)) * float(rotor_diameter_m)
+    z = float(hub_height_m) + dz
+    if np.any(z <= 0):
+        raise ValueError(f"rotor points of a {rotor_diameter_m:g} m rotor at hub height "
+                         f"{hub_height_m:g} m reach below the ground")
+    u = (z / float(reference_height_m)) ** float(shear_exponent)
+    return float(np.cbrt(np.mean(u ** 3)))
 
 
 @dataclass(frozen=True)
@@ -83,6 +137,9 @@ class Turbine:
     ref_air_density : float, kg/m^3, the density the power table is for (FLORIS scales power
         by the flow's density against it)
     ref_tilt : float, deg; operation_model : str (FLORIS's, e.g. ``"cosine-loss"``); tsr : float
+    interpolation : {"pchip", "linear"}, how the tables are read between their speeds:
+        ``"pchip"`` (smooth through the points; default) or ``"linear"`` (FLORIS's reading,
+        the default of turbines loaded from FLORIS: :meth:`Curve.linear`)
     """
 
     name: str
@@ -98,6 +155,7 @@ class Turbine:
     ref_tilt: float = 0.0
     operation_model: str = "cosine-loss"
     tsr: float = 8.0
+    interpolation: str = "pchip"
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -145,6 +203,9 @@ class Turbine:
                              f"{self.ref_tilt}")
         object.__setattr__(self, "ref_tilt", float(self.ref_tilt))
         object.__setattr__(self, "operation_model", str(self.operation_model))
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"interpolation of turbine {self.name} must be one of "
+                             f"{', '.join(INTERPOLATIONS)}, got {self.interpolation}")
         for name, val in (("rotor_diameter_m", d), ("hub_height_m", h),
                           ("wind_speed_ms", tuple(u.tolist())), ("power_kw", tuple(p.tolist())),
                           ("thrust_coefficient", tuple(ct.tolist())), ("notes", notes)):
@@ -173,14 +234,18 @@ class Turbine:
         u, p = np.asarray(self.wind_speed_ms), np.asarray(self.power_kw)
         return float(u[np.argmax(p >= 0.995 * p.max())])
 
+    def _curve(self, values) -> Curve:
+        read = Curve.linear if self.interpolation == "linear" else Curve.pchip
+        return read(self.wind_speed_ms, values)
+
     @cached_property
     def power_curve(self) -> Curve:
-        return Curve.pchip(self.wind_speed_ms, self.power_kw)
+        return self._curve(self.power_kw)
 
     @cached_property
     def thrust_curve(self) -> Curve:
         """The model's Ct(U): the table capped at :data:`CT_MAX`."""
-        return Curve.pchip(self.wind_speed_ms, np.minimum(self.thrust_coefficient, CT_MAX))
+        return self._curve(np.minimum(self.thrust_coefficient, CT_MAX))
 
     def power(self, wind_speed_ms) -> np.ndarray:
         """Zero-yaw power (kW) at rotor speeds ``wind_speed_ms`` (m/s, any shape): the
@@ -196,10 +261,10 @@ class Turbine:
     def key(self) -> tuple:
         """What the graph depends on (the curves; not the name, hub height or notes)."""
         return (self.rotor_diameter_m, self.wind_speed_ms, self.power_kw,
-                self.thrust_coefficient)
+                self.thrust_coefficient, self.interpolation)
 
     _FLORIS_FIELDS = ("cosine_loss_exponent_yaw", "cosine_loss_exponent_tilt",
-                      "ref_air_density", "ref_tilt", "operation_model", "tsr")
+                      "ref_air_density", "ref_tilt", "operation_model", "tsr", "interpolation")
 
     def to_dict(self) -> dict:
         return dict(name=self.name, rotor_diameter_m=self.rotor_diameter_m,
@@ -240,7 +305,8 @@ class Turbine:
             extra["tsr"] = d["TSR"]
         return cls(str(d["turbine_type"]), d["rotor_diameter"], d["hub_height"],
                    tuple(t["wind_speed"]), tuple(t["power"]), tuple(t["thrust_coefficient"]),
-                   (f"from {where}",), **extra)
+                   (f"from {where}; tables read linearly between their speeds, as FLORIS "
+                    f"reads them",), interpolation="linear", **extra)
 
     @classmethod
     def from_floris_yaml(cls, path) -> "Turbine":
@@ -287,15 +353,25 @@ class Turbine:
                  hub_height_m: float | None = None) -> "Turbine":
         """A turbine from a csv with columns ``wind_speed_ms, power_kw, thrust_coefficient``;
         the diameter and hub height are given, or read from constant columns
-        ``rotor_diameter_m`` / ``hub_height_m``."""
+        ``rotor_diameter_m`` / ``hub_height_m``; an optional constant column
+        ``interpolation`` (``pchip`` or ``linear``, default ``pchip``) says how to read the
+        table between its speeds."""
         path = Path(path)
         df = v.csv_table(path, ["wind_speed_ms", "power_kw", "thrust_coefficient"],
                          "turbine csv")
         d = rotor_diameter_m if rotor_diameter_m is not None else _constant(df, "rotor_diameter_m", path)
         h = hub_height_m if hub_height_m is not None else _constant(df, "hub_height_m", path)
+        interp = "pchip"
+        if "interpolation" in df.columns:
+            vals = df["interpolation"].dropna().astype(str).str.strip().unique()
+            if vals.size != 1 or vals[0] not in INTERPOLATIONS:
+                raise ValueError(f"turbine csv {path.name}: interpolation must be one of "
+                                 f"{', '.join(INTERPOLATIONS)} on every row, got "
+                                 f"{', '.join(vals.tolist()[:4])}")
+            interp = str(vals[0])
         df = df.sort_values("wind_speed_ms")
         return cls(name or path.stem, d, h, tuple(df.wind_speed_ms), tuple(df.power_kw),
-                   tuple(df.thrust_coefficient), (f"from {path.name}",))
+                   tuple(df.thrust_coefficient), (f"from {path.name}",), interpolation=interp)
 
     def to_csv(self, path) -> Path:
         import pandas as pd
@@ -304,7 +380,8 @@ class Turbine:
         pd.DataFrame({"wind_speed_ms": self.wind_speed_ms, "power_kw": self.power_kw,
                       "thrust_coefficient": self.thrust_coefficient,
                       "rotor_diameter_m": self.rotor_diameter_m,
-                      "hub_height_m": self.hub_height_m}).to_csv(path, index=False)
+                      "hub_height_m": self.hub_height_m,
+                      "interpolation": self.interpolation}).to_csv(path, index=False)
         return path
 
 

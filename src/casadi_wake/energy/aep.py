@@ -35,6 +35,49 @@ def _per_bin(name: str, value, d: int, u: int, n: int) -> np.ndarray:
     return arr
 
 
+def bin_nodes(rose: WindRose, nodes: tuple[int, int] = (5, 3), mask_dv=None):
+    """The quadrature of a bin average: ``(di, ui, wd, ws, w)`` with ``di, ui`` (B,) the
+    evaluated bins (``mask_dv`` (D, V) bool, default the populated ones), ``wd`` (B, Q) deg
+    and ``ws`` (B, Q) m/s the Gauss-Legendre nodes (``nodes`` = points across the direction
+    and the speed width; ``(1, 1)`` is the bin centre) and ``w`` (Q,) their weights (sum 1).
+    Speeds are floored at 0.05 m/s."""
+    nd, ns = (int(n) for n in nodes)
+    if nd < 1 or ns < 1:
+        raise ValueError(f"nodes must be two whole numbers >= 1, got {nodes}")
+    mask = rose.freq_dv > 0 if mask_dv is None else np.asarray(mask_dv, bool)
+    xd, wdw = np.polynomial.legendre.leggauss(nd)
+    xs, wsw = np.polynomial.legendre.leggauss(ns)
+    di, ui = np.nonzero(mask)
+    wd = (rose.wind_direction_deg[di][:, None, None]
+          + rose.direction_half_width_deg * xd[None, :, None]) + 0 * xs[None, None, :]
+    ws = (rose.wind_speed_ms[ui][:, None, None]
+          + rose.speed_half_width_ms * xs[None, None, :]) + 0 * xd[None, :, None]
+    w = (wdw[:, None] * wsw[None, :]).ravel() / 4.0
+    return di, ui, wd.reshape(di.size, -1), np.maximum(ws, 0.05).reshape(di.size, -1), w
+
+
+def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 3),
+                      mask_dv=None) -> np.ndarray:
+    """(D, V) farm power (kW) with no wake, every turbine aligned in the free stream, averaged
+    over each bin as :func:`bin_mean_power` averages it: ``sum_j P_j(c_j U)`` with ``c_j``
+    the model's rotor-averaged shear factor (:meth:`LiftingLineModel.rotor_factors`) and the
+    interpolant the graph uses. The AEP it gives is the part of a comparison that no wake
+    model touches; the rest is the wake loss."""
+    if not farm.has_turbines:
+        raise ValueError("energy in kWh needs turbine curves")
+    d, u = rose.freq_dv.shape
+    di, ui, _, ws, w = bin_nodes(rose, nodes, mask_dv)
+    out = np.zeros((d, u))
+    if di.size == 0:
+        return out
+    counts = np.bincount(farm.type_index, minlength=len(farm.turbine_types))
+    p = np.zeros(ws.shape)
+    for t, c, k in zip(farm.turbine_types, model.rotor_factors(farm), counts):
+        p += k * t.power_curve.of_scaled_speed(c)(ws)
+    out[di, ui] = p @ w
+    return out
+
+
 def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
                    nodes: tuple[int, int] = (5, 3), mask_dv=None) -> np.ndarray:
     """(D, V) farm power (kW) averaged over each bin of ``rose`` with set-points ``yaw_dvn``
@@ -49,24 +92,14 @@ def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
     if yaw.shape != (d, u, n):
         raise ValueError(f"yaw_dvn has shape {yaw.shape}, expected ({d}, {u}, {n})")
     kw_b, sg_b = _per_bin("kw", kw, d, u, n), _per_bin("sigma0", sigma0, d, u, n)
-    mask = rose.freq_dv > 0 if mask_dv is None else np.asarray(mask_dv, bool)
-    xd, wdw = np.polynomial.legendre.leggauss(nodes[0])
-    xs, wsw = np.polynomial.legendre.leggauss(nodes[1])
-    di, ui = np.nonzero(mask)
+    di, ui, wd, ws, w = bin_nodes(rose, nodes, mask_dv)
     out = np.zeros((d, u))
     if di.size == 0:
         return out
-    nd, ns = nodes
-    wd = (rose.wind_direction_deg[di][:, None, None]
-          + rose.direction_half_width_deg * xd[None, :, None]) + 0 * xs[None, None, :]
-    ws = (rose.wind_speed_ms[ui][:, None, None]
-          + rose.speed_half_width_ms * xs[None, None, :]) + 0 * xd[None, :, None]
-    ws = np.maximum(ws, 0.05)
-    rep = nd * ns
+    rep = w.size
     yaw_s = np.repeat(yaw[di, ui], rep, 0)
     p = model.turbine_powers(farm, wd.ravel(), ws.ravel(), yaw_s,
                              np.repeat(kw_b[di, ui], rep, 0), np.repeat(sg_b[di, ui], rep, 0))
-    w = (wdw[:, None] * wsw[None, :]).ravel() / 4.0
     out[di, ui] = (p.sum(1).reshape(di.size, rep) * w).sum(1)
     return out
 
@@ -96,13 +129,16 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
               n_boot: int = 200, seed: int = 0, missing: dict | None = None,
               nodes: tuple[int, int] = (5, 3)) -> pd.DataFrame:
     """AEP (MWh/yr) of each strategy's (D, V, N) set-points and of zero yaw, the gain and its
-    paired bootstrap interval (5-95 %). One row per strategy."""
+    paired bootstrap interval (5-95 %); beside them the free-stream AEP (no wake,
+    :func:`free_stream_power`) and the zero-yaw wake loss against it (%), at the same
+    quadrature ``nodes``. One row per strategy."""
     d, u = rose.freq_dv.shape
     n = farm.n_turbines
     base_dv = bin_mean_power(model, farm, rose, np.zeros((d, u, n)), kw, sigma0, nodes)
     boots = rose.bootstrap(n_boot, seed) if n_boot else None
     to_mwh = HOURS_PER_YEAR / 1000.0
     aep0 = float((rose.freq_dv * base_dv).sum()) * to_mwh
+    free = float((rose.freq_dv * free_stream_power(model, farm, rose, nodes)).sum()) * to_mwh
     rows = []
     for strategy, yaw in setpoints.items():
         p_dv = bin_mean_power(model, farm, rose, yaw, kw, sigma0, nodes)
@@ -114,6 +150,9 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
         rows.append(dict(strategy=strategy, aep_mwh=a, aep_baseline_mwh=aep0,
                          aep_gain_mwh=a - aep0, aep_gain_pct=100 * (a / aep0 - 1),
                          aep_gain_low_mwh=lo, aep_gain_high_mwh=hi,
+                         aep_free_stream_mwh=free,
+                         wake_loss_pct=100 * (1 - aep0 / free) if free > 0 else np.nan,
                          freq_without_setpoint=(missing or {}).get(strategy, 0.0),
-                         freq_outside_rose_bins=rose.outside))
+                         freq_outside_rose_bins=rose.outside,
+                         quadrature=f"{nodes[0]}x{nodes[1]} Gauss nodes per bin"))
     return pd.DataFrame(rows)

@@ -31,7 +31,9 @@ class WindRose:
     """``wind_direction_deg`` (D,) deg, ``wind_speed_ms`` (V,) m/s bin centres; ``freq_dv``
     (D, V) frequencies (sum <= 1); half-widths of the bins (deg, m/s); ``source`` text;
     ``record_dv`` (R,) flat bin index of each record (-1 outside) and ``record_day`` (R,) its
-    day, when built from samples; ``n_records`` the record count (for resampling)."""
+    day, when built from samples; ``n_records`` the record count (for resampling);
+    ``ti_dv`` (D, V) turbulence intensity of each bin (fraction, e.g. 0.06) when the source
+    gives one (a FLORIS ``WindRose``'s ``ti_table``), else None."""
 
     wind_direction_deg: np.ndarray
     wind_speed_ms: np.ndarray
@@ -42,6 +44,7 @@ class WindRose:
     n_records: int | None = None
     record_dv: np.ndarray | None = field(default=None, repr=False)
     record_day: np.ndarray | None = field(default=None, repr=False)
+    ti_dv: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
         d = v.finite_array("wind_direction_deg", self.wind_direction_deg, ndim=(1,))
@@ -61,6 +64,11 @@ class WindRose:
         for name, val in (("wind_direction_deg", np.mod(d, 360.0)), ("wind_speed_ms", u),
                           ("freq_dv", f)):
             object.__setattr__(self, name, val)
+        if self.ti_dv is not None:
+            ti = np.broadcast_to(np.asarray(self.ti_dv, float), f.shape).copy()
+            if not np.all(np.isfinite(ti)) or np.any((ti <= 0) | (ti >= 1)):
+                raise ValueError("ti_dv (turbulence intensity per bin) must lie in (0, 1)")
+            object.__setattr__(self, "ti_dv", ti)
 
     @property
     def outside(self) -> float:
@@ -126,23 +134,47 @@ class WindRose:
                                  f"WindRose (direction x speed) is supported")
             hd = direction_half_width_deg or 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360)
             hu = speed_half_width_ms or 0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0)
-            return cls(wd, ws, f / f.sum(), hd, hu, "FLORIS WindRose")
+            ti = getattr(wind, "ti_table", None)
+            ti = None if ti is None else np.broadcast_to(np.asarray(ti, float), f.shape)
+            # FLORIS has normalised the table already (its WindRose always does)
+            return cls(wd, ws, f / f.sum(), hd, hu, "FLORIS WindRose", ti_dv=ti)
         return cls.from_samples(wd, ws, np.arange(0.0, 360.0, 1.0),
                                 np.arange(1.0, np.ceil(ws.max()) + 1.0), 0.5, 0.5,
                                 source="FLORIS TimeSeries")
 
-    def to_floris(self, turbulence_intensity: float = 0.06):
-        """A FLORIS ``WindRose`` with these bins and frequencies (needs FLORIS)."""
+    def to_floris(self, turbulence_intensity: float | None = None, renormalise: bool = False):
+        """A FLORIS ``WindRose`` with these bins, frequencies and TI (this rose's ``ti_dv``,
+        else ``turbulence_intensity``, else 0.06; needs FLORIS).
+
+        FLORIS's ``WindRose`` always divides its table by its sum, so a rose with frequency
+        outside its bins (``outside`` > 0) would have that share spread over the bins and its
+        AEP overstated. That is refused unless ``renormalise=True``; to keep the share, use
+        :func:`casadi_wake.floris.floris_conditions` and pass its frequencies explicitly
+        (``get_farm_AEP(freq=F)``), as :func:`~casadi_wake.floris.evaluate_in_floris` does.
+        """
         from floris import WindRose as FlorisWindRose
 
+        if self.outside > 1e-12 and not renormalise:
+            raise ValueError(
+                f"wind rose {self.source or ''}: {100 * self.outside:.3g} % of its frequency "
+                f"lies outside its bins, and a FLORIS WindRose would spread it over them "
+                f"(pass renormalise=True to accept that, or use casadi_wake.floris."
+                f"floris_conditions and get_farm_AEP(freq=...) to keep it)")
+        ti = (self.ti_dv.copy() if self.ti_dv is not None else
+              float(0.06 if turbulence_intensity is None else turbulence_intensity))
         return FlorisWindRose(wind_directions=self.wind_direction_deg.copy(),
                               wind_speeds=self.wind_speed_ms.copy(),
-                              ti_table=float(turbulence_intensity), freq_table=self.freq_dv.copy())
+                              ti_table=ti, freq_table=self.freq_dv.copy())
 
     @classmethod
     def from_csv(cls, path, n_records: int | None = None) -> "WindRose":
-        """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency``
-        (frequencies are normalised to sum to one)."""
+        """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency`` and,
+        optionally, ``turbulence_intensity`` (fraction, per bin).
+
+        Frequencies that sum to at most one are kept as given: the rest of the record lies
+        outside these bins (``outside``, counted at zero power, reported). Frequencies that sum
+        to more than one (counts, per cent) are divided by their sum, and the rose's ``source``
+        says so."""
         path = Path(path)
         need = ["wind_direction_deg", "wind_speed_ms", "frequency"]
         df = v.csv_table(path, need, "wind rose csv")
@@ -159,12 +191,29 @@ class WindRose:
             raise ValueError(f"wind rose csv {path.name}: frequency must be a number >= 0, got "
                              f"{float(r.frequency):g} at {float(r.wind_direction_deg):g} deg, "
                              f"{float(r.wind_speed_ms):g} m/s (row {int(bad.index[0]) + 2})")
-        if f.sum() <= 0:
+        total = float(f.sum())
+        if total <= 0:
             raise ValueError(f"wind rose csv {path.name}: frequencies sum to zero")
+        source = f"csv {path.name}"
+        if total > 1 + 1e-9:
+            f = f / total
+            source += f" (frequencies divided by their sum, {total:g})"
+        ti = None
+        if "turbulence_intensity" in df.columns:
+            t = df.pivot(index="wind_direction_deg", columns="wind_speed_ms",
+                         values="turbulence_intensity").sort_index().sort_index(axis=1)
+            tv = t.to_numpy(float)
+            bad = ~np.isfinite(tv) | (tv <= 0) | (tv >= 1)
+            if bad.any():
+                i, k = np.argwhere(bad)[0]
+                raise ValueError(f"wind rose csv {path.name}: turbulence_intensity must be a "
+                                 f"fraction in (0, 1) for every bin, got {tv[i, k]:g} at "
+                                 f"{t.index[i]:g} deg, {t.columns[k]:g} m/s")
+            ti = tv
         wd, ws = grid.index.to_numpy(float), grid.columns.to_numpy(float)
-        return cls(wd, ws, f / f.sum(), 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360),
-                   0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0), f"csv {path.name}",
-                   n_records)
+        return cls(wd, ws, f, 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360),
+                   0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0), source,
+                   n_records, ti_dv=ti)
 
     def bin_of(self):
         """``f(direction_deg, speed_ms) -> (i, k)``: the indices of the bin with exactly these
@@ -179,9 +228,14 @@ class WindRose:
         return find
 
     def to_frame(self) -> pd.DataFrame:
+        """One row per bin: ``wind_direction_deg, wind_speed_ms, frequency`` (as given: they
+        sum to ``1 - outside``) and ``turbulence_intensity`` when the rose has it."""
         dd, uu = np.meshgrid(self.wind_direction_deg, self.wind_speed_ms, indexing="ij")
-        return pd.DataFrame({"wind_direction_deg": dd.ravel(), "wind_speed_ms": uu.ravel(),
-                             "frequency": self.freq_dv.ravel()})
+        df = pd.DataFrame({"wind_direction_deg": dd.ravel(), "wind_speed_ms": uu.ravel(),
+                           "frequency": self.freq_dv.ravel()})
+        if self.ti_dv is not None:
+            df["turbulence_intensity"] = self.ti_dv.ravel()
+        return df
 
     def to_csv(self, path) -> Path:
         self.to_frame().to_csv(path, index=False)
@@ -192,22 +246,68 @@ class WindRose:
                speed_half_width_ms: float | None = None) -> "WindRose":
         """The same frequencies summed onto other bins (each source bin goes whole to the
         target bin containing its centre; source bins outside every target bin join
-        ``outside``). A rose with records is re-binned record by record instead."""
+        ``outside``). A rose with records is re-binned record by record instead. A bin's TI
+        becomes the frequency-weighted mean of its sources'.
+
+        A source bin wider than the target bins (its mass would belong to several of them) is
+        refused, and so is a rose of a single speed or direction regridded onto more bins
+        (its width is unknown): either would move the record's frequency silently. Where
+        source centres move, the new rose's ``source`` says by how much."""
         dc, uc = np.asarray(directions_deg, float), np.asarray(speeds_ms, float)
         hd = direction_half_width_deg or 0.5 * (360.0 / dc.size)
         hu = speed_half_width_ms or 0.5 * (np.min(np.diff(uc)) if uc.size > 1 else 1.0)
+        what = self.source or "wind rose"
+        for n_src, n_dst, unit, name in ((self.wind_speed_ms.size, uc.size, "m/s", "speed"),
+                                         (self.wind_direction_deg.size, dc.size, "deg",
+                                          "direction")):
+            if n_src == 1 and n_dst > 1:
+                one = (self.wind_speed_ms if name == "speed" else self.wind_direction_deg)[0]
+                raise ValueError(f"{what} has a single wind {name} ({one:g} {unit}): it "
+                                 f"cannot be spread over {n_dst} {name} bins (give its "
+                                 f"distribution over them)")
+        if self.record_dv is None:
+            for h_src, h_dst, n_src, unit, name in (
+                    (self.speed_half_width_ms, hu, self.wind_speed_ms.size, "m/s", "speed"),
+                    (self.direction_half_width_deg, hd, self.wind_direction_deg.size, "deg",
+                     "direction")):
+                if n_src > 1 and h_src > h_dst + 1e-9:   # one bin: its width is unknown
+                    raise ValueError(
+                        f"{what} has {name} bins {2 * h_src:g} {unit} wide, wider than the "
+                        f"{2 * h_dst:g} {unit} bins it is put onto: give a rose at least as "
+                        f"fine as the table's bins")
         dd, uu = np.meshgrid(self.wind_direction_deg, self.wind_speed_ms, indexing="ij")
         idx = bin_index(dd.ravel(), uu.ravel(), dc, uc, hd, hu)
-        f = np.bincount(idx[idx >= 0], weights=self.freq_dv.ravel()[idx >= 0],
+        fs = self.freq_dv.ravel()
+        f = np.bincount(idx[idx >= 0], weights=fs[idx >= 0],
                         minlength=dc.size * uc.size).reshape(dc.size, uc.size)
+        ti = None
+        if self.ti_dv is not None:
+            ok = idx >= 0
+            num = np.bincount(idx[ok], weights=(fs * self.ti_dv.ravel())[ok],
+                              minlength=dc.size * uc.size)
+            ti = np.where(f.ravel() > 0, num / np.where(f.ravel() > 0, f.ravel(), 1.0),
+                          float(np.average(self.ti_dv, weights=None if fs.sum() == 0 else
+                                           self.freq_dv))).reshape(f.shape)
+        moved = ""
+        ok = (idx >= 0) & (fs > 0)
+        if ok.any():
+            du = np.abs(uu.ravel()[ok] - uc[idx[ok] % uc.size])
+            ddir = np.abs(wrap180(dd.ravel()[ok] - dc[idx[ok] // uc.size]))
+            parts = [f"{x.max():.3g} {u}" for x, u in ((du, "m/s"), (ddir, "deg"))
+                     if x.max() > 1e-9]
+            if parts:
+                moved = "; bin centres moved by up to " + " and ".join(parts)
         rec = None
         if self.record_dv is not None:
             # re-bin each record through its source bin centre
             ok = self.record_dv >= 0
             rec = np.full(self.record_dv.shape, -1)
             rec[ok] = idx[self.record_dv[ok]]
-        return WindRose(dc, uc, f, hd, hu, self.source + " (regridded)", self.n_records, rec,
-                        self.record_day)
+        lost = float(fs[idx < 0].sum())
+        if lost > 0:
+            moved += f"; {100 * lost:.3g} % of the frequency outside the new bins"
+        return WindRose(dc, uc, f, hd, hu, self.source + f" (regridded{moved})",
+                        self.n_records, rec, self.record_day, ti)
 
     def bootstrap(self, n: int, seed: int = 0):
         """(n, D, V) resampled frequency tables: whole days of the record resampled with
