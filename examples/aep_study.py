@@ -10,16 +10,21 @@ both models over the same wind rose (8,766 h/yr):
    calibrated wake parameters of the same period (shrunk EnKF scenarios), and the SCADA wind
    rose of that period. FLORIS runs the same turbine (exported to FLORIS's format) at 15 %
    turbulence intensity, the value ``casadi-wake validate`` fits to the training period.
-2. **3 x 3 NREL 5 MW at 7 D**: the turbine from FLORIS's own ``nrel_5MW.yaml``; the wind rose
-   binned **by FLORIS** (``TimeSeries.to_WindRose``) from the La Haute Borne 2014 record (the
-   package's one real wind climate); FLORIS at 6 % TI; this model's ``kw, sigma0`` fitted by
-   least squares to FLORIS's aligned-farm turbine powers at 8 m/s (all directions), so that
-   both start from the same wake losses. Besides this model's strategies, FLORIS's own Serial
+2. **3 x 3 NREL 5 MW and 3 x 3 IEA 15 MW at 7 D**: the turbines from FLORIS's own
+   ``nrel_5MW.yaml`` / ``iea_15MW.yaml`` (read linearly between their speeds, as FLORIS reads
+   them); this model with FLORIS's rotor averaging of its default shear (``shear_exponent
+   0.12``, ``rotor_points 3``), so the free stream is FLORIS's; the wind rose binned **by
+   FLORIS** (``TimeSeries.to_WindRose``) from the La Haute Borne 2014 record (the package's
+   one real wind climate); FLORIS at 6 % TI; this model's ``kw, sigma0`` fitted by least
+   squares to FLORIS's aligned-farm turbine powers at 8 m/s (all directions), so that both
+   start from the same wake losses. Besides this model's strategies, FLORIS's own Serial
    Refine optimiser makes a table (the tool a FLORIS user would pick), brought in through the
    bridge's DataFrame format and evaluated in both models.
 
-Writes ``summary.md``, ``aep.csv`` (every farm x strategy x evaluating model), the tables
-(``*/table``), ``nrel_fit.json`` and ``metadata.json``.
+Both models average every bin over the same 5 x 3 Gauss nodes with its set-points held, and
+both report the free-stream AEP (no wakes) beside the AEP, so a difference splits into free
+stream and wake loss. Writes ``summary.md``, ``aep.csv`` (every farm x strategy x evaluating
+model), the tables (``*/table``), ``*_fit.json`` and ``metadata.json``.
 """
 
 from __future__ import annotations
@@ -49,6 +54,9 @@ LHB_TI = 0.15        # FLORIS's TI fitted on the training period (results/valida
 NREL_TI = 0.06       # FLORIS's default
 STRATEGIES_LHB = ["a0_det", "a0_param", "a5_det", "a5_param"]
 STRATEGIES_NREL = ["a0_det", "a5_det"]
+SHEAR = 0.12         # FLORIS's default wind_shear; its default rotor grid is 3 x 3 points
+ROTOR_POINTS = 3
+FLORIS_FARMS = {"nrel_5MW": "3x3 NREL 5 MW, 7 D", "iea_15MW": "3x3 IEA 15 MW, 7 D"}
 
 
 def quick_directions(bearings, step=5.0, window=15.0):
@@ -93,6 +101,7 @@ def lhb_case(out: Path, quick: bool, scheduler: str, overwrite: bool = False
     rose = table_rose(cfg, farm)
     with quiet():
         fm = floris_model_for(farm, "defaults", LHB_TI)
+        fm.set(wind_shear=0.0)     # the empirical curve is against the hub (nacelle) speed
     fl = evaluate_in_floris(table, fm, rose, names=farm.names,
                             turbulence_intensity=LHB_TI).assign(model=f"FLORIS (TI {LHB_TI:.0%})")
     info = dict(turbine=farm.turbines[0].name, notes=list(farm.turbines[0].notes),
@@ -182,24 +191,26 @@ def floris_serial_refine(fm, rose: WindRose, names, speeds_max: float) -> pd.Dat
     return table_from_floris(df, names, strategy="floris_sr")
 
 
-def nrel_case(out: Path, quick: bool, scheduler: str, overwrite: bool = False
-              ) -> tuple[pd.DataFrame, dict]:
-    turbine = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW"))
+def floris_turbine_case(name: str, out: Path, quick: bool, scheduler: str,
+                        overwrite: bool = False) -> tuple[pd.DataFrame, dict]:
+    turbine = Turbine.from_floris_yaml(floris_library_yaml(name))
     farm = WindFarm.grid(3, 3, 7.0, turbine=turbine)
-    model = LiftingLineModel(power_exponent=1.88, negative_kw="allow")
+    model_opts = {"power_exponent": 1.88, "negative_kw": "allow", "shear_exponent": SHEAR,
+                  "rotor_points": ROTOR_POINTS}
+    model = LiftingLineModel(**model_opts)
     with quiet():
         fm = floris_model_for(farm, "defaults", NREL_TI)
     fit = fit_to_floris(model, farm, fm)
-    (out / "nrel_fit.json").parent.mkdir(parents=True, exist_ok=True)
-    (out / "nrel_fit.json").write_text(json.dumps(fit, indent=2) + "\n")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "fit.json").write_text(json.dumps(fit, indent=2) + "\n")
     dirs = (quick_directions([90.0, 270.0], window=5.0) if quick
             else np.arange(0.0, 360.0, 5.0).tolist())
     speeds = np.arange(3.0, 26.0) if not quick else np.arange(4.0, 16.0, 2.0)
     rose, _ = nrel_rose(dirs, speeds)
     rose_csv = rose.to_csv(out / "wind_rose.csv")
     cfg = load_config({
-        "farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 7.0}, "turbine": "floris:nrel_5MW"},
-        "model": {"power_exponent": 1.88, "negative_kw": "allow"},
+        "farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 7.0}, "turbine": f"floris:{name}"},
+        "model": model_opts,
         "data": {"source": "prescribed", "kw": fit["kw"], "sigma0": fit["sigma0"]},
         "bins": {"speeds_ms": speeds.tolist(), "speed_half_width_ms": 0.5,
                  "directions_deg": dirs},
@@ -219,8 +230,10 @@ def nrel_case(out: Path, quick: bool, scheduler: str, overwrite: bool = False
     fl = evaluate_in_floris(both, fm, rose, names=farm.names,
                             turbulence_intensity=NREL_TI).assign(model=f"FLORIS (TI {NREL_TI:.0%})")
     info = dict(turbine=turbine.name, notes=list(turbine.notes), rose=rose.source,
-                outside=rose.outside, fit=fit, rated_kw=turbine.rated_power_kw)
-    return pd.concat([ours, fl], ignore_index=True).assign(farm="3x3 NREL 5 MW, 7 D"), info
+                outside=rose.outside, fit=fit, rated_kw=turbine.rated_power_kw,
+                rotor=f"shear exponent {SHEAR}, {ROTOR_POINTS} x {ROTOR_POINTS} rotor points "
+                      f"(rotor speed factor {model.rotor_factors(farm)[0]:.5f})")
+    return pd.concat([ours, fl], ignore_index=True).assign(farm=FLORIS_FARMS[name]), info
 
 
 # ----------------------------------------------------------------------------- report
@@ -239,22 +252,75 @@ def side_by_side(res: pd.DataFrame) -> pd.DataFrame:
                                        "AEP, FLORIS (MWh/yr)", "gain, FLORIS (MWh/yr)"])
 
 
-def summary(res: pd.DataFrame, infos: dict, elapsed: float, quick: bool) -> str:
+def split(g: pd.DataFrame) -> pd.DataFrame:
+    """Zero-yaw AEP of the two models, split into free stream and wake loss."""
+    ours = g[g.model == "casadi-wake"].iloc[0]
+    fl = g[g.model != "casadi-wake"].iloc[0]
+    rows = []
+    for label, a, b in (("free stream (no wakes)", ours.aep_free_stream_mwh,
+                         fl.aep_free_stream_mwh),
+                        ("wake loss", ours.aep_free_stream_mwh - ours.aep_baseline_mwh,
+                         fl.aep_free_stream_mwh - fl.aep_baseline_mwh),
+                        ("zero-yaw AEP", ours.aep_baseline_mwh, fl.aep_baseline_mwh)):
+        rows.append([label, f"{a:,.0f}", f"{b:,.0f}", f"{a - b:+,.0f}",
+                     f"{100 * (a / b - 1):+.3f} %"])
+    rows.append(["wake loss, % of free stream", f"{ours.wake_loss_pct:.2f} %",
+                 f"{fl.wake_loss_pct:.2f} %", f"{ours.wake_loss_pct - fl.wake_loss_pct:+.2f} "
+                 "points", ""])
+    return pd.DataFrame(rows, columns=["part", "this model (MWh/yr)", "FLORIS (MWh/yr)",
+                                       "difference (MWh/yr)", "relative"])
+
+
+def changes(res: pd.DataFrame, previous: pd.DataFrame | None) -> list[str]:
+    """What moved against the run this one replaced (its aep.csv, read before writing)."""
+    if previous is None or previous.empty:
+        return ["No earlier run in this folder to compare with.", ""]
+    key = ["farm", "strategy", "model"]
+    m = res.merge(previous, on=key, how="left", suffixes=("", "_before"))
+    rows = []
+    for r in m.itertuples(index=False):
+        before_b = getattr(r, "aep_baseline_mwh_before")
+        before_g = getattr(r, "aep_gain_mwh_before")
+        rows.append([r.farm, r.strategy, r.model,
+                     "new" if pd.isna(before_b) else f"{before_b:,.0f} -> {r.aep_baseline_mwh:,.0f}",
+                     "new" if pd.isna(before_g) else f"{before_g:+,.0f} -> {r.aep_gain_mwh:+,.0f}"])
+    gone = previous.merge(res[key], on=key, how="left", indicator=True)
+    gone = gone[gone["_merge"] == "left_only"]
+    lines = ["Against the run this one replaced (its `aep.csv`, read before writing):", "",
+             md_table(pd.DataFrame(rows, columns=["farm", "strategy", "evaluated in",
+                                                  "zero-yaw AEP (MWh/yr)",
+                                                  "gain (MWh/yr)"])), ""]
+    if len(gone):
+        lines += ["Rows of the earlier run no longer computed: "
+                  + ", ".join(f"{r.farm} / {r.strategy} / {r.model}"
+                              for r in gone.itertuples(index=False)) + ".", ""]
+    return lines
+
+
+def summary(res: pd.DataFrame, infos: dict, elapsed: float, quick: bool,
+            previous: pd.DataFrame | None = None) -> str:
     lines = ["# AEP and AEP gain: this model and FLORIS side by side", "",
              f"`python examples/aep_study.py{' --quick' if quick else ''}` ({elapsed:.0f} s). "
              "Every strategy's set-points are evaluated in both models over the same wind rose "
-             "(8,766 h/yr); each bin's power is averaged over its direction and speed width "
-             "with its set-points held; bins without a set-point run at zero yaw. The interval "
-             "is the paired 5-95 % range over day-block bootstrap replicates of the wind rose "
-             "(sampling of the record, not model error).", ""]
+             "(8,766 h/yr) at the **same quadrature**: each bin's power averaged over 5 x 3 "
+             "Gauss nodes across its direction and speed width, its set-points held; bins "
+             "without a set-point run at zero yaw; the rose's frequencies as they are (the "
+             "share outside its bins counts at zero power in both). The interval is the paired "
+             "5-95 % range over day-block bootstrap replicates of the wind rose (sampling of "
+             "the record, not model error).", ""]
     for farm, g in res.groupby("farm", sort=False):
         info = infos[farm]
-        base_ours = g[g.model == "casadi-wake"].aep_baseline_mwh.iloc[0]
-        base_fl = g[g.model != "casadi-wake"].aep_baseline_mwh.iloc[0]
         lines += [f"## {farm}", "",
                   f"Turbine {info['turbine']} ({info['rated_kw']:.0f} kW): "
-                  + "; ".join(info["notes"]) + ".", "",
-                  f"Wind rose: {info['rose']}; {100 * info['outside']:.1f} % of the record "
+                  + "; ".join(info["notes"]) + ".", ""]
+        if "rotor" in info:
+            lines += [f"Free stream in both models: FLORIS's rotor averaging ({info['rotor']}); "
+                      "FLORIS's linear reading of the turbine table.", ""]
+        else:
+            lines += ["Free stream in both models at the hub speed (FLORIS's shear set to 0: "
+                      "the empirical curve is against the nacelle speed); this model reads the "
+                      "empirical table by PCHIP, FLORIS linearly.", ""]
+        lines += [f"Wind rose: {info['rose']}; {100 * info['outside']:.1f} % of the record "
                   "outside the table's speed bins.", ""]
         if "fit" in info:
             f = info["fit"]
@@ -262,13 +328,16 @@ def summary(res: pd.DataFrame, infos: dict, elapsed: float, quick: bool) -> str:
                       f"squares to FLORIS's aligned turbine powers at 8 m/s over all directions "
                       f"(rms {100 * f['rmse_rated']:.2f} % of rated; "
                       f"{100 * f['rmse_rated_at_prior']:.2f} % at kw 0.05, sigma0 0.25).", ""]
-        lines += [f"Zero-yaw AEP: this model {base_ours:,.0f} MWh/yr, FLORIS {base_fl:,.0f} "
-                  f"MWh/yr ({100 * (base_ours / base_fl - 1):+.1f} %).", "",
+        lines += ["Zero yaw, like for like (the difference splits into the free stream, which "
+                  "no wake model touches, and the wake loss):", "", md_table(split(g)), "",
                   md_table(side_by_side(g)), ""]
+    lines += ["## What changed", ""] + changes(res, previous)
     lines += ["## Reading it", "",
               "- The gains are small fractions of the AEP because most of the year's energy "
               "comes from directions where no wake reaches a turbine, and above rated "
               "steering costs (the tables carry zero set-points there).",
+              "- With the free stream equal, the zero-yaw difference is the wake loss alone: "
+              "the lifting-line wake against FLORIS's GCH wake at the fitted kw, sigma0.",
               "- Where the two models disagree in sign for a strategy, its gain rests on this "
               "model's wake physics alone; the FLORIS column is the independent check.",
               "- FLORIS evaluates yaw loss on the rotor speed (`cosine-loss`), this model on "
@@ -292,16 +361,23 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    previous = pd.read_csv(out / "aep.csv") if (out / "aep.csv").is_file() else None
     lhb, lhb_info = lhb_case(out / "la_haute_borne", args.quick, args.scheduler,
                              args.overwrite)
-    nrel, nrel_info = nrel_case(out / "nrel_3x3", args.quick, args.scheduler, args.overwrite)
-    res = pd.concat([lhb, nrel], ignore_index=True)
+    parts, infos = [lhb], {"La Haute Borne": lhb_info}
+    for name, folder in (("nrel_5MW", "nrel_3x3"), ("iea_15MW", "iea15_3x3")):
+        res_t, info_t = floris_turbine_case(name, out / folder, args.quick, args.scheduler,
+                                            args.overwrite)
+        parts.append(res_t)
+        infos[FLORIS_FARMS[name]] = info_t
+    res = pd.concat(parts, ignore_index=True)
     res.to_csv(out / "aep.csv", index=False)
-    text = summary(res, {"La Haute Borne": lhb_info, "3x3 NREL 5 MW, 7 D": nrel_info},
-                   time.perf_counter() - t0, args.quick)
+    text = summary(res, infos, time.perf_counter() - t0, args.quick, previous)
     (out / "summary.md").write_text(text)
     write_metadata(out, config={"quick": args.quick, "train": TRAIN, "lhb_ti": LHB_TI,
                                 "nrel_ti": NREL_TI, "strategies_lhb": STRATEGIES_LHB,
+                                "shear_exponent": SHEAR, "rotor_points": ROTOR_POINTS,
+                                "quadrature": "5x3 Gauss nodes per bin, both models",
                                 "strategies_nrel": STRATEGIES_NREL},
                    seeds={"enkf": 0, "bootstrap": 0})
     print(text)

@@ -184,11 +184,16 @@ def test_aep_study_quick(tmp_path):
     spec.loader.exec_module(mod)
     assert mod.main(["--quick", "--out", str(tmp_path), "--scheduler", "inprocess"]) == 0
     res = pd.read_csv(tmp_path / "aep.csv")
-    assert set(res.farm) == {"La Haute Borne", "3x3 NREL 5 MW, 7 D"}
+    assert set(res.farm) == {"La Haute Borne", "3x3 NREL 5 MW, 7 D", "3x3 IEA 15 MW, 7 D"}
     assert res.groupby(["farm", "strategy"]).model.nunique().eq(2).all()
     assert "floris_sr" in set(res.strategy)
     # the zero-yaw AEP is the same set-points in both models: they agree within 10 %
     res["side"] = np.where(res.model == "casadi-wake", "ours", "floris")
     base = res.groupby(["farm", "side"]).aep_baseline_mwh.first().unstack()
     assert ((base.ours / base.floris - 1).abs() < 0.1).all()
-    assert "side by side" in (tmp_path / "summary.md").read_text()
+    # FLORIS's turbines with its rotor averaging: the free stream agrees within 0.05 %
+    free = res.groupby(["farm", "side"]).aep_free_stream_mwh.first().unstack()
+    for farm in ("3x3 NREL 5 MW, 7 D", "3x3 IEA 15 MW, 7 D"):
+        assert abs(free.ours[farm] / free.floris[farm] - 1) < 5e-4
+    text = (tmp_path / "summary.md").read_text()
+    assert "side by side" in text and "free stream (no wakes)" in text

@@ -149,9 +149,8 @@ def test_mixed_types_share_a_diameter(nrel):
     farm = WindFarm.grid(1, 2, 7.0, turbine=nrel).with_turbines([nrel, derated])
     p = LiftingLineModel().turbine_powers(farm, 0.0, 14.0, [0.0, 0.0], 0.05, 0.25)  # no wake
     assert np.allclose(p, [5000.0, 4000.0])
-    other = dataclasses.replace(nrel, rotor_diameter_m=100.0)
-    with pytest.raises(ValueError, match="mixed rotor diameters"):
-        farm.with_turbines([nrel, other])
+    with pytest.raises(ValueError, match="rotor diameter 125.88 m but the farm's diameter_m"):
+        WindFarm(farm.x_m, farm.y_m, 100.0, turbines=nrel)
     # dense and pruned graphs agree with mixed types
     grid = WindFarm.grid(2, 3, 7.0, turbine=nrel)
     mixed = grid.with_turbines([nrel, derated] * 3)

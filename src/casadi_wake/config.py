@@ -387,6 +387,16 @@ class RunConfig(Section):
 
     @model_validator(mode="after")
     def _cross(self):
+        if self.farm.floris is not None:
+            # the free stream as FLORIS computes it: the YAML's shear and rotor grid, unless
+            # the model section sets them
+            unset = {"shear_exponent", "rotor_points"} - set(self.model.model_fields_set)
+            from .config_files import floris_rotor_averaging
+
+            found = floris_rotor_averaging(self.farm.floris)
+            update = {k: v for k, v in found.items() if k in unset}
+            if update:
+                object.__setattr__(self, "model", self.model.model_copy(update=update))
         if self.farm.floris is not None and self.data.source == "calibration":
             raise ValueError("farm.floris needs data.source = 'prescribed' (with kw, sigma0): "
                              "a calibration needs SCADA of the farm's turbines, named in a "

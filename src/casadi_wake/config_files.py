@@ -113,3 +113,25 @@ def describe_changes(old: dict, new: dict) -> list[str]:
             for k in sorted(set(a) | set(b)) if a.get(k, "(absent)") != b.get(k, "(absent)")]
 
 
+def floris_rotor_averaging(path: str) -> dict:
+    """``shear_exponent`` (``flow_field.wind_shear``) and ``rotor_points``
+    (``solver.turbine_grid_points``) of a FLORIS input YAML, those it states as numbers (read
+    with pyyaml: a broken file is reported where FLORIS reads it)."""
+    import yaml
+
+    try:
+        d = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+    if not isinstance(d, dict):
+        return {}
+    out = {}
+    shear = (d.get("flow_field") or {}).get("wind_shear") if isinstance(
+        d.get("flow_field"), dict) else None
+    points = (d.get("solver") or {}).get("turbine_grid_points") if isinstance(
+        d.get("solver"), dict) else None
+    if isinstance(shear, (int, float)) and not isinstance(shear, bool) and -1 < shear < 1:
+        out["shear_exponent"] = float(shear)
+    if isinstance(points, int) and not isinstance(points, bool) and 1 <= points <= 20:
+        out["rotor_points"] = int(points)
+    return out

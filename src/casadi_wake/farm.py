@@ -18,14 +18,18 @@ class WindFarm:
     x_m, y_m : array-like, shape (N,), metres
         Easting and northing of each turbine hub.
     diameter_m : float, metres
-        Rotor diameter (the same for every turbine).
+        Rotor diameter of every turbine of an abstract farm; with turbines of several rotor
+        diameters, the reference length of the geometry (e.g. the first turbine's), each pair
+        of turbines then being normalised by its own rotors (:attr:`diameter_n`).
     names : sequence of str, optional
         Turbine labels (default ``T0 ... T{N-1}``).
     turbines : Turbine, or sequence of N Turbines, optional
         Power and thrust curves (:class:`~casadi_wake.turbine.Turbine`). Without them the farm
         is abstract: constant ``Ct`` and powers normalised by a free-stream turbine (the
-        paper's mode). Types may be mixed if they share the rotor diameter (the lifting-line
-        geometry is normalised by one D); it must equal ``diameter_m``.
+        paper's mode). Types may be mixed, with different rotor diameters too (each wake is
+        its own rotor's, in its diameters, and is averaged over the rotor it meets:
+        :func:`~casadi_wake.geometry.mixed_diameter_pairs`); when they share one diameter it
+        must equal ``diameter_m``.
     """
 
     x_m: np.ndarray
@@ -105,6 +109,18 @@ class WindFarm:
         return max((t.rated_power_kw for t in self.turbine_types), default=1.0)
 
     @property
+    def diameter_n(self) -> np.ndarray:
+        """(N,) m: each turbine's rotor diameter (``diameter_m`` for an abstract farm)."""
+        if not self.turbines:
+            return np.full(self.n_turbines, self.diameter_m)
+        return np.array([t.rotor_diameter_m for t in self.turbines], float)
+
+    @property
+    def mixed_diameters(self) -> bool:
+        """Whether the turbines' rotor diameters differ."""
+        return bool(self.turbines) and len({t.rotor_diameter_m for t in self.turbines}) > 1
+
+    @property
     def reference_height_m(self) -> float | None:
         """Height (m) at which the free-stream speed ``U`` is given: the turbines' common hub
         height, or the mean of their hub heights when they differ (:func:`~casadi_wake.floris.
@@ -167,9 +183,9 @@ def _turbines(turbines, n: int, diameter_m: float, names) -> tuple:
     for name, t in zip(names, turbines):
         if not isinstance(t, Turbine):
             raise ValueError(f"turbines: entry for {name} is {type(t).__name__}, not a Turbine")
-        if abs(t.rotor_diameter_m - diameter_m) > 1e-9 * diameter_m:
-            raise ValueError(
-                f"turbine {name} ({t.name}) has rotor diameter {t.rotor_diameter_m:g} m but the "
-                f"farm's diameter_m is {diameter_m:g} m: mixed rotor diameters are not "
-                f"supported (the lifting-line geometry is normalised by one D)")
+    sizes = {t.rotor_diameter_m for t in turbines}
+    if len(sizes) == 1 and abs(turbines[0].rotor_diameter_m - diameter_m) > 1e-9 * diameter_m:
+        raise ValueError(
+            f"the turbines have rotor diameter {turbines[0].rotor_diameter_m:g} m but the "
+            f"farm's diameter_m is {diameter_m:g} m (give the turbines' diameter)")
     return turbines

@@ -143,7 +143,7 @@ def turbines_from_floris(config="defaults") -> list[Turbine]:
 
 def farm_from_floris(config="defaults", names=None) -> WindFarm:
     """A farm with the FLORIS model's layout (``layout_x`` east, ``layout_y`` north, m) and
-    turbines (which must share their rotor diameter)."""
+    turbines (their rotor diameters may differ; the first is the farm's reference length)."""
     fm = floris_model(config)
     x, y = np.asarray(fm.layout_x, float), np.asarray(fm.layout_y, float)
     turbines = turbines_from_floris(fm)

@@ -52,9 +52,10 @@ def hub_height_field(model, farm: WindFarm, wind_direction_deg: float, yaw_deg, 
     kw_n = np.broadcast_to(np.asarray(kw, float), (n,))
     sig_n = np.broadcast_to(np.asarray(sigma0, float), (n,))
     deficit = np.zeros(gx.shape[1])
+    own = farm.diameter_n / d          # each wake in its own rotor's diameters
     for i in range(n):
-        dx = gx[0] - tx[0, i]
-        dy = gy[0] - ty[0, i]
+        dx = (gx[0] - tx[0, i]) / own[i]
+        dy = (gy[0] - ty[0, i]) / own[i]
         on = dx > 1e-6
         if not on.any():
             continue

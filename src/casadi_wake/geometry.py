@@ -175,8 +175,13 @@ def _at(a, idx):
 
 
 def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
-               footprint=True, quadrature="accurate", dw_floor=None) -> PairTerms:
-    """Compute :class:`PairTerms` for S scenarios (``kw_sn``/``sigma0_sn`` in original order)."""
+               footprint=True, quadrature="accurate", dw_floor=None,
+               diameter_n=None) -> PairTerms:
+    """Compute :class:`PairTerms` for S scenarios (``kw_sn``/``sigma0_sn`` in original order).
+
+    ``diameter_n`` (N,) m: each turbine's rotor diameter when they differ (None: all
+    ``diameter_m``); then every pair is normalised by its own turbines
+    (:func:`mixed_diameter_pairs`)."""
     xp_sn, yp_sn = wind_frame(x_m, y_m, wind_direction_rad_s, diameter_m)
     order_sn = np.argsort(xp_sn, axis=1, kind="stable")
     xs = np.take_along_axis(xp_sn, order_sn, 1)
@@ -187,16 +192,43 @@ def pair_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn, *,
     dy = ys[:, j_p] - ys[:, i_p]
     # one value for every turbine and scenario (the common case): scalars, no gathers
     kw_p, sig_p = (upstream_values(a, order_sn, i_p) for a in (kw_sn, sigma0_sn))
+    if diameter_n is not None:
+        ds = np.asarray(diameter_n, float)[order_sn] / float(diameter_m)
+        return PairTerms(order_sn, *mixed_diameter_pairs(
+            dx, dy, ds[:, i_p], ds[:, j_p], kw_p, sig_p, footprint=footprint,
+            quadrature=quadrature, dw_floor=dw_floor))
     amp, inv_width, integral = pair_values(dx, dy, kw_p, sig_p, footprint=footprint,
                                            quadrature=quadrature, dw_floor=dw_floor)
     return PairTerms(order_sn, amp, inv_width, integral, dy)
 
 
-def pair_values(dx, dy, kw_p, sig_p, *, footprint=True, quadrature="accurate", dw_floor=None):
+def mixed_diameter_pairs(dx, dy, d_up, d_down, kw_p, sig_p, **options):
+    """``(amp, inv_width, integral, y)`` of pairs whose rotors differ: ``dx, dy`` the pair's
+    separation and ``d_up, d_down`` its two rotor diameters, all in one reference length.
+
+    The wake is the upstream rotor's: distance, wake diameter, width and deflection in its
+    diameters ``D_i``; the downstream rotor spans ``rho = D_j / D_i`` of them, so the
+    footprint is ``|dy| <= (rho + d_w) / 2`` and the line average runs over ``rho``. The graph
+    sees every length in the downstream rotor's diameters (its rotor spans +-1/2): ``y`` and
+    the deflection ``integral`` divided by ``rho``, ``inv_width`` multiplied by it, and
+    ``amp`` divided by it (the average over ``rho`` instead of 1). Equal diameters give
+    :func:`pair_values` exactly."""
+    d_up = np.broadcast_to(np.asarray(d_up, float), np.shape(dx))
+    d_down = np.broadcast_to(np.asarray(d_down, float), np.shape(dx))
+    rho = d_down / d_up
+    dx_i, dy_i = dx / d_up, dy / d_up
+    amp, inv_width, integral = pair_values(dx_i, dy_i, kw_p, sig_p, rho=rho, **options)
+    return amp / rho, inv_width * rho, integral / rho, dy_i / rho
+
+
+def pair_values(dx, dy, kw_p, sig_p, *, footprint=True, quadrature="accurate", dw_floor=None,
+                rho=None):
     """``(amp, inv_width, integral)`` of pairs with downstream distance ``dx`` and lateral offset
     ``dy`` (D, arrays of one shape); ``kw_p``, ``sig_p`` of the wake-generating turbine (arrays
     of that shape, or floats). A pair with ``dx <= 1e-9`` (side by side or reversed) or, with
     the footprint, outside it carries no wake: ``amp = 0``, ``inv_width = 1``, ``integral = 0``.
+    ``rho`` (that shape): the downstream rotor's diameter in upstream diameters, for the
+    footprint of :func:`mixed_diameter_pairs` (default 1).
     """
     # The wake diameter is computed on all pairs at once (in upstream-first order nearly every
     # pair is downstream); only the pairs a wake reaches are gathered for the deflection
@@ -210,7 +242,7 @@ def pair_values(dx, dy, kw_p, sig_p, *, footprint=True, quadrature="accurate", d
         # the rotor overlaps the undeflected wake: |dy| <= (1 + d_w) / 2. Identical to the
         # authors' rule (a rotor edge inside the wake diameter) whenever d_w >= 1, and, unlike
         # it, keeps a wake narrower than the rotor (k_w < 0) acting on a rotor that contains it
-        reach &= np.abs(dy_f) <= 0.5 * (1.0 + dw)
+        reach &= np.abs(dy_f) <= 0.5 * ((1.0 if rho is None else np.ravel(rho)) + dw)
     m_idx = np.flatnonzero(reach)
     integral = np.zeros(dx.shape)
     amp = np.zeros(dx.shape)

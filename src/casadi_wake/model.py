@@ -196,8 +196,8 @@ class LiftingLineModel:
         ``BATCH_MAX_FRACTION`` of the pairs. Results equal the dense graph's (the pairs left out
         carry no wake in any scenario of the sector)."""
         s, n = cond.yaw_rad_sn.shape
-        if not self.footprint or s < BATCH_MIN_SCENARIOS or n < 3:
-            return None
+        if not self.footprint or s < BATCH_MIN_SCENARIOS or n < 3 or farm.mixed_diameters:
+            return None       # (the sector structures assume one rotor diameter)
         key = sector_key(cond.wind_direction_deg_s, float(np.max(cond.kw_sn)))
         if key[1] - key[0] > BATCH_MAX_SECTOR_DEG:
             return None
@@ -246,7 +246,8 @@ class LiftingLineModel:
         floor = DW_FLOOR if self.negative_kw == "allow" else None
         return pair_terms(farm.x_m, farm.y_m, farm.diameter_m,
                           np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn, cond.sigma0_sn,
-                          footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor)
+                          footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor,
+                          diameter_n=farm.diameter_n if farm.mixed_diameters else None)
 
     # ------------------------------------------------------------------ evaluation
     def _graph_call(self, farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0):

@@ -23,7 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from .geometry import (PairTerms, pair_index, pair_values, upstream_values,
-                       wake_diameter, wind_frame)
+                       wake_diameter, wind_frame, mixed_diameter_pairs)
 
 SECTOR_DEG = 15.0          # sector grid of the cached structures
 SECTOR_MARGIN_DEG = 2.0    # directions this close to a sector edge take the next sector too
@@ -189,8 +189,8 @@ def cached_sector_structure(x_m, y_m, diameter_m, key: tuple) -> PairStructure |
 
 
 def structured_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_sn,
-                     st: PairStructure, *, quadrature="accurate", dw_floor=None
-                     ) -> StructuredTerms:
+                     st: PairStructure, *, quadrature="accurate", dw_floor=None,
+                     diameter_n=None) -> StructuredTerms:
     """The structure's pair arrays (S, Q) computed directly, without the dense pairs: the
     numbers :func:`gather` would give from :func:`~casadi_wake.geometry.pair_terms` (with the
     footprint), at the cost of Q instead of N (N - 1) / 2 pairs per scenario. Every scenario
@@ -208,6 +208,11 @@ def structured_terms(x_m, y_m, diameter_m, wind_direction_rad_s, kw_sn, sigma0_s
     order_sn = np.broadcast_to(st.order_n, np.shape(kw_sn))
     kw_q, sig_q = (upstream_values(np.asarray(a, float), order_sn, st.up_q)
                    for a in (kw_sn, sigma0_sn))
+    if diameter_n is not None:
+        dn = np.asarray(diameter_n, float) / float(diameter_m)
+        return StructuredTerms(*mixed_diameter_pairs(
+            dx, dy, dn[u][None, :], dn[d][None, :], kw_q, sig_q, footprint=True,
+            quadrature=quadrature, dw_floor=dw_floor))
     amp, inv_width, integral = pair_values(dx, dy, kw_q, sig_q, footprint=True,
                                            quadrature=quadrature, dw_floor=dw_floor)
     return StructuredTerms(amp, inv_width, integral, dy)

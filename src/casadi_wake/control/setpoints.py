@@ -204,8 +204,8 @@ class SetpointOptimizer:
         from ..pairs import sector_key, sector_structure
 
         key = sector_key(directions_deg, kw_max)
-        if key[1] - key[0] > MAX_SECTOR_DEG:
-            return None
+        if key[1] - key[0] > MAX_SECTOR_DEG or self.farm.mixed_diameters:
+            return None       # (the sector structures assume one rotor diameter)
         st = self._sectors.get(key)
         if st is None or not active <= st.pair_ids:
             extra = active | (st.pair_ids if st is not None else set())

@@ -135,7 +135,15 @@ class WindRose:
             hd = direction_half_width_deg or 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360)
             hu = speed_half_width_ms or 0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0)
             ti = getattr(wind, "ti_table", None)
-            ti = None if ti is None else np.broadcast_to(np.asarray(ti, float), f.shape)
+            if ti is not None:
+                ti = np.broadcast_to(np.asarray(ti, float), f.shape).copy()
+                bad = ~np.isfinite(ti) | (ti <= 0)
+                if np.any(bad & (f > 0)):
+                    raise ValueError("FLORIS wind rose has no valid turbulence intensity in a "
+                                     "bin with frequency")
+                if bad.any():    # empty bins (FLORIS leaves them NaN): the rose's mean TI
+                    ti[bad] = np.average(ti[~bad], weights=f[~bad]) if f[~bad].sum() > 0 \
+                        else float(np.nanmean(np.where(bad, np.nan, ti)))
             # FLORIS has normalised the table already (its WindRose always does)
             return cls(wd, ws, f / f.sum(), hd, hu, "FLORIS WindRose", ti_dv=ti)
         return cls.from_samples(wd, ws, np.arange(0.0, 360.0, 1.0),
@@ -169,7 +177,9 @@ class WindRose:
     @classmethod
     def from_csv(cls, path, n_records: int | None = None) -> "WindRose":
         """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency`` and,
-        optionally, ``turbulence_intensity`` (fraction, per bin).
+        optionally, ``turbulence_intensity`` (fraction, per bin) and the constant columns
+        ``direction_half_width_deg`` / ``speed_half_width_ms`` (default: half the spacing of
+        the centres), which :meth:`to_csv` writes.
 
         Frequencies that sum to at most one are kept as given: the rest of the record lies
         outside these bins (``outside``, counted at zero power, reported). Frequencies that sum
@@ -211,9 +221,20 @@ class WindRose:
                                  f"{t.index[i]:g} deg, {t.columns[k]:g} m/s")
             ti = tv
         wd, ws = grid.index.to_numpy(float), grid.columns.to_numpy(float)
-        return cls(wd, ws, f, 0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360),
-                   0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0), source,
-                   n_records, ti_dv=ti)
+        half = []
+        for col, default in (("direction_half_width_deg",
+                              0.5 * (np.min(np.diff(wd)) if wd.size > 1 else 360)),
+                             ("speed_half_width_ms",
+                              0.5 * (np.min(np.diff(ws)) if ws.size > 1 else 1.0))):
+            if col not in df.columns:
+                half.append(default)
+                continue
+            vals = pd.to_numeric(df[col], errors="coerce").unique()
+            if vals.size != 1 or not np.isfinite(vals[0]) or vals[0] <= 0:
+                raise ValueError(f"wind rose csv {path.name}: {col} must be one positive "
+                                 f"number on every row")
+            half.append(float(vals[0]))
+        return cls(wd, ws, f, half[0], half[1], source, n_records, ti_dv=ti)
 
     def bin_of(self):
         """``f(direction_deg, speed_ms) -> (i, k)``: the indices of the bin with exactly these
@@ -235,7 +256,8 @@ class WindRose:
                            "frequency": self.freq_dv.ravel()})
         if self.ti_dv is not None:
             df["turbulence_intensity"] = self.ti_dv.ravel()
-        return df
+        return df.assign(direction_half_width_deg=float(self.direction_half_width_deg),
+                         speed_half_width_ms=float(self.speed_half_width_ms))
 
     def to_csv(self, path) -> Path:
         self.to_frame().to_csv(path, index=False)

@@ -77,15 +77,47 @@ def write_energy_report(cfg, table: pd.DataFrame, tasks: list[dict], work: Path,
     yaw, missing = setpoints_from_table(table, rose, list(farm.names))
     kw, sg = bin_parameters(tasks, rose, farm.n_turbines)
     res = aep_table(model, farm, rose, yaw, kw, sg, n_boot=cfg.energy.bootstrap, seed=seed,
-                    missing=missing)
+                    missing=missing).assign(model="casadi-wake")
+    lines = energy_markdown(res, rose, farm)
+    if cfg.farm.floris is not None:
+        fl = floris_energy(cfg, farm, rose, yaw, missing)
+        lines += ["", f"The same set-points in FLORIS (its wake model from "
+                  f"{Path(cfg.farm.floris).name}, the rose's bins at the same 5 x 3 Gauss "
+                  f"nodes): zero-yaw AEP {fl.aep_baseline_mwh.iloc[0]:,.0f} MWh/yr, free "
+                  f"stream {fl.aep_free_stream_mwh.iloc[0]:,.0f} MWh/yr (here "
+                  f"{res.aep_free_stream_mwh.iloc[0]:,.0f}), wake loss "
+                  f"{fl.wake_loss_pct.iloc[0]:.2f} % (here {res.wake_loss_pct.iloc[0]:.2f} %).",
+                  "", md_table(pd.DataFrame(
+                      [[r.strategy, f"{r.aep_mwh:,.0f}", f"{r.aep_gain_mwh:+,.1f}",
+                        f"{r.aep_gain_pct:+.2f} %"] for r in fl.itertuples()],
+                      columns=["strategy", "AEP in FLORIS (MWh/yr)", "gain (MWh/yr)",
+                               "gain"]))]
+        res = pd.concat([res, fl], ignore_index=True)
     res.to_csv(work / "aep.csv", index=False)
     rose.to_csv(work / "wind_rose.csv")
-    (work / "aep.md").write_text("\n".join(energy_markdown(res, rose, farm)) + "\n")
+    (work / "aep.md").write_text("\n".join(lines) + "\n")
     return res
+
+
+def floris_energy(cfg, farm, rose: WindRose, yaw: dict, missing: dict) -> pd.DataFrame:
+    """The AEP of the table's set-points in FLORIS (``farm.floris``'s wake model and TI, or
+    the rose's TI per bin), rows marked ``model = "FLORIS"``."""
+    from ..floris import evaluate_in_floris, floris_model_for, quiet
+    from .run import floris_turbulence_intensity
+
+    ti, _ = floris_turbulence_intensity(cfg)
+    with quiet():
+        fm = floris_model_for(farm, cfg.farm.floris, ti)
+    res = evaluate_in_floris(yaw, fm, rose, names=list(farm.names),
+                             turbulence_intensity=None if rose.ti_dv is not None else ti)
+    res["freq_without_setpoint"] = [missing.get(k, 0.0) for k in res.strategy]
+    return res.assign(model="FLORIS")
 
 
 def energy_markdown(res: pd.DataFrame, rose: WindRose, farm) -> list[str]:
     types = ", ".join(f"{t.name} ({t.rated_power_kw:.0f} kW)" for t in farm.turbine_types)
+    if "model" in res:
+        res = res[res.model == "casadi-wake"]
     rows = [[r.strategy, f"{r.aep_mwh:,.0f}", f"{r.aep_gain_mwh:+,.1f}",
              f"[{r.aep_gain_low_mwh:+,.1f}, {r.aep_gain_high_mwh:+,.1f}]"
              if np.isfinite(r.aep_gain_low_mwh) else "n/a", f"{r.aep_gain_pct:+.2f} %",
