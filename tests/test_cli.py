@@ -197,3 +197,24 @@ def test_aep_study_quick(tmp_path):
         assert abs(free.ours[farm] / free.floris[farm] - 1) < 5e-4
     text = (tmp_path / "summary.md").read_text()
     assert "side by side" in text and "free stream (no wakes)" in text
+
+
+def test_floris_farm_to_table_example_quick(tmp_path, capsys):
+    """The FLORIS user's path from Python: the YAML's farm to a table, its AEP in both models
+    at the same free stream, and a df_opt that FLORIS itself runs."""
+    import importlib.util
+    from pathlib import Path
+
+    pytest.importorskip("floris")
+    path = Path(__file__).resolve().parents[1] / "examples" / "floris_farm_to_table.py"
+    spec = importlib.util.spec_from_file_location("floris_farm_to_table", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--quick", "--out", str(tmp_path / "o")]) == 0
+    aep = pd.read_csv(tmp_path / "o" / "aep.csv")
+    assert set(aep.model) == {"casadi-wake", "FLORIS"}
+    free = aep.groupby("model").aep_free_stream_mwh.first()
+    assert abs(free["casadi-wake"] / free["FLORIS"] - 1) < 5e-4
+    df_opt = mod.load_df_opt(tmp_path / "o" / "table_floris.csv", "a0_det")
+    assert len(df_opt) == 3 and df_opt.yaw_angles_opt.map(len).eq(6).all()
+    assert "loaded in FLORIS" in capsys.readouterr().out
