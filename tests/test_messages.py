@@ -116,6 +116,16 @@ def test_a_floris_yaml_with_a_typo_is_one_line(tmp_path):
     typo.write_text("")
     one_line(*run(argv), "farm.yaml", "not a FLORIS input file")
     assert not (tmp_path / "o").exists()
+    # the table's route: the same typo through --floris, before any work
+    d = floris_input_dict("defaults")
+    d["farm"]["layout_xx"] = d["farm"].pop("layout_x")
+    typo.write_text(yaml.safe_dump(d))
+    cfg = tmp_path / "t.toml"
+    cfg.write_text('[data]\nsource = "prescribed"\n[bins]\nspeeds_ms = [8.0]\n'
+                   '[table]\nstrategies = ["a0_det"]\n')
+    one_line(*run(["table", "--config", str(cfg), "--floris", str(typo), "--out",
+                   str(tmp_path / "t")]), "farm.yaml", "layout_xx")
+    assert not (tmp_path / "t").exists()
 
 
 def test_raw_reprs_never_reach_the_user():
