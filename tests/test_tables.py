@@ -11,7 +11,7 @@ from scipy import stats
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
 from casadi_wake.tables import LookupTable, load_config, synthesize_table
 from casadi_wake.tables.engine import BinStore, run_tasks
-from casadi_wake.tables.synthesis import build_tasks, to_frame
+from casadi_wake.tables.synthesis import build_tasks, chain_tasks, to_frame
 
 PRESCRIBED = {"farm": {"grid": {"rows": 1, "cols": 3, "spacing_d": 5.0, "diameter_m": 100.0}},
               "model": {"power_exponent": 2.0},
@@ -32,8 +32,10 @@ def test_local_cluster_equals_inprocess(tmp_path):
 
 
 def test_interrupted_run_resumes_without_redoing(tmp_path):
+    """Interrupted inside warm-start chains: the resumed bins start from the stored
+    neighbours, so the table equals an uninterrupted run exactly."""
     cfg = load_config(PRESCRIBED)
-    tasks = build_tasks(cfg)
+    tasks = chain_tasks(build_tasks(cfg))
 
     def stop_after(k):
         if k == 5:
@@ -52,6 +54,30 @@ def test_interrupted_run_resumes_without_redoing(tmp_path):
     pd.testing.assert_frame_equal(resumed.drop(columns="key"), fresh.drop(columns="key"))
 
 
+def test_warm_started_table_equals_the_cold_one_with_fewer_iterations(tmp_path):
+    """Each bin starts from its direction neighbour's set-points: the same optima to the
+    solver's tolerance as every bin started cold, chain heads cold, and on Dask the same
+    numbers as in-process."""
+    cfg = dict(PRESCRIBED, bins={"speeds_ms": [7.0, 9.0],
+                                 "directions_deg": np.arange(250.0, 291.0, 2.5).tolist()})
+    warm = synthesize_table(cfg, tmp_path / "w", scheduler="inprocess", progress=False)
+    cold = synthesize_table(dict(cfg, table=dict(cfg["table"], warm_start=False)),
+                            tmp_path / "c", scheduler="inprocess", progress=False)
+    dask = synthesize_table(cfg, tmp_path / "d", scheduler="local", progress=False,
+                            n_workers=2)
+    pd.testing.assert_frame_equal(warm, dask)
+    per = warm.drop_duplicates("key").set_index("key")
+    heads = per[per.wind_direction_deg == 250.0]
+    assert not heads.warm_start.any()                    # the first of every chain is cold
+    steered = per[per.status.str.startswith("Solve")]
+    assert steered.warm_start.mean() > 0.8
+    cper = cold.drop_duplicates("key").set_index("key").loc[per.index]
+    assert not cper.warm_start.any()
+    # the same optimum: expected gains agree to the solver's tolerance (relative 1e-6)
+    np.testing.assert_allclose(per.expected_gain, cper.expected_gain, rtol=1e-6, atol=1e-9)
+    assert per.iterations.sum() < cper.iterations.sum()
+
+
 def test_one_node_preset_is_the_deterministic_solve(tmp_path):
     tab = synthesize_table(PRESCRIBED, tmp_path, scheduler="inprocess", progress=False)
     model = LiftingLineModel(power_exponent=2.0, negative_kw="allow")
@@ -59,8 +85,10 @@ def test_one_node_preset_is_the_deterministic_solve(tmp_path):
     for wd in (260.0, 275.0):
         det = solve_setpoints(model, farm, wd, 8.0, 0.05, 0.25)
         row = tab[(tab.strategy == "a0_det") & (tab.wind_direction_deg == wd)]
-        np.testing.assert_allclose(row.yaw_deg, det.yaw_deg, atol=1e-7)
-        assert row.expected_power.iloc[0] == pytest.approx(det.expected_power, rel=1e-10)
+        # the table's bins start warm, this solve cold: the same optimum to IPOPT's tolerance
+        # (1e-6 turbine powers per rad: set-points to ~1e-3 deg, power to ~1e-10)
+        np.testing.assert_allclose(row.yaw_deg, det.yaw_deg, atol=1e-3)
+        assert row.expected_power.iloc[0] == pytest.approx(det.expected_power, rel=1e-9)
 
 
 @pytest.mark.parametrize("cfg, words", [
@@ -151,7 +179,9 @@ def test_rate_aware_table_with_a_single_direction_bin(tmp_path):
     plain = tab[tab.strategy == "a0_det"].set_index("turbine")
     rate = tab[tab.strategy == "a0_det_rate"].set_index("turbine")
     assert len(rate) == 3 and rate.success.all()
-    np.testing.assert_allclose(rate.yaw_deg, plain.yaw_deg, atol=1e-3)
+    # at 270 deg the row is its own mirror image: the optimum holds up to the sign of every yaw
+    sign = np.sign(rate.yaw_deg.iloc[0] * plain.yaw_deg.iloc[0])
+    np.testing.assert_allclose(sign * rate.yaw_deg, plain.yaw_deg, atol=1e-3)
     np.testing.assert_allclose(rate.expected_power, plain.expected_power, rtol=1e-8)
     assert abs(plain.yaw_deg.iloc[0]) > 5.0       # a real steering optimum, not a no-op
 
@@ -196,13 +226,13 @@ from pathlib import Path
 from casadi_wake.tables.synthesis import solve_task
 
 
-def crash_once(task):
+def crash_once(task, previous=None):
     """Kill the worker process the first time it meets a marked bin."""
     marker = Path(os.environ["CRASH_DIR"]) / (str(abs(hash(task["key"]))) + ".done")
     if task["wind_direction_deg"] in (260.0, 275.0) and not marker.exists():
         marker.write_text("x")
         os._exit(1)
-    return solve_task(task)
+    return solve_task(task, previous)
 '''
 
 
@@ -219,7 +249,7 @@ def test_dead_worker_costs_only_its_bins(tmp_path, monkeypatch):
     import crashy
 
     cfg = load_config(PRESCRIBED)
-    tasks = build_tasks(cfg)
+    tasks = chain_tasks(build_tasks(cfg))       # warm starts, as the table command runs them
     counts = run_tasks(tasks, tmp_path / "out", scheduler="local", progress=False, n_workers=2,
                        solve=crashy.crash_once)
     assert counts["computed"] == len(tasks)

@@ -288,6 +288,9 @@ class TableConfig(Section):
     yaw_bounds_deg: Degrees = (-30.0, 30.0)
     yaw_error: Union[Literal["from_bins", "none"], YawError] = "from_bins"
     yaw_error_nodes: Annotated[int, Field(ge=1, le=15)] = 3
+    # each bin's solve starts from the set-points of the previous direction bin of its
+    # strategy and speed (a chain per strategy and speed); false: every bin from the default
+    warm_start: bool = True
     rate_aware_step_limit_deg: Positive | None = None
     rate_aware_strategies: Annotated[list[str], AfterValidator(tuple), _AS_LIST] | None = None
 

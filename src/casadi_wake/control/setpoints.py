@@ -374,7 +374,8 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     rate_limit_deg_s : float, default 0.5 deg/s
     nacelle_deg : float or (N,), currently applied compass nacelle positions (deg)
     yaw_init_deg : (N,) or (K, N), initial guess (default +1 deg everywhere, which breaks the
-        tie of a symmetric aligned layout towards positive yaw)
+        tie of a symmetric aligned layout; its two mirror optima are equally good and either
+        may be returned)
     yaw_prev_deg : previous set-points: warm start, and the fallback if the solve fails
     travel_penalty : float, cost per degree of nacelle travel (farm-power units)
     soft_bounds : bool, with rate limits, bound violations are penalised and reported rather

@@ -24,7 +24,14 @@ import numpy as np
 from .expectation import ExpectedPower, StepNumbers
 from .wake import BufferedCall, WakeGraph
 
-LBFGS_UPDATE = "sr1"
+LBFGS_UPDATE = "bfgs"
+# IPOPT's convergence tolerance on the scaled NLP error. With the objective scaled to farm
+# power in free-stream turbines (OBJECTIVE_SCALE below), 1e-6 is a dual infeasibility of 1e-6
+# turbine powers per rad: the set-points are within ~1e-6 / curvature rad (about 0.01 deg
+# for the flattest curvature met, 0.01 turbine powers per rad^2) and the power within ~1e-10
+# of the local optimum, far below what a yaw drive or a power curve resolves
+TOLERANCE = 1e-6
+ACCEPTABLE_TOLERANCE = 1e-4
 SWEEP_GRADIENT_MAX_TURBINES = 25   # static NLPs below this size use nlp_grad_f from SX sweeps
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
 TRAVEL_SMOOTHING = np.deg2rad(0.1)
@@ -84,14 +91,18 @@ class SetpointNLP:
         x = ca.vertcat(gamma, slack)
         p = ca.vertcat(p_steps, p_c, p_travel)
         g = ca.vertcat(*g_rows) if g_rows else ca.MX(0, 1)
+        # The objective is the mean turbine power (normalised by N): its gradients shrink as
+        # 1/N, IPOPT then judges a 400-turbine problem converged at its start (a saddle of the
+        # aligned farm) and drives its barrier parameter to the minimum at once, after which
+        # the line search crawls (300 iterations at 315 deg). Scaled back to the farm's total
+        # and with the BFGS update, every cell of the robustness grid converges
+        # (benchmarks/bench_scaling.py: median 17, max 76 iterations, against 300 before).
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 300,
+                "ipopt.tol": TOLERANCE, "ipopt.acceptable_tol": ACCEPTABLE_TOLERANCE,
+                "ipopt.max_iter": 300, "ipopt.obj_scaling_factor": float(graph.n),
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.honor_original_bounds": "yes",
                 "ipopt.hessian_approximation": hessian}
         if hessian == "limited-memory":
-            # SR1 rather than IPOPT's default BFGS update: on wake-steering problems the
-            # curvature is indefinite away from the optimum and BFGS needs 10x the iterations
-            # (10x10 farm, 9 scenarios: 290 -> 24; benchmarks/bench_scaling.py)
             opts["ipopt.limited_memory_update_type"] = LBFGS_UPDATE
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val

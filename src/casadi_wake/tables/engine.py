@@ -100,6 +100,15 @@ class BinStore:
                                   default=float))
         os.replace(tmp, self.dir / _name(key))
 
+    def get(self, key: str) -> list[dict] | None:
+        """The stored rows of one bin (None if it is not stored under this fingerprint)."""
+        path = self.dir / _name(key)
+        try:
+            rec = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        return rec["rows"] if rec.get("fingerprint") == self.fingerprint else None
+
     def rows(self) -> list[dict]:
         out = []
         for p in sorted(self._bin_files()):
@@ -305,6 +314,27 @@ def _client(scheduler: str, n_workers: int | None):
     return None, client
 
 
+def _chain_order(todo: list[dict]) -> list[dict]:
+    """Tasks with every warm-start predecessor (``after``) before its successor; others keep
+    their order."""
+    keys = {t["key"] for t in todo}
+    placed: set = set()
+    out: list = []
+    pending = list(todo)
+    while pending:
+        rest = []
+        for t in pending:
+            if t.get("after") in keys and t["after"] not in placed:
+                rest.append(t)
+            else:
+                out.append(t)
+                placed.add(t["key"])
+        if len(rest) == len(pending):      # a cycle cannot happen (chains are sorted lines)
+            raise ValueError("warm-start chains form a cycle")
+        pending = rest
+    return out
+
+
 def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bool = False,
               n_workers: int | None = None, progress: bool = True, retries: int = 2,
               on_done=None, solve=solve_task, description: dict | None = None,
@@ -317,21 +347,36 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
     (never silently mixed), and under ``resume`` a store with another fingerprint is refused.
     ``solve`` is the per-bin function (an importable, picklable callable; default
     :func:`solve_task`). Returns counts. SIGINT/SIGTERM raise :class:`interrupts.Interrupted`
-    with every finished bin kept and no interrupted bin stored."""
+    with every finished bin kept and no interrupted bin stored.
+
+    Warm starts: a task with ``after`` (the key of the bin it starts from:
+    :func:`~casadi_wake.tables.synthesis.chain_tasks`) is solved after that bin, with its rows
+    (``solve(t, previous_rows)``): in-process in chain order, on Dask as a task that depends
+    on the other's future, or from the store when that bin was finished earlier. The chains
+    are fixed by the configuration, so a resumed or distributed run gives the same bins."""
     check_scheduler(scheduler)
     store = BinStore(out, description)
     store.open(resume, restart)
     done = store.done()
-    todo = [t for t in tasks if t["key"] not in done]
+    todo = _chain_order([t for t in tasks if t["key"] not in done])
     computed = 0
+    finished: dict = {}          # rows of the bins finished in this run (warm starts)
+
+    def previous(t):
+        k = t.get("after")
+        if k is None:
+            return None
+        return finished[k] if k in finished else store.get(k)
     with interrupts.interruptible():
         bar = _progress(len(tasks), len(tasks) - len(todo), progress)
         try:
             if scheduler == "inprocess" or not todo:
                 for t in todo:
                     with interrupts.deferred():
-                        rows = solve(t)
+                        rows = solve(t, previous(t)) if "after" in t else solve(t)
                     _store(store, t["key"], rows)
+                    if "after" in t:
+                        finished[t["key"]] = rows
                     computed += 1
                     if bar:
                         bar.update()
@@ -346,8 +391,16 @@ def run_tasks(tasks: list[dict], out: Path, scheduler: str = "local", resume: bo
                 futures = []
                 with interrupts.deferred():
                     try:
-                        futures = [client.submit(solve, t, key=f"bin-{_name(t['key'])[:-5]}",
-                                                 retries=retries, pure=False) for t in todo]
+                        by_key: dict = {}
+                        for t in todo:
+                            args = (t,)
+                            if "after" in t:   # the neighbour's future, or its stored rows
+                                prev = by_key.get(t["after"])
+                                args = (t, prev if prev is not None else previous(t))
+                            by_key[t["key"]] = client.submit(
+                                solve, *args, key=f"bin-{_name(t['key'])[:-5]}",
+                                retries=retries, pure=False)
+                        futures = list(by_key.values())
                         keys = {f.key: t["key"] for f, t in zip(futures, todo)}
                         ready = as_completed(futures)
                         while not ready.is_empty():

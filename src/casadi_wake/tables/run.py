@@ -12,7 +12,7 @@ from ..config import RunConfig, load_config
 from ..metadata import versions, write_metadata
 from ..outputs import OutputSet, data_digest
 from .engine import BinStore, fingerprint_of, run_tasks
-from .synthesis import build_tasks, rate_aware_rows, to_frame
+from .synthesis import build_tasks, chain_tasks, rate_aware_rows, to_frame
 
 #: The configuration sections that determine a table's bins.
 TABLE_SECTIONS = ("farm", "model", "data", "bins", "table", "seed")
@@ -145,6 +145,8 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     if cfg.data.source == "calibration" and calibration is None:
         calibration = calibration_for(cfg, work / "calibration", scada, time_range)
     tasks = build_tasks(cfg, calibration)
+    if cfg.table.warm_start:
+        tasks = chain_tasks(tasks)
     counts = run_tasks(tasks, work, scheduler=scheduler, resume=True, progress=progress,
                        n_workers=n_workers, description=desc)
     keys = {t["key"] for t in tasks}

@@ -262,13 +262,50 @@ def wake_reaches_a_turbine(model, farm, t: dict, sc: ScenarioSet, tol: float = 1
 NO_GAIN = 1e-9     # expected gains at or below this (relative) are reported as zero yaw
 
 
-def solve_task(t: dict) -> list[dict]:
+def solve_task(t: dict, previous: list[dict] | None = None) -> list[dict]:
     """Solve one bin; returns tidy rows (one per turbine), each with the bin's static
-    correction beside its set-point. Never raises for a failed solve."""
-    return with_correction(_solve_bin(t), t)
+    correction beside its set-point. Never raises for a failed solve.
+
+    ``previous``: the rows of the bin before it in its warm-start chain (the neighbouring
+    direction at the same speed and strategy, :func:`chain_tasks`); IPOPT then starts from
+    its set-points when that bin was solved and steers (:func:`warm_start_of`), else from the
+    default start."""
+    return with_correction(_solve_bin(t, warm_start_of(previous, t["names"])), t)
 
 
-def _solve_bin(t: dict) -> list[dict]:
+def warm_start_of(rows: list[dict] | None, names) -> list[float] | None:
+    """(N,) deg set-points of a solved, steering bin's rows in the order ``names``, or None."""
+    if not rows:
+        return None
+    by = {r["turbine"]: r for r in rows}
+    if any(n not in by for n in names):
+        return None
+    yaw = [float(by[n]["yaw_deg"]) for n in names]
+    if not all(bool(by[n].get("success")) for n in names) or not np.all(np.isfinite(yaw)) \
+            or not np.any(yaw) or by[names[0]].get("status") in NO_SOLVE_STATUSES:
+        return None
+    return yaw
+
+
+NO_SOLVE_STATUSES = ("no wake", "empty bin", "above cut-out", "below cut-in")
+
+
+def chain_tasks(tasks: list[dict]) -> list[dict]:
+    """Mark each task with its warm-start chain (one per strategy and speed, in direction
+    order): ``chain`` (a label) and ``after`` (the key of the bin it starts from, None for the
+    first of a chain). The chains, and so the results, do not depend on the scheduler."""
+    last: dict = {}
+    out = []
+    for t in sorted(tasks, key=lambda t: (t["strategy"], t["wind_speed_ms"],
+                                          t["wind_direction_deg"])):
+        chain = f"{t['strategy']}|{t['wind_speed_ms']:g}"
+        out.append(dict(t, chain=chain, after=last.get(chain)))
+        last[chain] = t["key"]
+    order = {t["key"]: i for i, t in enumerate(tasks)}
+    return sorted(out, key=lambda t: order[t["key"]])
+
+
+def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
     names = t["names"]
     base = dict(key=t["key"], strategy=t["strategy"], wind_speed_ms=t["wind_speed_ms"],
                 wind_direction_deg=t["wind_direction_deg"], n_samples=t.get("n_samples"))
@@ -299,7 +336,7 @@ def _solve_bin(t: dict) -> list[dict]:
                      n_scenarios=sc.n) for name in names]
     res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
                           np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
-                          yaw_bounds_deg=tuple(t["yaw_bounds_deg"]))
+                          yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=yaw_init)
     yaw = np.asarray(res.yaw_deg, float)
     if res.success and not res.gain > NO_GAIN:
         # a flat objective (e.g. at cut-in, where no turbine makes power) leaves IPOPT at its
@@ -310,8 +347,8 @@ def _solve_bin(t: dict) -> list[dict]:
                  expected_power=res.baseline_power if zeroed else res.expected_power,
                  baseline_power=res.baseline_power,
                  expected_gain=0.0 if zeroed else res.gain, status=res.status,
-                 success=res.success,
-                 iterations=res.iterations, n_scenarios=sc.n)
+                 success=res.success, iterations=res.iterations, n_scenarios=sc.n,
+                 warm_start=yaw_init is not None)
             for j, name in enumerate(names)]
 
 
