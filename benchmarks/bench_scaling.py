@@ -9,7 +9,9 @@ a set-point solve (optimizer set-up + scenario numbers + IPOPT, cold) and a warm
 direction 1 deg away, iterations, success and peak resident memory; exact Hessian and L-BFGS.
 FLORIS 4.x ``YawOptimizationSR`` (deterministic; defaults GCH/Gauss, NREL 5 MW) is timed in the
 same run for every N where it finishes within ``--floris-timeout`` s (stopped beyond; sizes
-after the first that does not finish are not started). Writes ``scaling.json``,
+after the first that does not finish are not started). Then the robustness grid
+(:mod:`robustness_grid`: N x S x direction x exponent x bounds, cold, under the current and
+the previous solver settings; ``--no-grid`` skips it). Writes ``scaling.json``,
 ``scaling.md`` and ``scaling.png`` (log-log time against N) to results/benchmarks/.
 """
 
@@ -111,6 +113,21 @@ def _sub(args: list[str], timeout: float):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def _sub_grid(group, timeout: float) -> list[dict]:
+    """One robustness-grid group in a fresh process (its peak memory its own)."""
+    script = Path(__file__).with_name("robustness_grid.py")
+    settings, n, s, p = group
+    try:
+        proc = subprocess.run([sys.executable, str(script), settings, str(n), str(s), str(p)],
+                              capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return [dict(settings=settings, n=n, s=s, p=p, error=f"stopped after {timeout:.0f} s")]
+    if proc.returncode != 0:
+        tail = proc.stderr.strip().splitlines()[-1] if proc.stderr else "failed"
+        return [dict(settings=settings, n=n, s=s, p=p, error=tail)]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def _fmt(x, unit="s"):
     return "–" if x is None else f"{x:.3g} {unit}"
 
@@ -121,6 +138,7 @@ def main(argv=None):
     ap.add_argument("--floris-timeout", type=float, default=600.0)
     ap.add_argument("--case-timeout", type=float, default=900.0)
     ap.add_argument("--no-floris", action="store_true")
+    ap.add_argument("--no-grid", action="store_true", help="skip the robustness grid")
     ap.add_argument("--exact-max-n", type=int, default=225,
                     help="largest N solved with the exact Hessian as well (its symbolic "
                     "build grows steeply: 225 turbines x 9 scenarios take minutes and GBs)")
@@ -159,16 +177,27 @@ def main(argv=None):
             print("floris", n, json.dumps(floris[n]), flush=True)
             if "timeout_s" in floris[n] or "error" in floris[n]:
                 floris_on = False            # larger farms take longer still
+    grid, loads = [], []
+    if not args.no_grid:
+        import robustness_grid as rg
+
+        loads.append(rg.load())
+        for group in rg.groups():
+            cells = _sub_grid(group, args.case_timeout)
+            grid += cells
+            print(json.dumps({"group": group, "cells": len(cells)}), flush=True)
+        loads.append(rg.load())
     meta = run_metadata(config={k: v for k, v in vars(args).items()
                                 if k not in ("case", "floris_case")})
     (out / "scaling.json").write_text(json.dumps({"cases": rows, "floris": floris,
+                                                  "grid": grid, "load": loads,
                                                   "metadata": meta}, indent=2) + "\n")
-    _markdown(rows, floris, meta, out / "scaling.md")
+    _markdown(rows, floris, meta, out / "scaling.md", grid, loads)
     _plot(rows, floris, out / "scaling.png")
     return 0
 
 
-def _markdown(rows, floris, meta, path):
+def _markdown(rows, floris, meta, path, grid=(), loads=()):
     lines = ["# Scaling with farm size", "",
              f"`python benchmarks/bench_scaling.py` (git {meta['git_revision']}, "
              f"{meta['machine']['platform']}); square grids at {SPACING_D:g} D, D = "
@@ -209,6 +238,20 @@ def _markdown(rows, floris, meta, path):
                     else f"error: {f.get('error')}")
             ratio = f"> {f['timeout_s'] / best:.0f}x" if best and "timeout_s" in f else "–"
             lines.append(f"| {n} | {what} | {_fmt(best)} | {ratio} |")
+    if grid:
+        import robustness_grid as rg
+
+        ok = [r for r in grid if "error" not in r]
+        bad = [r for r in grid if "error" in r]
+        load = "; ".join(f"load average {', '.join(f'{x:.2f}' for x in d['loadavg'])} on "
+                         f"{d['cpus']} cores" for d in loads)
+        lines += ["", "## Robustness grid (issue 24), current and previous settings in one run",
+                  "", rg.__doc__.split("\n\n", 1)[1].strip(), "",
+                  f"Host before / after the grid: {load}.", ""] + rg.summary(ok)
+        lines += ["", rg.same_optimum(ok)]
+        if bad:
+            lines += ["", "Groups that did not finish: " + "; ".join(
+                f"{r['settings']} N={r['n']} S={r['s']} p={r['p']}: {r['error']}" for r in bad)]
     path.write_text("\n".join(lines) + "\n")
 
 
