@@ -68,6 +68,35 @@ def timed(cfg, scheduler, calibration=None):
     return dt, table
 
 
+def warm_vs_cold() -> dict:
+    """The 10x10 table (72 directions x 3 speeds x 2 strategies) in-process, every bin cold
+    and then warm-started from its direction neighbour (``table.warm_start``): iterations,
+    wall time and how far the two tables' results lie apart."""
+    out = {}
+    tables = {}
+    for mode in (False, True):
+        cfg = dict(LARGE, table=dict(LARGE["table"], warm_start=mode))
+        dt, table = timed(cfg, "inprocess")
+        bins = table.drop_duplicates("key").set_index("key")
+        tables[mode] = table.set_index(["key", "turbine"]).sort_index()
+        out["warm" if mode else "cold"] = dict(
+            wall_s=dt, iterations=int(bins.iterations.sum()), bins=int(len(bins)),
+            solved=int(bins.status.eq("Solve_Succeeded").sum()),
+            failed=int((~bins.success).sum()),
+            mean_gain_pct=float(100 * bins.expected_gain.mean()),
+            warm_started=int(bins.warm_start.sum()))
+    c, w = tables[False], tables[True]
+    gain_c = c.groupby(level=0).expected_gain.first()
+    gain_w = w.groupby(level=0).expected_gain.first()
+    d_gain = (gain_w - gain_c) * 100
+    out["max_abs_yaw_diff_deg"] = float((w.yaw_deg - c.yaw_deg).abs().max())
+    out["max_abs_gain_diff_pct"] = float(d_gain.abs().max())
+    out["bins_gain_differs"] = int((d_gain.abs() > 1e-6).sum())
+    out["bins_warm_better"] = int((d_gain > 1e-6).sum())
+    out["bins_cold_better"] = int((d_gain < -1e-6).sum())
+    return out
+
+
 def floris_table():
     try:
         from floris import UncertainFlorisModel
@@ -97,12 +126,22 @@ def main(argv=None):
                     help="rewrite tables.md from the numbers in tables.json (no timing)")
     ap.add_argument("--skip-large", action="store_true",
                     help="skip the 100-turbine table on 1 and 2 workers (about 5 minutes)")
+    ap.add_argument("--warm-start-only", action="store_true",
+                    help="time only the cold and warm-started 100-turbine tables and add them "
+                    "to the numbers in tables.json")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.report_only:
         data = json.loads((out / "tables.json").read_text())
         return write_report(data["results"], data["metadata"], out)
+    if args.warm_start_only:
+        data = json.loads((out / "tables.json").read_text())
+        data["results"]["warm_start"] = warm_vs_cold()
+        data["warm_start_metadata"] = run_metadata(config=vars(args))
+        (out / "tables.json").write_text(json.dumps(data, indent=2) + "\n")
+        return write_report(data["results"], data["metadata"], out,
+                            data["warm_start_metadata"])
     from dask.distributed import LocalCluster
 
     res = {}
@@ -125,6 +164,7 @@ def main(argv=None):
             res["lhb_empty_bins"] = int((lhb.drop_duplicates("key").status == "empty bin").sum())
     if not args.skip_large:
         res["large"] = [large_table(w) for w in (1, 2)]
+        res["warm_start"] = warm_vs_cold()
     res["floris_uncertain_sr_s"] = floris_table()
     res["grid_bins"] = int(table.drop_duplicates("key").shape[0])
     best = min(res["grid_inprocess_s"], res["grid_local_warm_s"])
@@ -136,7 +176,7 @@ def main(argv=None):
     return write_report(res, meta, out)
 
 
-def write_report(res: dict, meta: dict, out: Path) -> int:
+def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None) -> int:
     best = min(res["grid_inprocess_s"], res["grid_local_warm_s"])
     f = res["floris_uncertain_sr_s"]
     lines = ["# Lookup-table benchmark", "",
@@ -184,6 +224,30 @@ def write_report(res: dict, meta: dict, out: Path) -> int:
                   "that dies all count as suspicious at once), so it is not done.",
                   "With constant Ct the normalised set-points do not depend on speed, so the "
                   "three speeds repeat the same problems (timed, not skipped)."]
+    if "warm_start" in res:
+        ws = res["warm_start"]
+        c, w = ws["cold"], ws["warm"]
+        rev = (warm_meta or meta)["git_revision"]
+        lines += ["", "## Warm starts (issue 24)", "",
+                  f"The same 10x10 table ({c['bins']} bins) in-process, every bin started cold "
+                  f"(`table.warm_start = false`) and warm-started from the solved set-points of "
+                  f"the previous direction bin of its strategy and speed (the default; chains "
+                  f"fixed by the configuration, so Dask and a resumed run give the same bins; "
+                  f"git {rev}).", "",
+                  "| start | wall time | IPOPT iterations (all bins) | bins warm-started | "
+                  "Solve_Succeeded | failed | mean expected gain |", "|---|---|---|---|---|---|---|",
+                  f"| cold | {c['wall_s']:.1f} s | {c['iterations']} | {c['warm_started']} | "
+                  f"{c['solved']} | {c['failed']} | {c['mean_gain_pct']:+.4f} % |",
+                  f"| warm | {w['wall_s']:.1f} s | {w['iterations']} | {w['warm_started']} | "
+                  f"{w['solved']} | {w['failed']} | {w['mean_gain_pct']:+.4f} % |", "",
+                  f"Warm / cold: time {w['wall_s'] / c['wall_s']:.2f}, iterations "
+                  f"{w['iterations'] / max(c['iterations'], 1):.2f}. Results: the largest "
+                  f"set-point difference {ws['max_abs_yaw_diff_deg']:.3g} deg, the largest gain "
+                  f"difference {ws['max_abs_gain_diff_pct']:.3g} points; "
+                  f"{ws['bins_gain_differs']} bins differ by more than 1e-6 points "
+                  f"({ws['bins_warm_better']} better warm, {ws['bins_cold_better']} better "
+                  f"cold: a neighbour's optimum can lead to another local optimum of a "
+                  f"non-convex problem)."]
     lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "
               f"{best:.2f} s). A cold local cluster spends about a second starting worker "
               "processes and importing CasADi before the first bin; that start-up is paid once "

@@ -252,3 +252,37 @@ def test_nlp_objective_gradient_equals_automatic_differentiation(case):
     f_ad, g_ad = ca.Function("ad", [xs, ps], [-v, -ca.gradient(v, xs)])(x, p)
     assert float(f_custom) == pytest.approx(float(f_ad), rel=1e-14)
     assert np.max(np.abs(np.array(g_custom) - np.array(g_ad))) <= 1e-12 * np.abs(g_ad).max()
+
+
+@pytest.mark.parametrize("rows, s, wd", [(20, 1, 315.0), (10, 9, 315.0), (15, 1, 301.7)])
+def test_large_diagonal_solves_converge_to_a_stationary_point(rows, s, wd):
+    """The cases that stopped at IPOPT's iteration limit (20x20, 315 deg: 300 iterations,
+    zero gain) or at its 'acceptable' level before the objective was scaled to the farm
+    total: converged, within 100 iterations, and first-order optimal by central finite
+    differences of the model's farm power (turbines off their bounds: zero slope; on a bound:
+    the slope points outwards)."""
+    farm = WindFarm.grid(rows, rows, 7.0, 126.0)
+    m = LiftingLineModel(power_exponent=2.5)
+    sc = ScenarioSet.deterministic() if s == 1 else ScenarioSet.uniform_direction(5.0, s)
+    res = solve_setpoints(m, farm, wd, 8.0, 0.05, 0.25, sc, yaw_bounds_deg=(-25.0, 25.0))
+    assert res.status == "Solve_Succeeded" and res.iterations <= 100
+    assert res.gain > 0.0
+    r = sc.resolve(farm.n_turbines, wd, 8.0, 0.05, 0.25)
+
+    def farm_power(yaw):
+        p = m.turbine_powers(farm, r["wind_direction_deg"], r["wind_speed_ms"],
+                             yaw[None, :] + r["yaw_error_deg"], r["kw"], r["sigma0"])
+        return float(r["weights"] @ p.sum(1))
+
+    y = np.asarray(res.yaw_deg, float)
+    h = 1e-3
+    scale = farm_power(np.zeros_like(y)) / farm.n_turbines     # a turbine's power
+    rng = np.random.default_rng(0)
+    for j in rng.choice(farm.n_turbines, 12, replace=False):
+        e = np.zeros_like(y)
+        e[j] = h
+        slope = (farm_power(y + e) - farm_power(y - e)) / (2 * h) / scale   # per degree
+        if abs(abs(y[j]) - 25.0) > 1e-3:
+            assert abs(slope) < 1e-4, (j, y[j], slope)
+        else:
+            assert slope * np.sign(y[j]) > -1e-4, (j, y[j], slope)

@@ -31,7 +31,8 @@ LBFGS_UPDATE = "bfgs"
 # for the flattest curvature met, 0.01 turbine powers per rad^2) and the power within ~1e-10
 # of the local optimum, far below what a yaw drive or a power curve resolves
 TOLERANCE = 1e-6
-ACCEPTABLE_TOLERANCE = 1e-4
+# equal to it: IPOPT stops at its "acceptable" level only where it cannot reach TOLERANCE
+ACCEPTABLE_TOLERANCE = 1e-6
 SWEEP_GRADIENT_MAX_TURBINES = 25   # static NLPs below this size use nlp_grad_f from SX sweeps
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
 TRAVEL_SMOOTHING = np.deg2rad(0.1)
