@@ -1,6 +1,7 @@
 """Closed loop: rate-limited yaw drives, convergence with a perfect-model plant, determinism."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
@@ -101,3 +102,20 @@ def test_bad_controller_input():
         Controller("aligned", FARM, MODEL, REF, rate_deg_s=0.0)
     with pytest.raises(ValueError, match="duration_s"):
         InflowSpec(duration_s=1)
+
+
+def test_seeds_on_workers_give_the_in_process_numbers(tmp_path):
+    """The study's seeds run in parallel on a Dask local cluster (``workers=2``): each seed is
+    independent, so every run's energy ratio, travel and set-points equal the in-process run's."""
+    from casadi_wake.closedloop.study import run_study
+
+    kw = dict(hours=0.25, seeds=(0, 1), periods_min=(12.5,),
+              controllers=("aligned", "deterministic"), plant="model", progress=False)
+    a = run_study(tmp_path / "a", **kw)
+    b = run_study(tmp_path / "b", workers=2, **kw)
+    cols = ["seed", "period_min", "controller", "energy_ratio", "yaw_travel_deg", "updates"]
+    pd.testing.assert_frame_equal(a["runs"][cols], b["runs"][cols])
+    for key, res in a["results"].items():
+        np.testing.assert_array_equal(res.setpoints_kn, b["results"][key].setpoints_kn)
+    with pytest.raises(ValueError, match="workers must be a whole number"):
+        run_study(tmp_path / "c", workers=0, **kw)

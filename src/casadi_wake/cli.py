@@ -178,10 +178,21 @@ def _closed_loop(args) -> int:
                     periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,
                     progress=not args.no_progress, floris_config=cl.floris,
                     overwrite=args.overwrite, restart=args.restart,
-                    inputs={"--config": args.config, "--floris": cl.floris})
+                    inputs={"--config": args.config, "--floris": cl.floris},
+                    workers=args.workers)
     _say(args, res["summary"])
     log.info("wrote %s (summary.md, runs.csv)", args.out)
     return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+    return value
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
@@ -416,6 +427,10 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--floris", default=None,
                     help="the FLORIS plant's input YAML (default: FLORIS's defaults, GCH wake "
                     "model and NREL 5 MW)")
+    cl.add_argument("--workers", type=_positive_int, default=1,
+                    help="run the seeds in parallel on a Dask local cluster of this many "
+                    "processes (2 uses both cores of a 2-core machine; the numbers are the "
+                    "in-process ones)")
     cl.add_argument("--no-progress", action="store_true", help="no progress bars")
     _resume_flags(cl, resumable=False)
     cl.set_defaults(func=_closed_loop)

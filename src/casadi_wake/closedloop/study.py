@@ -29,6 +29,7 @@ from .report import summary_markdown
 from .simulate import setpoint_robustness, simulate
 
 PERIODS_MIN = (12.5, 18.75, 25.0)
+RATE_DEG_S = Controller.rate_deg_s     # the controllers' yaw drive (deg/s)
 
 #: Measured wall seconds per simulated hour of one run (one controller, one update period) on
 #: a 2-core machine: FLORIS from ``benchmarks/bench_closed_loop.py`` (9 h, 12 runs), the own
@@ -102,7 +103,7 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               controllers=CONTROLLERS, plant: str = "floris", progress=True,
               advection_delay: bool = False, controller_power_exponent: float | None = None,
               floris_config="defaults", overwrite: bool = False, restart: bool = False,
-              inputs: dict | None = None) -> dict:
+              inputs: dict | None = None, workers: int = 1) -> dict:
     """Run the study into ``out`` (an output set the command owns, committed at the end; an
     interrupted study leaves no result). Returns the tables and the summary text.
 
@@ -111,9 +112,13 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     choice: the operator knows its turbine's yaw loss, the structural error left is the wake
     model. ``advection_delay``: the plant's wakes carry upstream yaw changes at the mean speed.
     ``floris_config``: the FLORIS plant's input (a FLORIS YAML, a ``FlorisModel`` or
-    ``"defaults"``); the layout is the paper's with that turbine's rotor.
+    ``"defaults"``); the layout is the paper's with that turbine's rotor. ``workers``: run the
+    seeds in parallel on a Dask local cluster of that many processes (each seed is
+    independent: the same numbers as in-process; 1, the default: in-process).
     """
     seeds = tuple(int(s) for s in seeds)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a whole number >= 1, got {workers}")
     if not seeds:
         raise ValueError("seeds must name at least one inflow seed, got none")
     if not periods_min:
@@ -125,7 +130,8 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     check_study_size(hours, seeds, periods_min, controllers, plant)
     with outputs as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
-                          progress, advection_delay, controller_power_exponent, floris_config)
+                          progress, advection_delay, controller_power_exponent, floris_config,
+                          workers)
 
 
 def _say_layout_ignored(plant, floris_config, farm) -> None:
@@ -146,29 +152,87 @@ def _say_layout_ignored(plant, floris_config, farm) -> None:
 def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                controllers=CONTROLLERS, plant: str = "floris", progress=True,
                advection_delay: bool = False, controller_power_exponent: float | None = None,
-               floris_config="defaults") -> dict:
+               floris_config="defaults", workers: int = 1) -> dict:
     """The study's files written into the folder ``work`` of an output set the caller owns
     (:class:`~casadi_wake.outputs.OutputSet`): for scripts that add to the study's folder."""
     seeds = tuple(int(s) for s in seeds)
     check_study_size(hours, seeds, periods_min, controllers, plant)
     Path(work).mkdir(parents=True, exist_ok=True)
     return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plant,
-                      progress, advection_delay, controller_power_exponent, floris_config)
+                      progress, advection_delay, controller_power_exponent, floris_config,
+                      workers)
+
+
+def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers,
+               advection_delay, progress=False, bar=None) -> dict:
+    """Every (period, controller) run of one inflow seed: ``{(period, kind): LoopResult}``."""
+    from ..progress import bar as make_bar
+    from ..progress import log
+
+    inflow = generate_inflow(farm, spec, seed)
+    out = {}
+    for period, kind in itertools.product(periods_min, controllers):
+        ctl = Controller(kind, farm, model, ref, seed=seed)
+        inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
+                         "s", enabled=progress, position=1)
+        res = simulate(inflow, plant_obj, ctl, period, advection_delay=advection_delay,
+                       progress=lambda k, n, b=inner: b.update(max(0, k - b.n)))
+        inner.close()
+        log.debug("closed loop %s, %g min, seed %d: energy ratio %.4f (%.1f s)", kind,
+                  period, seed, res.energy_ratio(), res.wall_time_s)
+        out[(period, kind)] = res
+        if bar is not None:
+            bar.update()
+    return out
+
+
+def _study_parts(hours, plant, floris_config, power_exponent=None):
+    """The study's farm, inflow spec, plant, controllers' model and reference index."""
+    # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
+    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant == "floris"
+                               else 126.0)
+    spec = InflowSpec(duration_s=int(round(hours * 3600)))
+    plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
+    pp = (plant_obj.yaw_loss_exponent if power_exponent is None else float(power_exponent))
+    model = LiftingLineModel(negative_kw="allow", power_exponent=pp)
+    return farm, spec, plant_obj, model, farm.names.index("R"), pp
+
+
+def seed_task(job: dict, seed: int) -> dict:
+    """One seed's runs on a worker (everything rebuilt there from plain arguments)."""
+    farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], job["plant"],
+                                                        job["floris_config"],
+                                                        job["power_exponent"])
+    return _seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
+                      job["controllers"], job["advection_delay"])
+
+
+def _on_workers(job: dict, seeds, workers: int, bar) -> dict:
+    """The seeds' runs on a Dask local cluster of ``workers`` single-threaded processes (each
+    seed is independent, so the results equal the in-process ones)."""
+    from ..tables.engine import _client
+
+    cluster, client = _client("local", workers)
+    try:
+        futures = {seed: client.submit(seed_task, job, seed, pure=False) for seed in seeds}
+        out = {}
+        for seed, fut in futures.items():
+            out[seed] = fut.result()
+            if bar is not None:
+                bar.update(len(out[seed]))
+        return out
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progress,
                advection_delay=False, controller_power_exponent=None,
-               floris_config="defaults") -> dict:
-    # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
-    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant == "floris"
-                               else 126.0)
+               floris_config="defaults", workers: int = 1) -> dict:
+    farm, spec, plant_obj, model, ref, pp = _study_parts(hours, plant, floris_config,
+                                                         controller_power_exponent)
     _say_layout_ignored(plant, floris_config, farm)
-    ref = farm.names.index("R")
-    spec = InflowSpec(duration_s=int(round(hours * 3600)))
-    plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
-    pp = (plant_obj.yaw_loss_exponent if controller_power_exponent is None
-          else float(controller_power_exponent))
-    model = LiftingLineModel(negative_kw="allow", power_exponent=pp)
     setup = dict(plant=plant_obj.describe(), plant_yaw_loss_exponent=plant_obj.yaw_loss_exponent,
                  controller_power_exponent=pp, advection_delay=advection_delay,
                  inflow_turbulence_intensity=spec.turbulence_intensity,
@@ -177,32 +241,29 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progres
     runs, results = [], {}
     t_all = time.perf_counter()
     from ..progress import bar as make_bar
-    from ..progress import log
 
     bar = make_bar(len(seeds) * len(periods_min) * len(controllers), "closed loop", "run",
                    enabled=progress, position=0)
-    for seed in seeds:
-        inflow = generate_inflow(farm, spec, seed)
-        pl = plant_obj
-        if seed == seeds[0]:
-            from ..plotting import plot_inflow
+    from ..plotting import plot_inflow
 
-            plot_inflow(inflow, farm, out / "inflow.png")
-        for period, kind in itertools.product(periods_min, controllers):
-            ctl = Controller(kind, farm, model, ref, seed=seed)
-            inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
-                             "s", enabled=progress, position=1)
-            res = simulate(inflow, pl, ctl, period, advection_delay=advection_delay,
-                           progress=lambda k, n, b=inner: b.update(max(0, k - b.n)))
-            inner.close()
-            log.debug("closed loop %s, %g min, seed %d: energy ratio %.4f (%.1f s)", kind,
-                      period, seed, res.energy_ratio(), res.wall_time_s)
+    plot_inflow(generate_inflow(farm, spec, seeds[0]), farm, out / "inflow.png")
+    job = dict(hours=hours, periods_min=periods_min, controllers=controllers, plant=plant,
+               advection_delay=advection_delay, power_exponent=pp,
+               floris_config=floris_config)
+    if workers > 1 and len(seeds) > 1:
+        per_seed = _on_workers(job, seeds, workers, bar)
+    else:
+        per_seed = {}
+        for seed in seeds:
+            per_seed[seed] = _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min,
+                                        controllers, advection_delay, progress, bar)
+    for seed in seeds:
+        for (period, kind), res in per_seed[seed].items():
             results[(seed, period, kind)] = res
             runs.append(dict(seed=seed, period_min=period, controller=kind,
                              energy_ratio=res.energy_ratio(), yaw_travel_deg=res.yaw_travel_deg(),
-                             rate_saturation=res.saturation_fraction(ctl.rate_deg_s),
+                             rate_saturation=res.saturation_fraction(RATE_DEG_S),
                              updates=len(res.update_time_s), wall_time_s=res.wall_time_s))
-            bar.update()
     bar.close()
     wall = time.perf_counter() - t_all
     runs = pd.DataFrame(runs)
