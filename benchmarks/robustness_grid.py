@@ -8,8 +8,8 @@ build and IPOPT) for one case of
     x yaw bounds +-25, +-30 deg, at 8 m/s, kw 0.05, sigma0 0.25,
 
 under the package's settings (``current``) and under last round's (``previous``: SR1
-updates, the mean-power objective unscaled, tolerance 1e-9 / acceptable 1e-6), in the same
-run. The cells of one (settings, N, S, p) run in one fresh process: the peak memory reported
+updates with IPOPT's 6-pair memory, the mean-power objective unscaled, tolerance 1e-9 /
+acceptable 1e-6), in the same run. The cells of one (settings, N, S, p) run in one fresh process: the peak memory reported
 is that process's (the largest of its cells).
 """
 
@@ -31,7 +31,7 @@ BOUNDS = (25.0, 30.0)
 SETTINGS = {
     "current": None,
     "previous": {"limited_memory_update_type": "sr1", "tol": 1e-9, "acceptable_tol": 1e-6,
-                 "obj_scaling_factor": 1.0},
+                 "obj_scaling_factor": 1.0, "limited_memory_max_history": 6},
 }
 
 

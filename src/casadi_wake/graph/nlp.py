@@ -31,8 +31,10 @@ LBFGS_UPDATE = "bfgs"
 # for the flattest curvature met, 0.01 turbine powers per rad^2) and the power within ~1e-10
 # of the local optimum, far below what a yaw drive or a power curve resolves
 TOLERANCE = 1e-6
+LBFGS_HISTORY = 20         # IPOPT's default 6 left 4 of 36 closed-loop solves at 300 iterations
 # equal to it: IPOPT stops at its "acceptable" level only where it cannot reach TOLERANCE
 ACCEPTABLE_TOLERANCE = 1e-6
+LBFGS_HISTORY = 20         # IPOPT's default 6 left 4 of 36 closed-loop solves at 300 iterations
 SWEEP_GRADIENT_MAX_TURBINES = 25   # static NLPs below this size use nlp_grad_f from SX sweeps
 SLACK_PENALTY = 10.0       # per rad of bound violation, normalised objective units
 TRAVEL_SMOOTHING = np.deg2rad(0.1)
@@ -95,16 +97,21 @@ class SetpointNLP:
         # The objective is the mean turbine power (normalised by N): its gradients shrink as
         # 1/N, IPOPT then judges a 400-turbine problem converged at its start (a saddle of the
         # aligned farm) and drives its barrier parameter to the minimum at once, after which
-        # the line search crawls (300 iterations at 315 deg). Scaled back to the farm's total
-        # and with the BFGS update, every cell of the robustness grid converges
-        # (benchmarks/bench_scaling.py: median 17, max 76 iterations, against 300 before).
+        # the line search crawls (300 iterations at 315 deg). Static problems are scaled back
+        # to the farm's total; with the BFGS update every cell of the robustness grid then
+        # converges (benchmarks/bench_scaling.py). Rate-limited problems, whose exact L1
+        # penalty on the bound slacks the scaling stiffens, stay unscaled: on the closed
+        # loop's 9-turbine horizons 45 of 45 solves converge so (4 of 36 stopped at 300
+        # iterations scaled).
+        scale = 1.0 if rate_limited else float(graph.n)
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": TOLERANCE, "ipopt.acceptable_tol": ACCEPTABLE_TOLERANCE,
-                "ipopt.max_iter": 300, "ipopt.obj_scaling_factor": float(graph.n),
+                "ipopt.max_iter": 300, "ipopt.obj_scaling_factor": scale,
                 "ipopt.constr_viol_tol": 1e-9, "ipopt.honor_original_bounds": "yes",
                 "ipopt.hessian_approximation": hessian}
         if hessian == "limited-memory":
             opts["ipopt.limited_memory_update_type"] = LBFGS_UPDATE
+            opts["ipopt.limited_memory_max_history"] = LBFGS_HISTORY
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
         self.sweep_gradient = not rate_limited and graph.n < SWEEP_GRADIENT_MAX_TURBINES
