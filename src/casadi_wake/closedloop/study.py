@@ -32,11 +32,13 @@ PERIODS_MIN = (12.5, 18.75, 25.0)
 RATE_DEG_S = Controller.rate_deg_s     # the controllers' yaw drive (deg/s)
 
 #: Measured wall seconds per simulated hour of one run (one controller, one update period) on
-#: a 2-core machine: FLORIS from ``benchmarks/bench_closed_loop.py`` (9 h, 12 runs), the own
-#: model from a 1-h run. The estimate before a long study is their sum over its runs.
+#: a 2-core machine, in-process: FLORIS from a 4-seed x 3-h study at T = 12.5 min (git
+#: 0a75e36, 179 s; FLORIS's numexpr and CasADi's mapped evaluations already use both cores,
+#: which is why ``workers=2`` took 200 s there), the own model from a 1-h run. The estimate
+#: before a long study is their sum over its runs.
 SECONDS_PER_RUN_HOUR = {
-    "floris": {"aligned": 1.6, "deterministic": 2.0, "stochastic_conditions": 2.4,
-               "stochastic_parameters": 4.3},
+    "floris": {"aligned": 2.3, "deterministic": 2.7, "stochastic_conditions": 3.2,
+               "stochastic_parameters": 6.5},
     "model": {"aligned": 0.25, "deterministic": 0.5, "stochastic_conditions": 0.7,
               "stochastic_parameters": 4.3}}
 ESTIMATE_SAY_S = 600.0        # a study estimated longer than this says so before it starts
@@ -199,12 +201,27 @@ def _study_parts(hours, plant, floris_config, power_exponent=None):
 
 
 def seed_task(job: dict, seed: int) -> dict:
-    """One seed's runs on a worker (everything rebuilt there from plain arguments)."""
+    """One seed's runs on a worker (everything rebuilt there from plain arguments), on one
+    thread: the workers share the machine's cores."""
+    one_thread_per_worker()
     farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], job["plant"],
                                                         job["floris_config"],
                                                         job["power_exponent"])
     return _seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
                       job["controllers"], job["advection_delay"])
+
+
+def one_thread_per_worker() -> None:
+    """CasADi's mapped evaluations and FLORIS's numexpr on one thread each."""
+    from ..graph import wake
+
+    wake.MAX_THREADS = 1
+    try:
+        import numexpr
+
+        numexpr.set_num_threads(1)
+    except ImportError:  # pragma: no cover - FLORIS brings it
+        pass
 
 
 def _on_workers(job: dict, seeds, workers: int, bar) -> dict:

@@ -33,6 +33,10 @@ import casadi as ca
 
 from ..geometry import pair_index
 
+#: Threads of the mapped scenario evaluations (None: the machine's cores, at most 8). A process
+#: that shares the machine with others of its kind (a Dask worker per core) sets 1.
+MAX_THREADS: int | None = None
+
 UE_FLOOR = 1e-6  # smallest rotor speed (in U) used to scale a wake; guards 0/0 in deep arrays
 
 
@@ -237,7 +241,7 @@ class WakeGraph:
         self._functions: dict[str, ca.Function] = {"farm": self.function}
         self._maps: dict[tuple[str, int], ca.Function] = {}
         self._buffers: dict[tuple[str, int], BufferedCall] = {}
-        self.n_threads = max(1, min(os.cpu_count() or 1, 8))
+        self.n_threads = max(1, min(MAX_THREADS or os.cpu_count() or 1, 8))
 
     def farm_total(self) -> ca.Function:
         """Single-scenario ``(gamma, amp, inv_width, integral, y) -> sum_j power_j`` (SX).
