@@ -72,10 +72,13 @@ def warm_vs_cold() -> dict:
     """The 10x10 table (72 directions x 3 speeds x 2 strategies) in-process, every bin cold
     and then warm-started from its direction neighbour (``table.warm_start``): iterations,
     wall time and how far the two tables' results lie apart."""
+    from casadi_wake.cache import CACHE
+
     out = {}
     tables = {}
     for mode in (False, True):
         cfg = dict(LARGE, table=dict(LARGE["table"], warm_start=mode))
+        CACHE.clear()              # each table builds its own NLPs: both pay the same set-up
         dt, table = timed(cfg, "inprocess")
         bins = table.drop_duplicates("key").set_index("key")
         tables[mode] = table.set_index(["key", "turbine"]).sort_index()
@@ -90,6 +93,12 @@ def warm_vs_cold() -> dict:
     gain_w = w.groupby(level=0).expected_gain.first()
     d_gain = (gain_w - gain_c) * 100
     out["max_abs_yaw_diff_deg"] = float((w.yaw_deg - c.yaw_deg).abs().max())
+    # a bin whose two answers are mirror images (a symmetric layout's two equal optima)
+    mirror = (w.yaw_deg + c.yaw_deg).abs().groupby(level=0).max() < 1e-3
+    moved = (w.yaw_deg - c.yaw_deg).abs().groupby(level=0).max() > 1e-3
+    out["bins_mirror_optimum"] = int((mirror & moved).sum())
+    out["max_abs_yaw_diff_deg_not_mirror"] = float(
+        (w.yaw_deg - c.yaw_deg).abs().groupby(level=0).max()[~(mirror & moved)].max())
     out["max_abs_gain_diff_pct"] = float(d_gain.abs().max())
     out["bins_gain_differs"] = int((d_gain.abs() > 1e-6).sum())
     out["bins_warm_better"] = int((d_gain > 1e-6).sum())
@@ -241,9 +250,14 @@ def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None
                   f"| warm | {w['wall_s']:.1f} s | {w['iterations']} | {w['warm_started']} | "
                   f"{w['solved']} | {w['failed']} | {w['mean_gain_pct']:+.4f} % |", "",
                   f"Warm / cold: time {w['wall_s'] / c['wall_s']:.2f}, iterations "
-                  f"{w['iterations'] / max(c['iterations'], 1):.2f}. Results: the largest "
-                  f"set-point difference {ws['max_abs_yaw_diff_deg']:.3g} deg, the largest gain "
-                  f"difference {ws['max_abs_gain_diff_pct']:.3g} points; "
+                  f"{w['iterations'] / max(c['iterations'], 1):.2f} (each table builds its "
+                  f"own NLPs: the solver cache is cleared before each). Results: "
+                  f"{ws.get('bins_mirror_optimum', 0)} bins answer with the mirror image of the "
+                  f"other table's set-points (a symmetric layout's two equal optima: "
+                  f"differences up to {ws['max_abs_yaw_diff_deg']:.3g} deg at equal gain); "
+                  f"elsewhere the set-points differ by at most "
+                  f"{ws.get('max_abs_yaw_diff_deg_not_mirror', float('nan')):.3g} deg; the "
+                  f"largest gain difference is {ws['max_abs_gain_diff_pct']:.3g} points; "
                   f"{ws['bins_gain_differs']} bins differ by more than 1e-6 points "
                   f"({ws['bins_warm_better']} better warm, {ws['bins_cold_better']} better "
                   f"cold: a neighbour's optimum can lead to another local optimum of a "
