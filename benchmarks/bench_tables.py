@@ -93,12 +93,11 @@ def warm_vs_cold() -> dict:
     gain_w = w.groupby(level=0).expected_gain.first()
     d_gain = (gain_w - gain_c) * 100
     out["max_abs_yaw_diff_deg"] = float((w.yaw_deg - c.yaw_deg).abs().max())
-    # a bin whose two answers are mirror images (a symmetric layout's two equal optima)
-    mirror = (w.yaw_deg + c.yaw_deg).abs().groupby(level=0).max() < 1e-3
+    # bins whose set-points differ at the same gain: another of a symmetric layout's equal
+    # optima (the mirror image of the farm or of some of its rows)
     moved = (w.yaw_deg - c.yaw_deg).abs().groupby(level=0).max() > 1e-3
-    out["bins_mirror_optimum"] = int((mirror & moved).sum())
-    out["max_abs_yaw_diff_deg_not_mirror"] = float(
-        (w.yaw_deg - c.yaw_deg).abs().groupby(level=0).max()[~(mirror & moved)].max())
+    same = d_gain.abs() <= 1e-6
+    out["bins_equal_gain_other_setpoints"] = int((moved & same).sum())
     out["max_abs_gain_diff_pct"] = float(d_gain.abs().max())
     out["bins_gain_differs"] = int((d_gain.abs() > 1e-6).sum())
     out["bins_warm_better"] = int((d_gain > 1e-6).sum())
@@ -251,13 +250,12 @@ def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None
                   f"{w['solved']} | {w['failed']} | {w['mean_gain_pct']:+.4f} % |", "",
                   f"Warm / cold: time {w['wall_s'] / c['wall_s']:.2f}, iterations "
                   f"{w['iterations'] / max(c['iterations'], 1):.2f} (each table builds its "
-                  f"own NLPs: the solver cache is cleared before each). Results: "
-                  f"{ws.get('bins_mirror_optimum', 0)} bins answer with the mirror image of the "
-                  f"other table's set-points (a symmetric layout's two equal optima: "
-                  f"differences up to {ws['max_abs_yaw_diff_deg']:.3g} deg at equal gain); "
-                  f"elsewhere the set-points differ by at most "
-                  f"{ws.get('max_abs_yaw_diff_deg_not_mirror', float('nan')):.3g} deg; the "
-                  f"largest gain difference is {ws['max_abs_gain_diff_pct']:.3g} points; "
+                  f"own NLPs: the solver cache is cleared before each). Results: the largest "
+                  f"gain difference is {ws['max_abs_gain_diff_pct']:.3g} points; "
+                  f"{ws.get('bins_equal_gain_other_setpoints', 0)} bins hold other set-points "
+                  f"at the same gain (up to {ws['max_abs_yaw_diff_deg']:.3g} deg apart: another "
+                  f"of the symmetric grid's equal optima, the mirror image of the farm or of "
+                  f"some of its rows); "
                   f"{ws['bins_gain_differs']} bins differ by more than 1e-6 points "
                   f"({ws['bins_warm_better']} better warm, {ws['bins_cold_better']} better "
                   f"cold: a neighbour's optimum can lead to another local optimum of a "
