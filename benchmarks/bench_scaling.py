@@ -139,6 +139,8 @@ def main(argv=None):
     ap.add_argument("--case-timeout", type=float, default=900.0)
     ap.add_argument("--no-floris", action="store_true")
     ap.add_argument("--no-grid", action="store_true", help="skip the robustness grid")
+    ap.add_argument("--grid-sizes", type=int, nargs="+", default=[100, 225, 400],
+                    help="farm sizes of the robustness grid (9, 25, 100, 225, 400)")
     ap.add_argument("--exact-max-n", type=int, default=225,
                     help="largest N solved with the exact Hessian as well (its symbolic "
                     "build grows steeply: 225 turbines x 9 scenarios take minutes and GBs)")
@@ -182,7 +184,10 @@ def main(argv=None):
         import robustness_grid as rg
 
         loads.append(rg.load())
-        for group in rg.groups():
+        bad = [n for n in args.grid_sizes if n not in rg.ROWS]
+        if bad:
+            ap.error(f"--grid-sizes must be among {list(rg.ROWS)}, got {bad}")
+        for group in rg.groups(tuple(args.grid_sizes)):
             cells = _sub_grid(group, args.case_timeout)
             grid += cells
             print(json.dumps({"group": group, "cells": len(cells)}), flush=True)

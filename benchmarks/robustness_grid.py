@@ -24,6 +24,7 @@ import time
 import numpy as np
 
 SIZES = {100: 10, 225: 15, 400: 20}
+ROWS = {9: 3, 25: 5, **SIZES}      # smaller grids for a smoke run (``--grid-sizes 9``)
 SCENARIOS = (1, 9)
 DIRECTIONS = (270.0, 283.0, 301.7, 315.0)
 EXPONENTS = (1.88, 2.0, 2.5)
@@ -39,7 +40,7 @@ def run_group(settings: str, n: int, s: int, p: float) -> list[dict]:
     """The 8 cells (directions x bounds) of one group, each cold."""
     from casadi_wake import LiftingLineModel, ScenarioSet, SetpointOptimizer, WindFarm
 
-    rows = SIZES[n]
+    rows = ROWS[n]
     sc = ScenarioSet.deterministic() if s == 1 else ScenarioSet.uniform_direction(5.0, s)
     out = []
     for wd, b in itertools.product(DIRECTIONS, BOUNDS):
@@ -59,9 +60,9 @@ def run_group(settings: str, n: int, s: int, p: float) -> list[dict]:
     return out
 
 
-def groups():
+def groups(sizes=tuple(SIZES)):
     for settings in SETTINGS:
-        for n, s, p in itertools.product(SIZES, SCENARIOS, EXPONENTS):
+        for n, s, p in itertools.product(sizes, SCENARIOS, EXPONENTS):
             yield settings, n, s, p
 
 

@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_bench_scaling_smoke(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_scaling.py"),
-                           "--sizes", "9", "--no-floris", "--out", str(tmp_path)],
+                           "--sizes", "9", "--no-floris", "--grid-sizes", "9", "--out",
+                           str(tmp_path)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     data = json.loads((tmp_path / "scaling.json").read_text())
@@ -26,6 +27,11 @@ def test_bench_scaling_smoke(tmp_path):
     gains = {c["hessian"]: c["gain"] for c in cases if c["scenarios"] == 9}
     assert abs(gains["exact"] - gains["limited-memory"]) < 1e-5
     assert (tmp_path / "scaling.md").is_file() and (tmp_path / "scaling.png").is_file()
+    # the robustness grid, both settings: 2 x 2 scenario counts x 3 exponents x 8 cells
+    grid = data["grid"]
+    assert len(grid) == 96 and {r["settings"] for r in grid} == {"current", "previous"}
+    assert all(r["success"] for r in grid if r["settings"] == "current")
+    assert "Robustness grid" in (tmp_path / "scaling.md").read_text()
 
 
 def test_bench_model_smoke(tmp_path):
