@@ -307,9 +307,13 @@ class WindRose:
             ok = idx >= 0
             num = np.bincount(idx[ok], weights=(fs * self.ti_dv.ravel())[ok],
                               minlength=dc.size * uc.size)
-            ti = np.where(f.ravel() > 0, num / np.where(f.ravel() > 0, f.ravel(), 1.0),
-                          float(np.average(self.ti_dv, weights=None if fs.sum() == 0 else
-                                           self.freq_dv))).reshape(f.shape)
+            # empty target bins take the rose's mean TI (any value serves: no frequency)
+            mean_ti = float(np.average(self.ti_dv, weights=self.freq_dv)) if fs.sum() > 0 \
+                else float(self.ti_dv.mean())
+            filled = f.ravel() > 0
+            ti = np.full(f.size, mean_ti)
+            ti[filled] = num[filled] / f.ravel()[filled]
+            ti = ti.reshape(f.shape)
         moved = ""
         ok = (idx >= 0) & (fs > 0)
         if ok.any():
