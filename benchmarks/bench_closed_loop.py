@@ -15,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from casadi_wake.closedloop.controllers import PACKAGE_CONTROLLERS
 from casadi_wake.closedloop.study import run_study
 from casadi_wake.metadata import run_metadata
 
@@ -29,7 +30,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     res = run_study(tempfile.mkdtemp(), hours=args.hours, seeds=(0,), plant=args.plant,
-                    progress=False)
+                    controllers=PACKAGE_CONTROLLERS, progress=False)
     total = time.perf_counter() - t
     runs = res["runs"]
     meta = run_metadata(config=vars(args))

@@ -163,12 +163,40 @@ def test_verbosity_flags(tmp_path, capsys):
 
 def test_closed_loop_command(tmp_path):
     assert main(["closed-loop", "--out", str(tmp_path), "--hours", "0.35", "--plant", "model",
-                 "--no-progress"]) == 0
+                 "--controllers", "aligned", "deterministic", "stochastic_conditions",
+                 "stochastic_parameters", "--no-progress"]) == 0
     er = pd.read_csv(tmp_path / "energy_ratio.csv")
     assert set(er.controller) == {"aligned", "deterministic", "stochastic_conditions",
                                   "stochastic_parameters"}
     assert len(er) == 12 and (tmp_path / "setpoints_deterministic.png").exists()
     assert len(pd.read_csv(tmp_path / "robustness.csv")) == 9
+
+
+def test_closed_loop_sweep_flags(tmp_path):
+    """--turbulence-intensity, --periods, --controllers and several plants: one paired row per
+    plant, TI, metric and pair; the peers beside the package's controllers."""
+    pytest.importorskip("floris")
+    assert main(["closed-loop", "--out", str(tmp_path), "--hours", "0.25", "--plant", "model",
+                 "floris-cc", "--turbulence-intensity", "0.06", "0.1", "--periods", "7.5",
+                 "--controllers", "aligned", "stochastic_parameters", "floris_table", "oracle",
+                 "--no-progress"]) == 0
+    paired = pd.read_csv(tmp_path / "paired.csv")
+    for col in ("plant", "turbulence_intensity", "metric", "controller", "versus",
+                "diff_pct_mean", "diff_pct_ci_low", "n_seeds"):
+        assert col in paired
+    assert set(paired.plant) == {"model", "floris-cc"}
+    assert set(paired.turbulence_intensity) == {0.06, 0.1}
+    assert set(paired.metric) == {"energy", "energy_ratio"}
+    assert set(paired.period_min) == {7.5}
+    vs_table = paired[(paired.controller == "stochastic_parameters")
+                      & (paired.versus == "floris_table")]
+    assert len(vs_table) == 2 * 2 * 2
+    updates = pd.read_csv(tmp_path / "updates.csv")
+    assert {"predicted_gain_pct", "realised_gain_pct", "kw", "deflection_gain"} <= set(updates)
+    assert (tmp_path / "filter_trajectory.png").exists()
+    assert (tmp_path / "predicted_vs_realised.png").exists()
+    text = (tmp_path / "summary.md").read_text()
+    assert "floris-cc" in text and "cumulative-curl" in text and "oracle" in text
 
 
 @pytest.mark.slow

@@ -368,7 +368,7 @@ def test_closed_loop_zero_seeds_and_model_plant_summary(tmp_path, capsys):
                     controllers=("aligned", "deterministic"), plant="model", progress=False)
     text = res["summary"]
     assert "own lifting-line model" in text and "FLORIS" not in text
-    assert "not applicable" in text and "ordering is not reproduced" not in text
+    assert "Not applicable: Δγ_s compares two update periods" in text
 
 
 # ----------------------------------------------------------------------------- cache
@@ -404,8 +404,13 @@ def test_closed_loop_example_quick(tmp_path):
                                                   ROOT / "examples" / "closed_loop.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    res = mod.main(["--hours", "0.25", "--seeds", "1", "--plant", "model", "--out",
-                    str(tmp_path / "cl")])
-    assert set(res["runs"].controller) == {"aligned", "deterministic", "stochastic_conditions",
-                                           "stochastic_parameters"}
+    pytest.importorskip("floris")
+    res = mod.main(["--quick", "--out", str(tmp_path / "cl"), "--periods-out",
+                    str(tmp_path / "periods")])
+    assert set(res["sweep"]["runs"].controller) == {
+        "aligned", "deterministic", "stochastic_conditions", "stochastic_parameters",
+        "floris_table", "oracle"}
+    assert set(res["sweep"]["runs"].plant) == {"floris", "floris-cc"}
+    assert set(res["periods"]["runs"].period_min) == {5.0, 7.5}
     assert (tmp_path / "cl" / "summary.md").exists()
+    assert (tmp_path / "periods" / "summary.md").exists()

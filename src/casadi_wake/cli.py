@@ -156,35 +156,6 @@ def _case_study(args) -> int:
     return 0
 
 
-def _closed_loop(args) -> int:
-    from .closedloop.study import run_study
-    from .config import load_config
-
-    cfg = load_config(args.config) if args.config else load_config({})
-    flags = {k: v for k, v in dict(hours=args.hours, seeds=args.seeds, first_seed=args.seed,
-                                   plant=args.plant, floris=args.floris).items()
-             if v is not None}
-    try:
-        cfg = cfg.replace(closed_loop=flags)  # flags override the file; validated again
-    except ValueError as exc:                # name the flag the user typed
-        msg = str(exc)
-        for key, flag in (("first_seed", "--seed"), ("seeds", "--seeds"), ("hours", "--hours"),
-                          ("plant", "--plant"), ("floris", "--floris")):
-            if key in flags:
-                msg = msg.replace(f"closed_loop.{key} =", f"{flag} =")
-        raise ValueError(msg.replace("config: ", "", 1)) from None
-    cl = cfg.closed_loop
-    res = run_study(Path(args.out), hours=cl.hours, seeds=cl.seed_list,
-                    periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,
-                    progress=not args.no_progress, floris_config=cl.floris,
-                    overwrite=args.overwrite, restart=args.restart,
-                    inputs={"--config": args.config, "--floris": cl.floris},
-                    workers=args.workers)
-    _say(args, res["summary"])
-    log.info("wrote %s (summary.md, runs.csv)", args.out)
-    return 0
-
-
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -405,35 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     _resume_flags(cs)
     _timezone_flag(cs, config=True)
     cs.set_defaults(func=_case_study)
-    cl = sub.add_parser("closed-loop", help="closed-loop wake steering (the paper's Tables 2-3)",
-                        formatter_class=_Help,
-                        description="Simulate the four controllers (aligned, deterministic, "
-                        "stochastic conditions, stochastic conditions and parameters) for update "
-                        "periods 12.5, 18.75 and 25 min on the paper's LES layout against an "
-                        "independent plant driven by a turbulent 1-s inflow. Writes "
-                        "summary.md, runs.csv, energy_ratio.csv, robustness.csv, figures and "
-                        "metadata.json. Flags override the config's [closed_loop] section.")
-    cl.add_argument("--config", default=None, help="TOML or YAML file ([closed_loop] section)")
-    cl.add_argument("--out", default="results/closed_loop", help="output folder")
-    cl.add_argument("--hours", type=float, default=None,
-                    help="simulated hours per seed (default: the config's, else 9)")
-    cl.add_argument("--seeds", type=int, default=None,
-                    help="number of inflow seeds (default: the config's, else 1)")
-    cl.add_argument("--seed", type=int, default=None,
-                    help="first seed (default: the config's, else 0)")
-    cl.add_argument("--plant", default=None, choices=("floris", "model"),
-                    help="FLORIS 4.x (independent, needs the floris extra) or the own model "
-                    "(default floris)")
-    cl.add_argument("--floris", default=None,
-                    help="the FLORIS plant's input YAML (default: FLORIS's defaults, GCH wake "
-                    "model and NREL 5 MW)")
-    cl.add_argument("--workers", type=_positive_int, default=1,
-                    help="run the seeds in parallel on a Dask local cluster of this many "
-                    "processes (2 uses both cores of a 2-core machine; the numbers are the "
-                    "in-process ones)")
-    cl.add_argument("--no-progress", action="store_true", help="no progress bars")
-    _resume_flags(cl, resumable=False)
-    cl.set_defaults(func=_closed_loop)
+    from .cli_closed_loop import add_closed_loop
+
+    add_closed_loop(sub, _Help, _positive_int, _resume_flags)
     return parser
 
 

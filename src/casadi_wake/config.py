@@ -31,8 +31,9 @@ from typing import Annotated, Any, Literal, Union
 
 from .config_errors import format_errors, value_text
 from .messages import not_found
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, FiniteFloat,
-                      PlainSerializer, ValidationError, field_validator, model_validator)
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field,
+                      FiniteFloat, PlainSerializer, ValidationError, field_validator,
+                      model_validator)
 
 #: The paper's Table 1 strategies (name -> direction half-width deg, parameter scenarios,
 #: direction nodes). ``tables.strategies`` builds its presets from this.
@@ -41,7 +42,9 @@ PRESETS: dict[str, tuple[float, bool, int]] = {
     "a2.5_det": (2.5, False, 9), "a2.5_param": (2.5, True, 9),
     "a5_det": (5.0, False, 9), "a5_param": (5.0, True, 9),
     "a10_param": (10.0, True, 9)}
-CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters")
+CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters",
+               "floris_table", "oracle")
+PLANTS = ("floris", "floris-cc", "model")
 
 
 #: The highest speed-bin centre accepted (m/s): IEC 61400-1 class I's 50-year extreme 10-min
@@ -98,6 +101,7 @@ def _period(x):
 
 
 _AS_LIST = PlainSerializer(list, return_type=list)
+_ONE_OR_LIST = BeforeValidator(lambda x: [x] if isinstance(x, (str, int, float)) else x)
 Positive = Annotated[FiniteFloat, AfterValidator(_positive)]
 NonNegative = Annotated[FiniteFloat, AfterValidator(_non_negative)]
 PositiveInt = Annotated[int, AfterValidator(_positive)]
@@ -210,6 +214,7 @@ class ModelConfig(Section):
     # FLORIS's rotor averaging of a sheared inflow (FLORIS: 0.12 and 3); 0 and 1: uniform
     shear_exponent: Annotated[FiniteFloat, Field(gt=-1.0, lt=1.0)] = 0.0
     rotor_points: Annotated[int, Field(ge=1, le=20)] = 1
+    deflection_gain: Annotated[FiniteFloat, Field(ge=0.0, le=5.0)] = 1.0  # steering response
 
     def options(self) -> dict:
         """Keyword arguments of :class:`~casadi_wake.LiftingLineModel`."""
@@ -359,7 +364,13 @@ class ClosedLoopConfig(Section):
     first_seed: Annotated[int, Field(ge=0)] = 0
     periods_min: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
         12.5, 18.75, 25.0)
-    plant: Literal["floris", "model"] = "floris"
+    # plants: FLORIS GCH ("floris"), FLORIS cumulative curl ("floris-cc"), the own model
+    plant: Annotated[list[Literal[PLANTS]], _ONE_OR_LIST,  # type: ignore[valid-type]
+                     AfterValidator(_non_empty_unique), _AS_LIST] = ("floris",)
+    # the inflow's and the plant's turbulence intensity (fraction); several give a sweep
+    turbulence_intensity: Annotated[list[Annotated[FiniteFloat, Field(gt=0.0, lt=0.5)]],
+                                    _ONE_OR_LIST, AfterValidator(_non_empty_unique),
+                                    _AS_LIST] = (0.15,)
     # the FLORIS plant's input: "defaults" (FLORIS's GCH model, NREL 5 MW) or a FLORIS YAML
     floris: Annotated[str, AfterValidator(_floris_input)] = "defaults"
     controllers: Annotated[list[Literal[CONTROLLERS]],  # type: ignore[valid-type]

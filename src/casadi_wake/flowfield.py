@@ -61,7 +61,8 @@ def hub_height_field(model, farm: WindFarm, wind_direction_deg: float, yaw_deg, 
             continue
         x = dx[on]
         dw = wake_diameter(x, kw_n[i])
-        yc = -out["tilt"][0, i] * deflection_integral(x, np.full_like(x, kw_n[i]))
+        yc = (-out["tilt"][0, i] * model.deflection_gain
+              * deflection_integral(x, np.full_like(x, kw_n[i])))
         sig = sig_n[i] * dw
         deficit[on] += (out["du0"][0, i] * ramp(x) / dw**2 / (8.0 * sig_n[i] ** 2)
                         * np.exp(-((dy[on] - yc) ** 2) / (2.0 * sig**2)))

@@ -7,7 +7,7 @@ The class is thin: validation and the yaw-independent preprocessing live in nump
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -91,7 +91,8 @@ class LiftingLineModel:
                  superposition: str = "modified-linear", secondary_steering: bool = True,
                  footprint: bool = True, yaw_mode: str = "ct", ct_prime: float | None = None,
                  quadrature: str = "accurate", negative_kw: str = "error", jit: bool = False,
-                 shear_exponent: float = 0.0, rotor_points: int = 1):
+                 shear_exponent: float = 0.0, rotor_points: int = 1,
+                 deflection_gain: float = 1.0):
         ct = float(v.finite_array("ct", ct, ndim=(0,)))
         if not 0.0 < ct < 1.0:
             raise ValueError(f"ct must lie in (0, 1), got {ct!r}")
@@ -123,6 +124,10 @@ class LiftingLineModel:
                 not 1 <= int(rotor_points) <= 20:
             raise ValueError(f"rotor_points must be a whole number from 1 to 20, got "
                              f"{rotor_points!r}")
+        gain = float(v.finite_array("deflection_gain", deflection_gain, ndim=(0,)))
+        if not 0.0 <= gain <= 5.0:
+            raise ValueError(f"deflection_gain must lie in [0, 5], got {deflection_gain!r}")
+        self.deflection_gain = gain
         self.shear_exponent = alpha
         self.rotor_points = int(rotor_points)
         self.ct = ct
@@ -144,7 +149,18 @@ class LiftingLineModel:
                     superposition=self.superposition, secondary_steering=self.secondary_steering,
                     footprint=self.footprint, yaw_mode=self.yaw_mode, ct_prime=self.ct_prime,
                     quadrature=self.quadrature, negative_kw=self.negative_kw, jit=self.jit,
-                    shear_exponent=self.shear_exponent, rotor_points=self.rotor_points)
+                    shear_exponent=self.shear_exponent, rotor_points=self.rotor_points,
+                    deflection_gain=self.deflection_gain)
+
+    def with_options(self, **changes) -> "LiftingLineModel":
+        """A copy with some options changed; a copy that differs only in ``deflection_gain``
+        shares this model's compiled graphs (the gain does not enter the graph)."""
+        other = LiftingLineModel(**{**self.options(), **changes})
+        same = {k: val for k, val in other.options().items() if k != "deflection_gain"} == \
+            {k: val for k, val in self.options().items() if k != "deflection_gain"}
+        if same:
+            other._graphs = self._graphs
+        return other
 
     def __repr__(self) -> str:
         return "LiftingLineModel(" + ", ".join(f"{k}={val!r}" for k, val in self.options().items()) + ")"
@@ -244,15 +260,21 @@ class LiftingLineModel:
     def pair_terms(self, farm: WindFarm, cond: Conditions) -> PairTerms:
         """The yaw-independent part of the model for validated conditions."""
         floor = DW_FLOOR if self.negative_kw == "allow" else None
-        return pair_terms(farm.x_m, farm.y_m, farm.diameter_m,
-                          np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn, cond.sigma0_sn,
-                          footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor,
-                          diameter_n=farm.diameter_n if farm.mixed_diameters else None)
+        terms = pair_terms(farm.x_m, farm.y_m, farm.diameter_m,
+                           np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn, cond.sigma0_sn,
+                           footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor,
+                           diameter_n=farm.diameter_n if farm.mixed_diameters else None)
+        if self.deflection_gain != 1.0:
+            terms = replace(terms, integral_sp=terms.integral_sp * self.deflection_gain)
+        return terms
 
     # ------------------------------------------------------------------ evaluation
-    def _graph_call(self, farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0):
+    def _graph_call(self, farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0,
+                    deflection_gain=None):
         """Validated conditions, their pair terms, the graph and its numeric arguments
-        (sorted yaw, the four pair arrays, and the speed/type inputs of curve graphs)."""
+        (sorted yaw, the four pair arrays, and the speed/type inputs of curve graphs).
+        ``deflection_gain`` (S,) or float: a per-scenario steering response replacing the
+        model's own."""
         cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
         st = self.batch_structure(farm, cond)
         if st is None:
@@ -265,7 +287,13 @@ class LiftingLineModel:
                                  cond.sigma0_sn, st, quadrature=self.quadrature,
                                  dw_floor=DW_FLOOR if self.negative_kw == "allow" else None)
             order_sn = np.broadcast_to(st.order_n, cond.yaw_rad_sn.shape)
-            pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq, q.y_sq)
+            pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq * self.deflection_gain, q.y_sq)
+        if deflection_gain is not None:
+            g = v.per_scenario("deflection_gain", deflection_gain, cond.yaw_rad_sn.shape[0])
+            if np.any(g < 0):
+                raise ValueError(f"deflection_gain must be >= 0, got {g[g < 0][0]!r}")
+            own = self.deflection_gain if self.deflection_gain else 1.0
+            pairs = (pairs[0], pairs[1], pairs[2] * (g / own)[:, None], pairs[3])
         gamma = np.take_along_axis(cond.yaw_rad_sn, order_sn, 1)
         args = (gamma, *pairs, cond.wind_speed_ms_s, self.sorted_kinds(farm, order_sn))
         return cond, order_sn, self.graph(farm.n_turbines, farm, st), args
@@ -286,7 +314,7 @@ class LiftingLineModel:
         return res
 
     def turbine_powers(self, farm: WindFarm, wind_direction_deg, wind_speed_ms, yaw_deg,
-                       kw=0.1, sigma0=0.25) -> np.ndarray:
+                       kw=0.1, sigma0=0.25, deflection_gain=None) -> np.ndarray:
         """Turbine powers: in kW for a farm with turbine curves, else normalised by a
         free-stream turbine's zero-yaw power (the paper's constant-``Ct`` mode).
 
@@ -304,13 +332,17 @@ class LiftingLineModel:
             (|yaw| < 90).
         kw, sigma0 : float, array (N,) or (S, N)
             Wake growth rate and Gaussian width (in D) of each turbine's wake.
+        deflection_gain : float or array (S,), optional
+            Steering response of each scenario (dimensionless, >= 0), replacing the model's
+            ``deflection_gain`` (an ensemble of steering responses in one call).
 
         Returns
         -------
         array (N,) for a single condition, else (S, N).
         """
         cond, order_sn, graph, args = self._graph_call(farm, wind_direction_deg,
-                                                       wind_speed_ms, yaw_deg, kw, sigma0)
+                                                       wind_speed_ms, yaw_deg, kw, sigma0,
+                                                       deflection_gain)
         p = _unsort(graph.powers(*args), order_sn) * farm.power_scale_kw
         return p[0] if cond.single else p
 

@@ -1,22 +1,36 @@
 """Closed-loop wake-steering controllers (paper section 4), updated every ``T`` minutes.
 
-Every controller sees only the statistics of the last window: per-turbine mean directions,
-speeds, applied misalignments and powers (1-min averages within the window give the power
-spread). Each returns the nacelle targets ``phi_i = alpha_T,i - gamma_i`` (compass deg).
+Every controller sees only the statistics of the last window (per-turbine mean directions,
+speeds, applied misalignments, 1-min mean powers) and returns the nacelle targets
+``phi_i = alpha_T,i - gamma_i`` (compass deg). The reference turbine R stays aligned under
+every controller.
+
+The package's controllers:
 
 - ``aligned``: ``gamma = 0`` (nacelle to the window-mean direction of each turbine).
-- ``deterministic``: mean conditions, parameters from the EnKF on the window's mean power.
-- ``stochastic_conditions``: direction and speed distributions of the window (quantile nodes)
-  with the deterministic parameters. The actuation is the simulated drive's: the nacelle is
-  held between updates, so each direction node ``delta`` also shifts every misalignment by
-  ``delta``.
-- ``stochastic_parameters``: those distributions crossed with the EnKF parameter scenarios of the
-  window's power statistics (the paper's full framework).
+- ``deterministic``: mean conditions, the filter's median parameters.
+- ``stochastic_conditions``: the next window's direction and speed distributions (quantile
+  nodes of the last window's deviations, widened by the persistence error of its mean, see
+  :meth:`Controller.conditions`) with the median parameters. The nacelle is held between
+  updates, so each direction node ``delta`` also shifts every misalignment by ``delta``.
+- ``stochastic_parameters``: those distributions crossed with the filter's parameter
+  scenarios (the paper's full framework; the headline controller).
+
+Parameters (``parameters=``): ``"filter"`` (default) -- a :class:`~casadi_wake.estimation.
+tracking.ParameterFilter` over ``kw, sigma0`` and the steering response, carried from window to
+window; each window's analysis eats every waked turbine's power over the mean aligned-equivalent
+power of the turbines the model sees unwaked, predicted over the same direction nodes the
+optimiser plans with. ``"refit"``: the former per-window EnKF fit from the prior on ``P_i /
+P_R`` (kept for comparison; it is fed the reference turbine's speed noise). ``"fixed"``:
+``kw``/``sigma0`` given.
+
+Peers (:mod:`casadi_wake.closedloop.peers`): ``floris_table`` (a FLORIS user's table with
+hysteresis) and ``oracle`` (clairvoyant, in the plant itself).
 
 The steering set-points are solved with IPOPT under the yaw-rate limit over the transition from
 the currently applied nacelle positions: a two-step horizon (the first minute, in which the
 drive moves at most ``omega * 60 s``, then the rest of the period), time-weighted, with the
-window-mean direction held. The reference turbine stays aligned.
+window-mean direction held.
 """
 
 from __future__ import annotations
@@ -29,11 +43,17 @@ from ..angles import circular_mean_deg as circ_mean
 from ..angles import wrap180
 from ..control.setpoints import solve_setpoints
 from ..estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
+from ..estimation.tracking import ParameterFilter, TrackingSettings
 from ..farm import WindFarm
 from ..model import LiftingLineModel
 from ..scenarios import ScenarioSet
 
-CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions", "stochastic_parameters")
+PACKAGE_CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions",
+                       "stochastic_parameters")
+PEERS = ("floris_table", "oracle")
+CONTROLLERS = PACKAGE_CONTROLLERS + PEERS
+PARAMETER_MODES = ("filter", "refit", "fixed")
+FREE_UE = 0.995          # a turbine whose rotor speed the model keeps above this is unwaked
 
 
 @dataclass
@@ -46,29 +66,55 @@ class WindowStats:
     speed_samples_ms: np.ndarray       # (T,) farm-mean speed (1 s)
     gamma_mean_deg: np.ndarray         # (N,) applied misalignment
     power_ratio_mean: np.ndarray       # (N,) P_i / P_ref of the window
-    power_ratio_std: np.ndarray        # (N,) spread of 1-min averages
+    power_ratio_std: np.ndarray        # (N,) spread of 1-min averages of P_i / P_ref
+    power_mn: np.ndarray | None = None           # (M, N) 1-min mean powers
+    aligned_power_mn: np.ndarray | None = None   # (M, N) 1-min means of P / cos^p(gamma)
+
+    @property
+    def mean_direction_deg(self) -> float:
+        return float(circ_mean(self.direction_deg))
 
 
-def window_stats(direction_deg_tn, speed_ms_tn, gamma_deg_tn, power_tn, ref: int) -> WindowStats:
+def _minutes(x_tn: np.ndarray) -> np.ndarray:
+    t = x_tn.shape[0]
+    if t < 60:
+        return x_tn.mean(0, keepdims=True)
+    m = t // 60
+    return x_tn[: m * 60].reshape(m, 60, x_tn.shape[1]).mean(1)
+
+
+def window_stats(direction_deg_tn, speed_ms_tn, gamma_deg_tn, power_tn, ref: int,
+                 power_exponent: float = 0.0) -> WindowStats:
+    """The window's statistics from its 1-s series (T, N); ``power_exponent`` is the
+    ``cos^p`` yaw loss used for the aligned-equivalent powers."""
     mean_dir = circ_mean(direction_deg_tn, 0)
     farm_dir = circ_mean(direction_deg_tn, 1)
     farm_mean = circ_mean(farm_dir, 0)
-    t = power_tn.shape[0]
-    m = max(t // 60, 1)
-    p1 = power_tn[: m * 60].reshape(m, -1, power_tn.shape[1]).mean(1) if t >= 60 else power_tn
+    p1 = _minutes(power_tn)
     ratio = p1 / np.maximum(p1[:, [ref]], 1e-9)
+    cos_p = np.maximum(np.cos(np.radians(np.clip(gamma_deg_tn, -89.0, 89.0))), 1e-3) ** \
+        float(power_exponent)
     return WindowStats(mean_dir, float(speed_ms_tn.mean()), wrap180(farm_dir - farm_mean),
                        speed_ms_tn.mean(1), wrap180(gamma_deg_tn.mean(0)),
                        power_tn.mean(0) / max(power_tn[:, ref].mean(), 1e-9),
-                       ratio.std(0, ddof=1) if ratio.shape[0] > 1 else np.zeros(ratio.shape[1]))
+                       ratio.std(0, ddof=1) if ratio.shape[0] > 1 else np.zeros(ratio.shape[1]),
+                       p1, _minutes(power_tn / cos_p))
+
+
+def quantile_nodes(samples, n: int) -> np.ndarray:
+    """(n,) mid-quantiles ``(k + 1/2) / n`` of ``samples``."""
+    return np.quantile(np.asarray(samples, float), (np.arange(n) + 0.5) / n)
 
 
 @dataclass
 class Controller:
-    """One controller strategy with its own model and solver caches.
+    """One controller strategy with its own model, estimator state and solver caches.
 
-    ``parameters``: ``"estimate"`` (EnKF on each window) or ``"fixed"`` (``kw``/``sigma0``
-    given, e.g. the true values of a perfect-model plant)."""
+    ``persistence``: widen the next window's direction nodes by the persistence error of the
+    window-mean direction (the root-mean-square change between successive window means seen
+    so far, with a prior of ``persistence_prior_sd`` deg worth ``persistence_prior_n``
+    windows). ``plant`` (oracle only): the plant it optimises in. ``table`` (floris_table
+    only): a :class:`~casadi_wake.closedloop.peers.FlorisTable`."""
 
     kind: str
     farm: WindFarm
@@ -76,81 +122,214 @@ class Controller:
     reference: int
     rate_deg_s: float = 0.5
     bounds_deg: tuple = (-30.0, 30.0)
-    parameters: str = "estimate"
+    parameters: str = "filter"
     kw: float = 0.06
     sigma0: float = 0.25
     n_direction_nodes: int = 9
     n_speed_nodes: int = 3
-    n_param_scenarios: int = 9
+    n_param_scenarios: int = 5          # Gauss-Hermite nodes of the filter's kw
+    persistence: bool = True
+    persistence_prior_sd: float = 2.5
+    persistence_prior_n: int = 3
+    tracking: TrackingSettings | None = None
+    plant: object = None
+    table: object = None
+    oracle_stride_s: int = 30
     seed: int = 0
     history: list = field(default_factory=list)
     _last_gamma: np.ndarray | None = None
+    _filter: ParameterFilter | None = None
+    _window_means: list = field(default_factory=list)
 
     def __post_init__(self):
         if self.kind not in CONTROLLERS:
-            raise ValueError(f"unknown controller {self.kind!r}; choose from {CONTROLLERS}")
-        if self.parameters not in ("estimate", "fixed"):
-            raise ValueError(f"parameters must be 'estimate' or 'fixed', got {self.parameters!r}")
+            raise ValueError(f"unknown controller {self.kind!r}; choose from "
+                             f"{', '.join(CONTROLLERS)}")
+        if self.parameters not in PARAMETER_MODES:
+            raise ValueError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got "
+                             f"{self.parameters!r}")
         if self.rate_deg_s <= 0:
             raise ValueError(f"rate_deg_s must be positive, got {self.rate_deg_s!r}")
+        if self.kind == "oracle" and self.plant is None:
+            raise ValueError("the oracle controller needs the plant it optimises in (plant=)")
+        if self.kind == "floris_table" and self.table is None:
+            raise ValueError("the floris_table controller needs its table (table=)")
+        if self.tracking is None:
+            self.tracking = TrackingSettings(prior=(self.kw, self.sigma0, 1.0))
 
     def _bounds(self):
         b = np.tile(np.asarray(self.bounds_deg, float), (self.farm.n_turbines, 1))
         b[self.reference] = 0.0
         return b
 
+    # ------------------------------------------------------------------ estimation
+    def _filter_nodes(self, st: WindowStats):
+        """Direction nodes of the last window and the realised misalignments at them."""
+        d = quantile_nodes(st.direction_dev_deg, self.n_direction_nodes)
+        wd = st.mean_direction_deg + d
+        yaw = np.clip(st.gamma_mean_deg[None, :] + d[:, None], -89.0, 89.0)
+        return wd, yaw
+
+    def observe(self, st: WindowStats) -> dict:
+        """One filter step (time update, then the analysis of this window); returns its
+        diagnostics (free-stream turbines, observations, innovations)."""
+        if self._filter is None:
+            self._filter = ParameterFilter(self.tracking, seed=self.seed)
+        else:
+            self._filter.forecast()
+        if st.power_mn is None:
+            return dict(n_observations=0)
+        wd_k, yaw_kn = self._filter_nodes(st)
+        kw, sig, gain = self._filter.mean()
+        ue = self.model.evaluate(self.farm, wd_k, st.speed_ms, yaw_kn, kw, sig)["ue"]
+        free = ue.min(0) >= FREE_UE
+        obs = np.flatnonzero(~free)
+        if not free.any() or obs.size == 0:
+            return dict(n_observations=0, free=np.flatnonzero(free))
+        ref_m = st.aligned_power_mn[:, free].mean(1)
+        y = st.power_mn[:, obs].sum(0) / max(ref_m.sum(), 1e-9)
+        r_m = st.power_mn[:, obs] / np.maximum(ref_m[:, None], 1e-9)
+        m = r_m.shape[0]
+        # 1-min averages of a 60-90 s correlated inflow: twice the independent-sample variance
+        var = (2.0 * r_m.var(0, ddof=1) / m) if m > 1 else np.full(obs.size, 0.05 ** 2)
+        cos_p = np.cos(np.radians(yaw_kn[:, free])) ** self.model.power_exponent
+        k = wd_k.size
+
+        def predict(members_m3):
+            mm = members_m3.shape[0]
+            p = self.model.turbine_powers(
+                self.farm, np.tile(wd_k, mm), st.speed_ms, np.tile(yaw_kn, (mm, 1)),
+                np.repeat(np.repeat(members_m3[:, :1], k, 0), self.farm.n_turbines, 1),
+                np.repeat(np.repeat(members_m3[:, 1:2], k, 0), self.farm.n_turbines, 1),
+                deflection_gain=np.repeat(members_m3[:, 2], k)).reshape(mm, k, -1)
+            ref = (p[:, :, free] / cos_p[None]).mean(2).mean(1)
+            return p[:, :, obs].mean(1) / np.maximum(ref[:, None], 1e-12)
+
+        diag = self._filter.analyse(y, var, predict)
+        return dict(diag, free=np.flatnonzero(free), observed_turbines=obs, observed=y)
+
     def _parameters(self, st: WindowStats, step: int):
+        """``(kw, sigma0, parameter scenarios or None, deflection gain, diagnostics)``."""
         n = self.farm.n_turbines
         if self.parameters == "fixed":
-            return np.full(n, self.kw), np.full(n, self.sigma0), None
+            return (np.full(n, self.kw), np.full(n, self.sigma0), None,
+                    self.model.deflection_gain, {})
+        if self.parameters == "filter":
+            diag = self.observe(st)
+            kw, sig, gain = self._filter.mean()
+            scen = None
+            if self.kind == "stochastic_parameters":
+                scen, gain = self._filter.scenarios(self.n_param_scenarios)
+            return np.full(n, kw), np.full(n, sig), scen, gain, diag
         k = self.n_param_scenarios if self.kind == "stochastic_parameters" else 1
         std = np.where(np.arange(n) == self.reference, 0.0, st.power_ratio_std)
         try:
-            est = estimate_parameters(self.model, self.farm, float(circ_mean(st.direction_deg)),
+            est = estimate_parameters(self.model, self.farm, st.mean_direction_deg,
                                       st.speed_ms, st.gamma_mean_deg,
                                       np.minimum(st.power_ratio_mean, 1.5), std, n_scenarios=k,
                                       seed=self.seed + step,
                                       settings=EnKFSettings(prior_kw=self.kw,
                                                             prior_sigma0=self.sigma0))
         except EstimationError:
-            return np.full(n, self.kw), np.full(n, self.sigma0), None
+            return (np.full(n, self.kw), np.full(n, self.sigma0), None,
+                    self.model.deflection_gain, {})
         scen = est.scenario_set() if k > 1 else None
-        return est.kw_mean, est.sigma0_mean, scen
+        return est.kw_mean, est.sigma0_mean, scen, self.model.deflection_gain, {}
 
-    def _conditions(self, st: WindowStats) -> ScenarioSet | None:
+    # ------------------------------------------------------------------ conditions
+    def persistence_sd_deg(self) -> float:
+        """Root-mean-square change of the window-mean direction between successive windows
+        (deg), shrunk towards the prior."""
+        d = wrap180(np.diff(np.asarray(self._window_means, float)))
+        n0, s0 = self.persistence_prior_n, self.persistence_prior_sd
+        return float(np.sqrt((n0 * s0 ** 2 + np.sum(d ** 2)) / (n0 + d.size)))
+
+    def conditions(self, st: WindowStats) -> ScenarioSet | None:
+        """The next window's direction and speed scenarios (None for mean conditions)."""
         if self.kind not in ("stochastic_conditions", "stochastic_parameters"):
             return None
-        q = (np.arange(self.n_direction_nodes) + 0.5) / self.n_direction_nodes
-        dirs = np.quantile(st.direction_dev_deg, q)
-        sq = (np.arange(self.n_speed_nodes) + 0.5) / self.n_speed_nodes
-        speeds = np.quantile(st.speed_samples_ms, sq)
+        dev = np.asarray(st.direction_dev_deg, float)
+        if self.persistence:
+            # the next mean is the last one plus a persistence error ~ N(0, s^2): the
+            # deviations convolved with 3 Gauss-Hermite shifts (masses 1/6, 2/3, 1/6)
+            s = self.persistence_sd_deg()
+            dev = np.concatenate([dev - np.sqrt(3.0) * s] + [dev] * 4
+                                 + [dev + np.sqrt(3.0) * s])
+        dirs = quantile_nodes(dev, self.n_direction_nodes)
+        speeds = quantile_nodes(st.speed_samples_ms, self.n_speed_nodes)
         # the yaw drive holds the nacelle between updates, so a direction deviation delta is
-        # also a misalignment change: gamma -> gamma + delta for every turbine (the actuation
-        # the simulated drive applies; see closedloop.simulate)
+        # also a misalignment change: gamma -> gamma + delta for every turbine
         return (ScenarioSet.from_samples(direction_offset_deg=dirs, yaw_error_deg=dirs[:, None])
                 * ScenarioSet.from_samples(wind_speed_ms=speeds))
 
-    def update(self, st: WindowStats, nacelle_deg: np.ndarray, period_s: float,
-               step: int) -> np.ndarray:
-        """Nacelle targets (compass deg, (N,)) for the next period."""
+    # ------------------------------------------------------------------ update
+    def predicted_gain(self, sets: ScenarioSet, alpha: float, speed: float, kw, sig, gain,
+                       gamma) -> float:
+        """The model's expected relative gain of ``gamma`` over aligned for the non-reference
+        turbines, over the scenarios it planned with (fraction)."""
         n = self.farm.n_turbines
+        r = sets.resolve(n, alpha, speed, kw, sig)
+        others = np.arange(n) != self.reference
+        out = []
+        for g in (gamma, np.zeros(n)):
+            yaw = np.clip(g[None, :] + r["yaw_error_deg"], -89.0, 89.0)
+            p = self.model.turbine_powers(self.farm, r["wind_direction_deg"], r["wind_speed_ms"],
+                                          yaw, r["kw"], r["sigma0"], deflection_gain=gain)
+            out.append(float(np.dot(r["weights"] * r["speed_weight"], p[:, others].sum(1))))
+        return out[0] / out[1] - 1.0 if out[1] > 0 else float("nan")
+
+    def update(self, st: WindowStats, nacelle_deg: np.ndarray, period_s: float,
+               step: int, future: dict | None = None) -> np.ndarray:
+        """Nacelle targets (compass deg, (N,)) for the next period. ``future`` (oracle only):
+        the coming window's ``time_s`` (T,), ``direction_deg_tn``, ``speed_ms_tn`` (T, N)."""
+        n = self.farm.n_turbines
+        self._window_means.append(st.mean_direction_deg)
+        heading = st.direction_deg
         if self.kind == "aligned":
             gamma = np.zeros(n)
             info = dict(status="aligned", kw=np.nan)
+        elif self.kind == "floris_table":
+            gamma = self.table.lookup(st.mean_direction_deg, st.speed_ms, self._last_gamma)
+            gamma = np.clip(gamma, *self.bounds_deg)
+            gamma[self.reference] = 0.0
+            info = dict(status="table", kw=np.nan)
+        elif self.kind == "oracle":
+            if future is None:
+                raise ValueError("the oracle needs the coming window (future=)")
+            from .peers import oracle_offsets
+
+            gamma = oracle_offsets(self.plant, self.farm, self.reference, future["time_s"],
+                                   future["direction_deg_tn"], future["speed_ms_tn"],
+                                   self.bounds_deg, self.oracle_stride_s)
+            heading = circ_mean(future["direction_deg_tn"], 0)
+            info = dict(status="oracle", kw=np.nan)
         else:
-            kw, sig, pscen = self._parameters(st, step)
-            cond = self._conditions(st)
-            scen = cond if pscen is None else (cond * pscen if cond is not None else pscen)
-            sets = scen or ScenarioSet.deterministic()
-            alpha = float(circ_mean(st.direction_deg))
-            t1 = min(60.0, 0.5 * period_s)
-            res = solve_setpoints(self.model, self.farm, [alpha, alpha], st.speed_ms, kw, sig,
-                                  scenarios=[sets, sets], yaw_bounds_deg=self._bounds(),
-                                  dt_s=[t1, period_s - t1], rate_limit_deg_s=self.rate_deg_s,
-                                  nacelle_deg=nacelle_deg, yaw_prev_deg=self._last_gamma)
-            gamma = np.where(np.arange(n) == self.reference, 0.0, res.yaw_deg[-1])
-            info = dict(status=res.status, kw=float(np.mean(kw)), sigma0=float(np.mean(sig)),
-                        expected_power=res.expected_power, n_scenarios=sets.n)
+            gamma, info = self._solve(st, nacelle_deg, period_s, step)
         self._last_gamma = gamma
         self.history.append(dict(step=step, gamma=gamma.copy(), **info))
-        return (st.direction_deg - gamma) % 360.0
+        return (heading - gamma) % 360.0
+
+    def _solve(self, st, nacelle_deg, period_s, step):
+        n = self.farm.n_turbines
+        kw, sig, pscen, gain, diag = self._parameters(st, step)
+        cond = self.conditions(st)
+        scen = cond if pscen is None else (cond * pscen if cond is not None else pscen)
+        sets = scen or ScenarioSet.deterministic()
+        alpha = st.mean_direction_deg
+        t1 = min(60.0, 0.5 * period_s)
+        model = self.model.with_options(deflection_gain=float(gain))
+        res = solve_setpoints(model, self.farm, [alpha, alpha], st.speed_ms, kw, sig,
+                              scenarios=[sets, sets], yaw_bounds_deg=self._bounds(),
+                              dt_s=[t1, period_s - t1], rate_limit_deg_s=self.rate_deg_s,
+                              nacelle_deg=nacelle_deg, yaw_prev_deg=self._last_gamma)
+        gamma = np.where(np.arange(n) == self.reference, 0.0, res.yaw_deg[-1])
+        info = dict(status=res.status, kw=float(np.mean(kw)), sigma0=float(np.mean(sig)),
+                    deflection_gain=float(gain), expected_power=res.expected_power,
+                    n_scenarios=sets.n,
+                    predicted_gain=self.predicted_gain(sets, alpha, st.speed_ms, kw, sig, gain,
+                                                       gamma),
+                    n_observations=int(diag.get("n_observations", 0)))
+        if self._filter is not None:
+            info["kw_sd_log"], info["sigma0_sd_log"], info["gain_sd_log"] = \
+                map(float, self._filter.sd_log())
+        return gamma, info

@@ -83,7 +83,8 @@ class FlorisPlant:
 
     name = "floris"
 
-    def __init__(self, farm: WindFarm, turbulence_intensity: float, config="defaults"):
+    def __init__(self, farm: WindFarm, turbulence_intensity: float, config="defaults",
+                 velocity_model: str | None = None):
         try:
             from ..floris import floris_model_for
         except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -93,6 +94,12 @@ class FlorisPlant:
             raise ValueError(f"turbulence_intensity must lie in (0, 1), got "
                              f"{turbulence_intensity!r}")
         self.farm = farm
+        if velocity_model is not None:        # e.g. "cc": the cumulative-curl plant
+            from ..floris import floris_input_dict
+
+            config = floris_input_dict(config)
+            config["wake"]["model_strings"]["velocity_model"] = str(velocity_model)
+            self.name = f"floris-{velocity_model}"
         if farm.has_turbines:
             self.fm = floris_model_for(farm, config, turbulence_intensity)
         else:
@@ -110,8 +117,20 @@ class FlorisPlant:
             "cosine_loss_exponent_yaw", 1.88))
         self.ti = float(turbulence_intensity)
 
+    def wake_label(self) -> str:
+        """The FLORIS wake set-up in words (GCH = Gauss velocity and deflection with
+        secondary steering and yaw-added recovery, FLORIS's defaults)."""
+        w = self.fm.core.wake
+        vel, defl = w.model_strings["velocity_model"], w.model_strings["deflection_model"]
+        gch = w.enable_secondary_steering and w.enable_yaw_added_recovery
+        name = {"cc": "cc (cumulative-curl)"}.get(vel, vel)
+        if vel == "gauss" and defl == "gauss" and gch:
+            return "GCH (gauss velocity and deflection, secondary steering, yaw-added recovery)"
+        return (f"{name} velocity, {defl} deflection" + (", secondary steering and yaw-added "
+                                                          "recovery" if gch else ""))
+
     def describe(self) -> str:
-        return (f"FLORIS {self.fm.core.wake.model_strings['velocity_model']} wake model, turbine "
+        return (f"FLORIS {self.wake_label()} wake model, turbine "
                 f"{self.turbine_name} (D = {self.farm.diameter_m:g} m, yaw loss cos^"
                 f"{self.yaw_loss_exponent:g}), turbulence intensity {100 * self.ti:.0f} % (the "
                 f"inflow's)")

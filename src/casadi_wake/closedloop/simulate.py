@@ -51,6 +51,14 @@ class LoopResult:
     wall_time_s: float
     history: list = field(default_factory=list)
 
+    def energy(self, start_s: int = 0, stop_s: int | None = None) -> float:
+        """The headline metric: energy of the turbines other than the reference (power x s,
+        in the plant's power unit) over ``[start_s, stop_s)``; R is aligned under every
+        controller, so its own power never enters."""
+        p = self.power_tn[start_s:stop_s]
+        others = [i for i in range(p.shape[1]) if i != self.reference]
+        return float(p[:, others].sum())
+
     def energy_ratio(self, start_s: int = 0) -> float:
         """``E_r = sum_i int P_i dt / (N int P_ref dt)`` over the turbines other than the
         reference (from ``start_s`` on)."""
@@ -105,8 +113,15 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
         if start > 0:
             prev = slice(max(start - period, 0), start)
             st = window_stats(inflow.direction_deg_tn[prev], inflow.speed_ms_tn[prev],
-                              gam[prev], power[prev], controller.reference)
-            target = controller.update(st, phi, period, k)
+                              gam[prev], power[prev], controller.reference,
+                              controller.model.power_exponent)
+            future = None
+            if controller.kind == "oracle":      # the clairvoyant bound sees what comes
+                nxt = slice(start, stop)
+                future = dict(time_s=inflow.time_s[nxt],
+                              direction_deg_tn=inflow.direction_deg_tn[nxt],
+                              speed_ms_tn=inflow.speed_ms_tn[nxt])
+            target = controller.update(st, phi, period, k, future)
             setpoints.append(controller.history[-1]["gamma"])
             times.append(float(start))
             k += 1

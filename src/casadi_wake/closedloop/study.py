@@ -22,7 +22,7 @@ from ..metadata import write_metadata
 from ..outputs import OutputSet
 from ..statistics import paired_summary
 from ..model import LiftingLineModel
-from .controllers import CONTROLLERS, Controller
+from .controllers import CONTROLLERS, PACKAGE_CONTROLLERS, Controller
 from .inflow import InflowSpec, generate_inflow
 from .plant import FlorisPlant, ModelPlant, floris_rotor_diameter
 from .report import summary_markdown
@@ -64,7 +64,8 @@ def _memory_bytes() -> float | None:
         return None
 
 
-def check_study_size(hours, seeds, periods_min, controllers, plant) -> tuple[float, float]:
+def check_study_size(hours, seeds, periods_min, controllers, plant,
+                     n_turbulence: int = 1) -> tuple[float, float]:
     """Refuse a study in which no controller ever updates, or whose arrays would not fit in
     this machine's memory; say the estimate of one longer than :data:`ESTIMATE_SAY_S`."""
     shortest = min(periods_min)
@@ -72,7 +73,11 @@ def check_study_size(hours, seeds, periods_min, controllers, plant) -> tuple[flo
         raise ValueError(f"--hours {hours:g} ({hours * 60:g} min) is shorter than the shortest "
                          f"update period ({shortest:g} min): no controller would ever update; "
                          f"give at least {shortest / 60:.3g} h")
-    sec, mem = estimate_cost(hours, len(seeds), periods_min, controllers, plant)
+    plants = _as_tuple(plant)
+    sec, mem = 0.0, 0.0
+    for p in plants:
+        s_p, m_p = estimate_cost(hours, len(seeds) * n_turbulence, periods_min, controllers, p)
+        sec, mem = sec + s_p, mem + m_p
     total = _memory_bytes()
     if total is not None and mem > 0.8 * total:
         raise ValueError(f"this study would keep about {mem / 1e9:.1f} GB of 1-s series "
@@ -83,42 +88,62 @@ def check_study_size(hours, seeds, periods_min, controllers, plant) -> tuple[flo
         from ..progress import log
 
         log.warning("closed-loop: estimated %.0f min and %.1f GB for %g h x %d seeds x %d "
-                    "periods x %d controllers on the %s plant (Ctrl-C stops it)", sec / 60,
-                    mem / 1e9, hours, len(seeds), len(periods_min), len(controllers), plant)
+                    "periods x %d controllers x %d turbulence intensities on %s (Ctrl-C stops "
+                    "it)",
+                    sec / 60, mem / 1e9, hours, len(seeds), len(periods_min), len(controllers),
+                    n_turbulence, " and ".join(plants))
     return sec, mem
+
+
+PLANTS = ("floris", "floris-cc", "model")
 
 
 def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
                sigma0: float = 0.25, floris_config="defaults"):
     """The plant, set up like the inflow it is driven by (its turbulence intensity);
-    ``floris_config``: a FLORIS input YAML, a ``FlorisModel`` or ``"defaults"``."""
-    if name == "floris":
+    ``floris_config``: a FLORIS input YAML, a ``FlorisModel`` or ``"defaults"``. ``floris``
+    runs that configuration's wake model (FLORIS's defaults: GCH); ``floris-cc`` the same
+    configuration with FLORIS's cumulative-curl velocity model."""
+    if name in ("floris", "floris-cc"):
         return FlorisPlant(farm, turbulence_intensity=spec.turbulence_intensity,
-                           config=floris_config)
+                           config=floris_config,
+                           velocity_model="cc" if name == "floris-cc" else None)
     if name == "model":
         return ModelPlant(farm, LiftingLineModel(), kw=lambda t: kw * (1 + 0.2 * np.sin(
             2 * np.pi * t / 5400.0)), sigma0=sigma0)
-    raise ValueError(f"unknown plant {name!r}; choose 'floris' or 'model'")
+    raise ValueError(f"unknown plant {name!r}; choose from {', '.join(PLANTS)}")
+
+
+def _as_tuple(x, kind=str) -> tuple:
+    return (kind(x),) if isinstance(x, (str, int, float)) else tuple(kind(a) for a in x)
 
 
 def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
-              controllers=CONTROLLERS, plant: str = "floris", progress=True,
+              controllers=CONTROLLERS, plant="floris", progress=True,
               advection_delay: bool = False, controller_power_exponent: float | None = None,
               floris_config="defaults", overwrite: bool = False, restart: bool = False,
-              inputs: dict | None = None, workers: int = 1) -> dict:
+              inputs: dict | None = None, workers: int = 1,
+              turbulence_intensity=0.15, controller_options: dict | None = None) -> dict:
     """Run the study into ``out`` (an output set the command owns, committed at the end; an
     interrupted study leaves no result). Returns the tables and the summary text.
 
-    ``controller_power_exponent``: the ``cos^Pp`` yaw loss the controllers' model assumes;
-    default: the plant's own (FLORIS turbine's ``cosine_loss_exponent_yaw``), a deliberate
-    choice: the operator knows its turbine's yaw loss, the structural error left is the wake
-    model. ``advection_delay``: the plant's wakes carry upstream yaw changes at the mean speed.
-    ``floris_config``: the FLORIS plant's input (a FLORIS YAML, a ``FlorisModel`` or
-    ``"defaults"``); the layout is the paper's with that turbine's rotor. ``workers``: run the
-    seeds in parallel on a Dask local cluster of that many processes (each seed is
-    independent: the same numbers as in-process; 1, the default: in-process).
+    ``plant``: one plant name or several (:data:`PLANTS`); ``turbulence_intensity``: one value
+    or several (fractions): the study runs every plant at every turbulence intensity (the
+    inflow's and the plant's), the same seeds in each. ``controller_power_exponent``: the
+    ``cos^Pp`` yaw loss the controllers' model assumes; default: the plant's own (FLORIS
+    turbine's ``cosine_loss_exponent_yaw``), a deliberate choice: the operator knows its
+    turbine's yaw loss, the structural error left is the wake model. ``advection_delay``: the
+    plant's wakes carry upstream yaw changes at the mean speed. ``floris_config``: the FLORIS
+    plant's input (a FLORIS YAML, a ``FlorisModel`` or ``"defaults"``); the layout is the
+    paper's with that turbine's rotor. ``workers``: run the (plant, turbulence, seed) tasks in
+    parallel on a Dask local cluster of that many processes (each is independent: the same
+    numbers as in-process; 1, the default: in-process). ``controller_options``: keyword
+    arguments of every package controller (:class:`~casadi_wake.closedloop.Controller`, e.g.
+    ``{"tracking": TrackingSettings(...)}``), recorded in the metadata.
     """
     seeds = tuple(int(s) for s in seeds)
+    plants = _as_tuple(plant)
+    tis = _as_tuple(turbulence_intensity, float)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1, got {workers}")
     if not seeds:
@@ -127,19 +152,43 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         raise ValueError("periods_min must name at least one update period, got none")
     if not hours > 0:
         raise ValueError(f"hours must be > 0, got {hours:g}")
+    for p in plants:
+        if p not in PLANTS:
+            raise ValueError(f"unknown plant {p!r}; choose from {', '.join(PLANTS)}")
+    for ti in tis:
+        if not 0.0 < ti < 0.5:
+            raise ValueError(f"turbulence_intensity must lie in (0, 0.5), got {ti:g}")
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise ValueError(f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}")
+    previous = _previous_run(out)
     outputs = OutputSet(out, "closed-loop", restart=restart, overwrite=overwrite,
                         resumable=False, inputs=inputs)        # refused before any work
-    check_study_size(hours, seeds, periods_min, controllers, plant)
+    check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
     with outputs as work:
-        return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plant,
+        return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plants,
                           progress, advection_delay, controller_power_exponent, floris_config,
-                          workers)
+                          workers, tis, previous, controller_options)
+
+
+def _previous_run(out) -> dict | None:
+    """The run a new study replaces (its paired table and metadata), to say what changed."""
+    path = Path(out) / "paired.csv"
+    if not path.is_file():
+        return None
+    try:
+        import json
+
+        meta = json.loads((Path(out) / "metadata.json").read_text())
+        return dict(paired=pd.read_csv(path), metadata=meta)
+    except (OSError, ValueError):
+        return None
 
 
 def _say_layout_ignored(plant, floris_config, farm) -> None:
     """The study runs on the paper's LES layout: a FLORIS YAML's own layout is not used (its
     turbine, wake model and settings are), and the user is told so."""
-    if plant != "floris" or not isinstance(floris_config, (str, Path)) or \
+    if not plant.startswith("floris") or not isinstance(floris_config, (str, Path)) or \
             str(floris_config) == "defaults":
         return
     from ..floris import floris_model
@@ -152,21 +201,61 @@ def _say_layout_ignored(plant, floris_config, farm) -> None:
 
 
 def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
-               controllers=CONTROLLERS, plant: str = "floris", progress=True,
+               controllers=CONTROLLERS, plant="floris", progress=True,
                advection_delay: bool = False, controller_power_exponent: float | None = None,
-               floris_config="defaults", workers: int = 1) -> dict:
+               floris_config="defaults", workers: int = 1, turbulence_intensity=0.15) -> dict:
     """The study's files written into the folder ``work`` of an output set the caller owns
     (:class:`~casadi_wake.outputs.OutputSet`): for scripts that add to the study's folder."""
     seeds = tuple(int(s) for s in seeds)
-    check_study_size(hours, seeds, periods_min, controllers, plant)
+    plants, tis = _as_tuple(plant), _as_tuple(turbulence_intensity, float)
+    check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
     Path(work).mkdir(parents=True, exist_ok=True)
-    return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plant,
+    return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plants,
                       progress, advection_delay, controller_power_exponent, floris_config,
-                      workers)
+                      workers, tis, None)
+
+
+def make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config="defaults",
+                    options: dict | None = None):
+    """One controller for one run; the peers get their plant (oracle) or their FLORIS table
+    (built once per set-up and cached in the process)."""
+    extra = {}
+    if kind in PACKAGE_CONTROLLERS:
+        extra.update(options or {})
+    if kind == "oracle":
+        extra["plant"] = plant_obj
+    elif kind == "floris_table":
+        from .peers import floris_table
+
+        # the FLORIS user's table: GCH defaults (of the plant's input file), the plant's TI,
+        # wd_std = the inflow's 10-min spread of the farm-mean direction, directions over the
+        # inflow's range
+        half = 2.0 * np.ceil(2.0 * np.hypot(spec.drift_sd_deg, spec.direction_sd_deg))
+        half = max(half, 20.0)
+        extra["table"] = floris_table(
+            farm, spec.turbulence_intensity, window_direction_sd(farm, spec), ref,
+            directions_deg=np.arange(spec.mean_direction_deg - half,
+                                     spec.mean_direction_deg + half + 1e-9, 2.0),
+            config=floris_config)
+    return Controller(kind, farm, model, ref, seed=seed, **extra)
+
+
+def window_direction_sd(farm, spec: InflowSpec, window_s: int = 600) -> float:
+    """The inflow's spread of the farm-mean direction within 10-min windows (deg, rms over the
+    windows of 3 h of inflow seed 0): what a FLORIS user passes as ``wd_std`` (the farm turns
+    together in ``UncertainFlorisModel``)."""
+    from ..angles import circular_mean_deg, wrap180
+
+    sample = generate_inflow(farm, InflowSpec(**{**spec.__dict__, "duration_s": 3 * 3600}), 0)
+    fd = circular_mean_deg(sample.direction_deg_tn, 1)
+    var = [np.var(wrap180(fd[a:a + window_s] - circular_mean_deg(fd[a:a + window_s])))
+           for a in range(0, fd.size - window_s + 1, window_s)]
+    return float(np.sqrt(np.mean(var)))
 
 
 def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers,
-               advection_delay, progress=False, bar=None) -> dict:
+               advection_delay, progress=False, bar=None, floris_config="defaults",
+               options=None) -> dict:
     """Every (period, controller) run of one inflow seed: ``{(period, kind): LoopResult}``."""
     from ..progress import bar as make_bar
     from ..progress import log
@@ -174,7 +263,8 @@ def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers
     inflow = generate_inflow(farm, spec, seed)
     out = {}
     for period, kind in itertools.product(periods_min, controllers):
-        ctl = Controller(kind, farm, model, ref, seed=seed)
+        ctl = make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config,
+                              options)
         inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
                          "s", enabled=progress, position=1)
         res = simulate(inflow, plant_obj, ctl, period, advection_delay=advection_delay,
@@ -188,27 +278,29 @@ def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers
     return out
 
 
-def _study_parts(hours, plant, floris_config, power_exponent=None):
+def _study_parts(hours, plant, floris_config, power_exponent=None, turbulence_intensity=0.15):
     """The study's farm, inflow spec, plant, controllers' model and reference index."""
     # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
-    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant == "floris"
-                               else 126.0)
-    spec = InflowSpec(duration_s=int(round(hours * 3600)))
+    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant.startswith(
+        "floris") else 126.0)
+    spec = InflowSpec(duration_s=int(round(hours * 3600)),
+                      turbulence_intensity=float(turbulence_intensity))
     plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
     pp = (plant_obj.yaw_loss_exponent if power_exponent is None else float(power_exponent))
     model = LiftingLineModel(negative_kw="allow", power_exponent=pp)
     return farm, spec, plant_obj, model, farm.names.index("R"), pp
 
 
-def seed_task(job: dict, seed: int) -> dict:
+def seed_task(job: dict, plant: str, ti: float, seed: int) -> dict:
     """One seed's runs on a worker (everything rebuilt there from plain arguments), on one
     thread: the workers share the machine's cores."""
     one_thread_per_worker()
-    farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], job["plant"],
+    farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], plant,
                                                         job["floris_config"],
-                                                        job["power_exponent"])
+                                                        job["power_exponent"], ti)
     return _seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
-                      job["controllers"], job["advection_delay"])
+                      job["controllers"], job["advection_delay"],
+                      floris_config=job["floris_config"], options=job["options"])
 
 
 def one_thread_per_worker() -> None:
@@ -224,19 +316,19 @@ def one_thread_per_worker() -> None:
         pass
 
 
-def _on_workers(job: dict, seeds, workers: int, bar) -> dict:
-    """The seeds' runs on a Dask local cluster of ``workers`` single-threaded processes (each
-    seed is independent, so the results equal the in-process ones)."""
+def _on_workers(job: dict, tasks, workers: int, bar) -> dict:
+    """The (plant, TI, seed) tasks on a Dask local cluster of ``workers`` single-threaded
+    processes (each task is independent, so the results equal the in-process ones)."""
     from ..tables.engine import _client
 
     cluster, client = _client("local", workers)
     try:
-        futures = {seed: client.submit(seed_task, job, seed, pure=False) for seed in seeds}
+        futures = {t: client.submit(seed_task, job, *t, pure=False) for t in tasks}
         out = {}
-        for seed, fut in futures.items():
-            out[seed] = fut.result()
+        for t, fut in futures.items():
+            out[t] = fut.result()
             if bar is not None:
-                bar.update(len(out[seed]))
+                bar.update(len(out[t]))
         return out
     finally:
         client.close()
@@ -244,110 +336,154 @@ def _on_workers(job: dict, seeds, workers: int, bar) -> dict:
             cluster.close()
 
 
-def _run_study(out: Path, hours, seeds, periods_min, controllers, plant, progress,
+def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progress,
                advection_delay=False, controller_power_exponent=None,
-               floris_config="defaults", workers: int = 1) -> dict:
-    farm, spec, plant_obj, model, ref, pp = _study_parts(hours, plant, floris_config,
-                                                         controller_power_exponent)
-    _say_layout_ignored(plant, floris_config, farm)
-    setup = dict(plant=plant_obj.describe(), plant_yaw_loss_exponent=plant_obj.yaw_loss_exponent,
-                 controller_power_exponent=pp, advection_delay=advection_delay,
-                 inflow_turbulence_intensity=spec.turbulence_intensity,
-                 actuation="nacelle held between updates (realised misalignment follows the "
-                           "wind); yaw drive 0.5 deg/s")
-    runs, results = [], {}
-    t_all = time.perf_counter()
-    from ..progress import bar as make_bar
-
-    bar = make_bar(len(seeds) * len(periods_min) * len(controllers), "closed loop", "run",
-                   enabled=progress, position=0)
+               floris_config="defaults", workers: int = 1, tis=(0.15,), previous=None,
+               options=None) -> dict:
     from ..plotting import plot_inflow
+    from ..progress import bar as make_bar
+    from .analysis import update_table
+    from .figures import plot_filter_trajectory, plot_predicted_vs_realised
 
-    plot_inflow(generate_inflow(farm, spec, seeds[0]), farm, out / "inflow.png")
-    job = dict(hours=hours, periods_min=periods_min, controllers=controllers, plant=plant,
-               advection_delay=advection_delay, power_exponent=pp,
-               floris_config=floris_config)
-    if workers > 1 and len(seeds) > 1:
-        per_seed = _on_workers(job, seeds, workers, bar)
+    parts = {(p, ti): _study_parts(hours, p, floris_config, controller_power_exponent, ti)
+             for p in plants for ti in tis}
+    setups = {}
+    for (p, ti), (farm, spec, plant_obj, model, ref, pp) in parts.items():
+        _say_layout_ignored(p, floris_config, farm)
+        setups[(p, ti)] = dict(plant=plant_obj.describe(),
+                               plant_yaw_loss_exponent=plant_obj.yaw_loss_exponent,
+                               controller_power_exponent=pp, advection_delay=advection_delay,
+                               inflow_turbulence_intensity=spec.turbulence_intensity,
+                               actuation="nacelle held between updates (realised misalignment "
+                                         "follows the wind); yaw drive 0.5 deg/s")
+    t_all = time.perf_counter()
+    tasks = [(p, ti, s) for p in plants for ti in tis for s in seeds]
+    bar = make_bar(len(tasks) * len(periods_min) * len(controllers), "closed loop", "run",
+                   enabled=progress, position=0)
+    farm0, spec0 = parts[(plants[0], tis[0])][:2]
+    plot_inflow(generate_inflow(farm0, spec0, seeds[0]), farm0, out / "inflow.png")
+    job = dict(hours=hours, periods_min=periods_min, controllers=controllers,
+               advection_delay=advection_delay, power_exponent=controller_power_exponent,
+               floris_config=floris_config, options=options)
+    if workers > 1 and len(tasks) > 1:
+        per_task = _on_workers(job, tasks, workers, bar)
     else:
-        per_seed = {}
-        for seed in seeds:
-            per_seed[seed] = _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min,
-                                        controllers, advection_delay, progress, bar)
-    for seed in seeds:
-        for (period, kind), res in per_seed[seed].items():
-            results[(seed, period, kind)] = res
-            runs.append(dict(seed=seed, period_min=period, controller=kind,
+        per_task = {}
+        for p, ti, s in tasks:
+            farm, spec, plant_obj, model, ref, _ = parts[(p, ti)]
+            per_task[(p, ti, s)] = _seed_runs(s, farm, spec, plant_obj, model, ref,
+                                              periods_min, controllers, advection_delay,
+                                              progress, bar, floris_config, options)
+    runs, results = [], {}
+    for (p, ti, seed), runs_of_seed in per_task.items():
+        for (period, kind), res in runs_of_seed.items():
+            results[(p, ti, seed, period, kind)] = res
+            runs.append(dict(plant=p, turbulence_intensity=ti, seed=seed, period_min=period,
+                             controller=kind, energy=res.energy(),
                              energy_ratio=res.energy_ratio(), yaw_travel_deg=res.yaw_travel_deg(),
                              rate_saturation=res.saturation_fraction(RATE_DEG_S),
                              updates=len(res.update_time_s), wall_time_s=res.wall_time_s))
     bar.close()
     wall = time.perf_counter() - t_all
     runs = pd.DataFrame(runs)
+    keys = ["plant", "turbulence_intensity", "seed", "period_min"]
+    base = runs[runs.controller == "aligned"].set_index(keys)
+    for metric in ("energy", "energy_ratio"):
+        runs[f"{metric}_gain_vs_aligned_pct"] = [
+            100 * (getattr(r, metric) / base[metric].loc[tuple(getattr(r, k) for k in keys)] - 1)
+            if tuple(getattr(r, k) for k in keys) in base.index else np.nan
+            for r in runs.itertuples()]
     runs.to_csv(out / "runs.csv", index=False)
-    base = runs[runs.controller == "aligned"].set_index(["seed", "period_min"]).energy_ratio
-    runs["gain_vs_aligned_pct"] = [100 * (r.energy_ratio / base.loc[(r.seed, r.period_min)] - 1)
-                                   if (r.seed, r.period_min) in base.index else np.nan
-                                   for r in runs.itertuples()]
-    er = runs.groupby(["controller", "period_min"]).agg(
+    group = ["plant", "turbulence_intensity", "controller", "period_min"]
+    er = runs.groupby(group, sort=False).agg(
         energy_ratio_mean=("energy_ratio", "mean"), energy_ratio_sd=("energy_ratio", "std"),
-        gain_pct_mean=("gain_vs_aligned_pct", "mean"), gain_pct_sd=("gain_vs_aligned_pct", "std"),
+        gain_pct_mean=("energy_gain_vs_aligned_pct", "mean"),
+        gain_pct_sd=("energy_gain_vs_aligned_pct", "std"),
         travel_deg=("yaw_travel_deg", "mean"), saturation=("rate_saturation", "mean"),
         n_seeds=("seed", "nunique")).reset_index()
     er.to_csv(out / "energy_ratio.csv", index=False)
     rob = []
-    for kind in controllers:
-        if kind == "aligned":
-            continue
-        for ta, tb in itertools.combinations(periods_min, 2):  # none for a single period
-            vals = [setpoint_robustness(results[(s, ta, kind)], results[(s, tb, kind)])
-                    for s in seeds]
-            rob.append(dict(controller=kind, periods=f"{ta:g} vs {tb:g}",
-                            dgamma_deg2_mean=_nan_stat(np.mean, vals),
-                            dgamma_deg2_sd=_nan_stat(lambda x: np.std(x, ddof=1), vals, 2)))
-    rob = pd.DataFrame(rob, columns=["controller", "periods", "dgamma_deg2_mean",
-                                     "dgamma_deg2_sd"])
+    for (p, ti) in parts:
+        for kind in controllers:
+            if kind == "aligned":
+                continue
+            for ta, tb in itertools.combinations(periods_min, 2):  # none for a single period
+                vals = [setpoint_robustness(results[(p, ti, s, ta, kind)],
+                                            results[(p, ti, s, tb, kind)]) for s in seeds]
+                rob.append(dict(plant=p, turbulence_intensity=ti, controller=kind,
+                                periods=f"{ta:g} vs {tb:g}",
+                                dgamma_deg2_mean=_nan_stat(np.mean, vals),
+                                dgamma_deg2_sd=_nan_stat(lambda x: np.std(x, ddof=1), vals, 2)))
+    rob = pd.DataFrame(rob, columns=["plant", "turbulence_intensity", "controller", "periods",
+                                     "dgamma_deg2_mean", "dgamma_deg2_sd"])
     rob.to_csv(out / "robustness.csv", index=False)
     paired = paired_table(runs)
     paired.to_csv(out / "paired.csv", index=False)
+    updates = update_table(results)
+    updates.to_csv(out / "updates.csv", index=False)
     from ..plotting import plot_setpoint_steps
 
     for kind in controllers:
         if kind != "aligned":
-            plot_setpoint_steps({p: results[(seeds[0], p, kind)] for p in periods_min}, farm,
-                                out / f"setpoints_{kind}.png", kind)
+            p, ti = plants[0], tis[0]
+            plot_setpoint_steps({per: results[(p, ti, seeds[0], per, kind)]
+                                 for per in periods_min}, farm0, out / f"setpoints_{kind}.png",
+                                kind)
+    plot_filter_trajectory(updates, out / "filter_trajectory.png")
+    plot_predicted_vs_realised(updates, out / "predicted_vs_realised.png")
+    setup = setups[(plants[0], tis[0])]
     write_metadata(out, config=dict(hours=hours, periods_min=list(periods_min),
-                                    controllers=list(controllers), plant=plant,
-                                    inflow=spec.__dict__, layout="les", setup=setup),
-                   seeds={"inflow": list(seeds)}, command="closed-loop")
-    summary = summary_markdown(er, rob, runs, paired, setup, hours, seeds, wall)
+                                    controllers=list(controllers), plants=list(plants),
+                                    turbulence_intensities=list(tis), inflow=spec0.__dict__,
+                                    layout="les", setups={f"{p} TI {ti:g}": v for (p, ti), v
+                                                          in setups.items()},
+                                    floris=str(floris_config),
+                                    controller_options={k: repr(v) for k, v in
+                                                        (options or {}).items()}),
+                   seeds={"inflow": list(seeds), "filter": "the inflow seed of each run"},
+                   command="closed-loop")
+    summary = summary_markdown(er, rob, runs, paired, setups, hours, seeds, wall, updates,
+                               previous)
     (out / "summary.md").write_text(summary)
     return dict(runs=runs, energy_ratio=er, robustness=rob, results=results, wall_s=wall,
-                summary=summary, paired=paired, setup=setup)
+                summary=summary, paired=paired, setup=setup, updates=updates)
 
 
 PAIRS = (("deterministic", "aligned"), ("stochastic_conditions", "aligned"),
-         ("stochastic_parameters", "aligned"), ("stochastic_conditions", "deterministic"),
+         ("stochastic_parameters", "aligned"), ("floris_table", "aligned"),
+         ("oracle", "aligned"), ("stochastic_conditions", "deterministic"),
          ("stochastic_parameters", "deterministic"),
-         ("stochastic_parameters", "stochastic_conditions"))
+         ("stochastic_parameters", "stochastic_conditions"),
+         ("stochastic_parameters", "floris_table"), ("stochastic_parameters", "oracle"))
+METRICS = {"energy": "energy of the non-reference turbines (the headline)",
+           "energy_ratio": "E_r (divides by the reference turbine's energy)"}
 
 
 def paired_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """Paired differences of E_r between controllers in the same inflow (same seed and T), in
-    percent of the second controller's E_r: mean, 95 % t-interval, paired t and Wilcoxon
-    p-values over seeds."""
+    """Paired differences between controllers in the same inflow (same plant, turbulence,
+    seed and T), in percent of the second controller's value, for both metrics: mean, 95 %
+    t-interval, paired t and Wilcoxon p-values over seeds."""
     rows = []
-    er = runs.set_index(["seed", "period_min", "controller"]).energy_ratio
-    for period in sorted(runs.period_min.unique()):
-        for a, b in PAIRS:
-            seeds = [s for s in runs.seed.unique() if (s, period, a) in er.index
-                     and (s, period, b) in er.index]
-            if not seeds:
+    runs = runs.assign(plant=runs.get("plant", "floris"),
+                       turbulence_intensity=runs.get("turbulence_intensity", np.nan))
+    idx = runs.set_index(["plant", "turbulence_intensity", "seed", "period_min", "controller"])
+    for (plant, ti, period), g in runs.groupby(["plant", "turbulence_intensity", "period_min"],
+                                               sort=False, dropna=False):
+        for metric in METRICS:
+            if metric not in runs:
                 continue
-            d = [100 * (er[(s, period, a)] / er[(s, period, b)] - 1) for s in seeds]
-            rows.append(dict(period_min=period, controller=a, versus=b,
-                             **{f"diff_pct_{k}" if k not in ("n",) else "n_seeds": v
-                                for k, v in paired_summary(d).items()}))
+            val = idx[metric]
+            for a, b in PAIRS:
+                seeds = [s for s in g.seed.unique() if (plant, ti, s, period, a) in val.index
+                         and (plant, ti, s, period, b) in val.index]
+                if not seeds:
+                    continue
+                d = [100 * (val[(plant, ti, s, period, a)] / val[(plant, ti, s, period, b)] - 1)
+                     for s in seeds]
+                rows.append(dict(plant=plant, turbulence_intensity=ti, metric=metric,
+                                 period_min=period, controller=a, versus=b,
+                                 **{f"diff_pct_{k}" if k not in ("n",) else "n_seeds": v
+                                    for k, v in paired_summary(d).items()}))
     return pd.DataFrame(rows)
 
 

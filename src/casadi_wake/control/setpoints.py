@@ -231,14 +231,18 @@ class SetpointOptimizer:
     def solve(self, wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios=None,
               yaw_bounds_deg=DEFAULT_BOUNDS_DEG, dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S,
               nacelle_deg=None, yaw_init_deg=None, yaw_prev_deg=None,
-              travel_penalty=0.0, setpoint_step_limit_deg=None) -> SetpointResult:
+              travel_penalty=0.0, setpoint_step_limit_deg=None,
+              deflection_gain=None) -> SetpointResult:
         """Solve with new numbers; see :func:`solve_setpoints` for the arguments.
 
         ``setpoint_step_limit_deg`` (rate-limited optimizers only) bounds the change of the
         set-point itself between consecutive steps, ``|gamma_k - gamma_{k-1}| <= limit``,
         instead of the nacelle rate: the rate-aware lookup table uses it over neighbouring
-        direction bins (the first step is free)."""
-        prob = build_problem(self.model, self.farm, wind_direction_deg, wind_speed_ms, kw,
+        direction bins (the first step is free). ``deflection_gain``: the steering response
+        of this solve (default: the model's); it changes numbers only, not the NLP."""
+        model = (self.model if deflection_gain is None
+                 else self.model.with_options(deflection_gain=float(deflection_gain)))
+        prob = build_problem(model, self.farm, wind_direction_deg, wind_speed_ms, kw,
                              sigma0, scenarios, dt_s,
                              self._pick_structure if self.pruned else None)
         nlp = self.nlp = self._nlp_for(prob.structure)
@@ -346,7 +350,8 @@ def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direct
 
 
 def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):
-    key = (model_key(model), farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m,
+    # the steering response enters the pair numbers only: one NLP serves every gain
+    key = (tuple(kv for kv in model_key(model) if kv[0] != "deflection_gain"), farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m,
            farm.turbine_key, n_scenarios, horizon, rate_limited, soft_bounds, hessian)
     return CACHE.get("optimizer", key, lambda: SetpointOptimizer(
         model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian))
@@ -394,4 +399,4 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     opt = _optimizer_for(model, farm, s, k, rate_limited, soft_bounds, hessian)
     return opt.solve(wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios, yaw_bounds_deg,
                      dt_s, rate_limit_deg_s, nacelle_deg, yaw_init_deg, yaw_prev_deg,
-                     travel_penalty)
+                     travel_penalty, deflection_gain=model.deflection_gain)

@@ -1,0 +1,166 @@
+"""Issue 20: the filter over time, the steering response, the peers, the headline metric."""
+
+import numpy as np
+import pytest
+
+from casadi_wake import LiftingLineModel, WindFarm
+from casadi_wake.closedloop import (Controller, InflowSpec, ModelPlant, generate_inflow,
+                                    simulate, steady_inflow)
+from casadi_wake.closedloop.peers import FlorisTable, hysteresis_zones, oracle_offsets
+from casadi_wake.closedloop.simulate import LoopResult
+from casadi_wake.estimation.tracking import ParameterFilter, TrackingSettings
+
+FARM = WindFarm.les_layout()
+REF = FARM.names.index("R")
+MODEL = LiftingLineModel(negative_kw="allow", power_exponent=1.88)
+NODES = np.linspace(-6.0, 6.0, 5)
+
+
+def _ratios(model, kw, sigma0, gain, yaw_n):
+    """(K,) power ratios of the six waked turbines over the three free ones (model truth)."""
+    wd = 270.0 + NODES
+    yaw = np.clip(np.asarray(yaw_n, float)[None, :] + NODES[:, None], -89, 89)
+    p = model.turbine_powers(FARM, wd, 8.0, yaw, kw, sigma0, deflection_gain=gain)
+    free = [0, 4, 8]
+    ref = (p[:, free] / np.cos(np.radians(yaw[:, free])) ** model.power_exponent).mean()
+    return p[:, [1, 2, 3, 5, 6, 7]].mean(0) / ref
+
+
+def _predictor(yaw_n):
+    def predict(members):
+        return np.array([_ratios(MODEL, m[0], m[1], m[2], yaw_n) for m in members])
+    return predict
+
+
+def test_filter_tracks_a_slowly_drifting_kw_in_a_perfect_model():
+    rng = np.random.default_rng(1)
+    filt = ParameterFilter(TrackingSettings(n_members=32, prior=(0.06, 0.25, 1.0),
+                                            estimate=("kw",)), seed=3)
+    truth = np.linspace(0.04, 0.09, 40)          # kw drifts over 40 windows
+    yaw = np.zeros(FARM.n_turbines)
+    err = []
+    for k, kw in enumerate(truth):
+        if k:
+            filt.forecast()
+        y = _ratios(MODEL, kw, 0.25, 1.0, yaw) + rng.normal(0.0, 0.01, 6)
+        filt.analyse(y, np.full(6, 0.01 ** 2), _predictor(yaw))
+        err.append(filt.mean()[0] - kw)
+    err = np.abs(np.array(err))
+    # it follows the drift: the last 15 windows within 0.008 of the truth on average, far
+    # better than holding the prior (whose error grows to 0.03)
+    assert err[-15:].mean() < 0.008
+    assert err[-15:].mean() < 0.5 * np.abs(truth[-15:] - 0.06).mean()
+
+
+def test_steering_response_is_recovered_from_yawed_windows():
+    rng = np.random.default_rng(2)
+    # the data come from the model itself: a model-error floor of 0.005 (the default 0.02 is
+    # as large as the gain's whole effect on a power ratio, 0.016 at 20 deg, and learns slower)
+    filt = ParameterFilter(TrackingSettings(n_members=32, prior=(0.06, 0.25, 1.0),
+                                            drift_sd=(0.02, 0.01, 0.02), model_error_sd=0.005),
+                           seed=5)
+    true_gain = 0.55
+    for k in range(40):
+        yaw = np.zeros(FARM.n_turbines)
+        yaw[[0, 4]] = 20.0 if k % 2 else -20.0        # toggled steering blocks
+        yaw[[1, 5]] = 12.0 if k % 2 else -12.0
+        if k:
+            filt.forecast()
+        y = _ratios(MODEL, 0.06, 0.25, true_gain, yaw) + rng.normal(0.0, 0.005, 6)
+        filt.analyse(y, np.full(6, 0.005 ** 2), _predictor(yaw))
+    assert filt.mean()[2] == pytest.approx(true_gain, abs=0.08)
+
+
+def test_deflection_gain_is_the_model_at_one_and_scales_the_deflection():
+    yaw = np.zeros(FARM.n_turbines)
+    yaw[0] = 25.0
+    base = MODEL.turbine_powers(FARM, 270.0, 8.0, yaw, 0.06, 0.25)
+    np.testing.assert_array_equal(MODEL.with_options(deflection_gain=1.0).turbine_powers(
+        FARM, 270.0, 8.0, yaw, 0.06, 0.25), base)
+    # gain 0: a yawed wake is not deflected, so +25 and -25 deg give the same waked power
+    m0 = MODEL.with_options(deflection_gain=0.0)
+    minus = yaw.copy()
+    minus[0] = -25.0
+    np.testing.assert_allclose(m0.turbine_powers(FARM, 270.0, 8.0, yaw, 0.06, 0.25),
+                               m0.turbine_powers(FARM, 270.0, 8.0, minus, 0.06, 0.25),
+                               rtol=1e-12)
+    # more deflection, more power at the turbine behind (T2 sits in T1's wake)
+    p = [MODEL.turbine_powers(FARM, 270.0, 8.0, yaw, 0.06, 0.25, deflection_gain=g)[1]
+         for g in (0.0, 0.5, 1.0, 1.5)]
+    assert np.all(np.diff(p) > 0)
+    # the exact yaw gradient at a gain != 1 against central differences
+    m = MODEL.with_options(deflection_gain=0.6)
+    y0 = np.array([18.0, 9.0, 4.0, 0.0, -12.0, 6.0, 2.0, 0.0, 0.0])
+    _, grad = m.farm_power_gradient(FARM, 268.0, 8.0, y0, 0.06, 0.25)
+    h = 1e-4
+    fd = [(m.turbine_powers(FARM, 268.0, 8.0, y0 + h * e, 0.06, 0.25).sum()
+           - m.turbine_powers(FARM, 268.0, 8.0, y0 - h * e, 0.06, 0.25).sum()) / (2 * h)
+          for e in np.eye(FARM.n_turbines)]
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9)
+
+
+def test_headline_metric_ignores_the_reference_turbine():
+    rng = np.random.default_rng(0)
+    p = rng.uniform(1.0, 2.0, (100, FARM.n_turbines))
+    a = LoopResult("x", 10.0, p, p, p, np.zeros((0, 9)), np.zeros(0), REF, 0.0)
+    q = p.copy()
+    q[:, REF] *= 0.8                        # only R's power changes (its alignment, say)
+    b = LoopResult("x", 10.0, q, q, q, np.zeros((0, 9)), np.zeros(0), REF, 0.0)
+    assert b.energy() == a.energy()
+    assert b.energy_ratio() == pytest.approx(a.energy_ratio() / 0.8)
+    assert a.energy() == pytest.approx(p[:, [i for i in range(9) if i != REF]].sum())
+
+
+def test_hysteresis_zones_by_hand_and_the_table_keeps_its_side():
+    wd = np.arange(260.0, 281.0, 2.0)                          # 260, 262, ..., 280
+    off = np.where(wd < 270.0, 20.0, -20.0)[:, None] * np.array([[1.0, 0.0]])
+    off[:, 0] += 0.1 * (wd - 270.0)                            # a gentle slope elsewhere
+    zones = hysteresis_zones(wd, off, min_zone_width=8.0, yaw_rate_threshold=10.0)
+    assert zones[0] == [(265.0, 273.0)]                        # centred on the 268-270 jump
+    assert zones[1] == []
+    table = FlorisTable(wd, np.array([8.0]), off[:, None, :])
+    # outside the zone: the table; inside: the side the turbine came from
+    assert table.lookup(262.0, 8.0, None)[0] == pytest.approx(20.0 - 0.8)
+    from_left = table.lookup(271.0, 8.0, np.array([19.5, 0.0]))[0]
+    from_right = table.lookup(271.0, 8.0, np.array([-19.0, 0.0]))[0]
+    assert from_left == pytest.approx(table.value(265.0, 8.0)[0])
+    assert from_right == pytest.approx(table.value(273.0, 8.0)[0])
+    assert from_left > 15.0 and from_right < -15.0
+
+
+def test_oracle_beats_aligned_and_every_single_turbine_change_on_its_plant():
+    plant = ModelPlant(FARM, MODEL, kw=0.06, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=600, turbulence_intensity=0.06), 4)
+    g = oracle_offsets(plant, FARM, REF, inflow.time_s, inflow.direction_deg_tn,
+                       inflow.speed_ms_tn, stride_s=30)
+    assert g[REF] == 0.0 and np.all(np.abs(g) <= 30.0)
+    from casadi_wake.angles import circular_mean_deg, wrap180
+
+    wd = inflow.direction_deg_tn[::30]
+    dev = wrap180(wd - circular_mean_deg(wd, 0))
+    others = [i for i in range(9) if i != REF]
+
+    def energy(off):
+        return plant.powers(inflow.time_s[::30], wd, inflow.speed_ms_tn[::30],
+                            off[None, :] + dev)[:, others].sum()
+
+    best = energy(g)
+    assert best > 1.01 * energy(np.zeros(9))
+    for i in others:                        # no single turbine does better 3 deg away
+        for d in (-3.0, 3.0):
+            h = g.copy()
+            h[i] = np.clip(h[i] + d, -30, 30)
+            assert energy(h) <= best + 1e-9
+
+
+def test_filter_controller_in_the_loop_learns_and_earns_on_a_perfect_model():
+    inflow = steady_inflow(FARM, 5400, 270.0, 8.0)
+    plant = ModelPlant(FARM, MODEL, kw=0.09, sigma0=0.25)
+    ctl = Controller("deterministic", FARM, MODEL, REF, kw=0.05)
+    res = simulate(inflow, plant, ctl, 10.0)
+    aligned = simulate(inflow, plant, Controller("aligned", FARM, MODEL, REF), 10.0)
+    kws = [h["kw"] for h in res.history]
+    assert abs(kws[-1] - 0.09) < abs(kws[0] - 0.09)           # moved towards the truth
+    assert abs(kws[-1] - 0.09) < 0.015
+    assert res.energy(3600) > 1.01 * aligned.energy(3600)
+    assert all(h["n_observations"] == 6 for h in res.history)   # T1, T5, R free at 270
