@@ -148,6 +148,18 @@ def test_validate_in_a_stationary_world_beats_persistence(stationary_world):
     cells = val.cells[val.cells.method == "persistence"]
     assert np.isfinite(cells.predicted).all() and len(cells) == sc.loc["persistence", "n_cells"]
     assert val.noise_floor["weighted"] < sc.loc["per-turbine", "rmse_weighted"] + 0.02
+    # predictive scores (issue 21): fractions 0-1, CRPS > 0, the choice is the lowest CV CRPS
+    for col in ("coverage_50", "coverage_80", "coverage_90"):
+        assert sc[col].between(0.0, 1.0).all()
+    assert (sc.coverage_50 <= sc.coverage_80).all() and (sc.coverage_80 <= sc.coverage_90).all()
+    assert (sc.crps > 0).all()
+    cv = val.cv.set_index("method")
+    base = val.chosen.removesuffix(" + static misalignment")
+    cand = [m for m in methods if m not in ("persistence", "no wake")]
+    assert base == cv.loc[cand, "crps"].idxmin()
+    # the model is true here: the model methods' 90 % intervals cover most test cells
+    assert sc.loc["per-turbine", "coverage_90"] > 0.7
+    assert {"predictive_sd", "pit"} <= set(val.cells.columns)
 
 
 def test_validate_refuses_bad_periods_and_methods(stationary_world):

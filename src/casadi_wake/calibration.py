@@ -248,7 +248,8 @@ def summary_markdown(cal: Calibration) -> str:
              *([f"Bin targets shrunk toward a per-turbine pooled fit (k = "
                 f"{cal.config['shrinkage_samples']:g} samples; pooled kw "
                 + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["kw"]) + "; sigma0 "
-                + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["sigma0"]) + ").", ""]
+                + ", ".join(f"{k:.3f}" for k in cal.config["pooled"]["sigma0"]) + ")"
+                + _bound_note(cal.config["pooled"]) + ".", ""]
                if cal.config.get("pooled") else []),
              md_table(cal.misalignment, "{:.2f}") if len(cal.misalignment) else "none", ""]
     return "\n".join(lines) + "\n"
@@ -283,3 +284,11 @@ def alignment_rmse(cal: Calibration, speed_range=(6.0, 8.0), window_deg=15.0,
                                  rmse=float(np.sqrt(out.sq_sum.sum() / out.n_bins.sum())),
                                  sq_sum=float(out.sq_sum.sum()))
     return out.drop(columns="sq_sum")
+
+
+def _bound_note(pooled: dict) -> str:
+    """`` -- at a bound: ...`` when a pooled value sits at the fit's bounds, else ''."""
+    from .estimation.pooling import at_bounds
+
+    pinned = at_bounds(pooled["kw"], pooled["sigma0"])
+    return f"; **at a bound**: {', '.join(pinned)}" if pinned else ""

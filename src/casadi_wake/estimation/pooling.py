@@ -89,6 +89,21 @@ def fit_pooled(model, farm, direction_deg_b, speed_ms_b, yaw_deg_bn, ref_b, obs_
     return expand(res.x)
 
 
+def at_bounds(kw, sigma0, rel: float = 1e-3) -> list[str]:
+    """Which fitted values sit at the fit's bounds (:data:`KW_BOUNDS`,
+    :data:`SIGMA0_BOUNDS`), in words (``"kw = 0.400 (upper bound)"``): such a fit says the data
+    wanted a value the bounds refused, not that it found one."""
+    out = []
+    for name, vals, (lo, hi) in (("kw", kw, KW_BOUNDS), ("sigma0", sigma0, SIGMA0_BOUNDS)):
+        tol = rel * (hi - lo)
+        for v in np.unique(np.round(np.asarray(vals, float), 6)):
+            if v >= hi - tol:
+                out.append(f"{name} = {v:.3f} (upper bound)")
+            elif v <= lo + tol:
+                out.append(f"{name} = {v:.3f} (lower bound)")
+    return out
+
+
 def shrink_weights(n_b, k: float) -> np.ndarray:
     """``n / (n + k)`` (B,): the weight of a bin's own mean against a prior of ``k`` samples."""
     if not k >= 0:

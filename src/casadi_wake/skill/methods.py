@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..cache import model_key
-from ..estimation.pooling import fit_pooled, reference_ratios, shrink_weights
+from ..estimation.pooling import at_bounds, fit_pooled, reference_ratios, shrink_weights
 from ..model import LiftingLineModel
 from .bintable import BinTable
 
@@ -75,6 +75,11 @@ class Method:
     def describe(self) -> str:
         return ""
 
+    def predict_var(self, test: PeriodData, model, farm) -> np.ndarray:
+        """(B, N) the method's own predictive variance of each test cell (0: a point fit; the
+        discrepancy and the test bin's noise are added by :mod:`casadi_wake.skill.predictive`)."""
+        return np.zeros_like(test.all.obs)
+
 
 class Persistence(Method):
     name, kind = "persistence", "baseline"
@@ -85,6 +90,11 @@ class Persistence(Method):
 
     def predict(self, test, model, farm):
         return test.all.align(self.train, self.train.obs)
+
+    def predict_var(self, test, model, farm):
+        """The training bin's standard error squared (its mean is the forecast)."""
+        t = self.train
+        return test.all.align(t, t.std ** 2 / np.maximum(t.n[:, None], 1.0))
 
 
 class NoWake(Method):
@@ -113,9 +123,11 @@ class Pooled(Method):
         return model_ratios(model, farm, test.all, self.kw, self.sigma0)
 
     def describe(self):
-        return "kw " + " ".join(f"{k:.3f}" for k in np.unique(self.kw)) if self.shared else \
-            "kw " + ", ".join(f"{k:.3f}" for k in self.kw) + "; sigma0 " + ", ".join(
-                f"{s:.3f}" for s in self.sigma0)
+        text = ("kw " + " ".join(f"{k:.3f}" for k in np.unique(self.kw)) if self.shared else
+                "kw " + ", ".join(f"{k:.3f}" for k in self.kw) + "; sigma0 " + ", ".join(
+                    f"{s:.3f}" for s in self.sigma0))
+        pinned = at_bounds(self.kw, self.sigma0)
+        return text + (f" (**at a bound**: {'; '.join(pinned)})" if pinned else "")
 
 
 class DayNight(Method):

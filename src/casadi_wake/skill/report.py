@@ -23,13 +23,24 @@ def summary_markdown(val) -> str:
     chosen = val.chosen
     pers = allp.loc["persistence"]
     floris = [m for m in allp.index if m.startswith("floris")]
-    table = allp[["n_cells", "n_samples", "rmse_weighted", "rmse", "bias"]].join(
-        cv[["rmse_weighted"]].rename(columns={"rmse_weighted": "cv_rmse_weighted"}),
-        how="left")
+    table = allp[["n_cells", "n_samples", "rmse_weighted", "rmse", "bias", "coverage_50",
+                  "coverage_80", "coverage_90", "crps", "discrepancy_sd"]].join(
+        cv[["rmse_weighted", "crps"]].rename(columns={"rmse_weighted": "cv_rmse_weighted",
+                                                      "crps": "cv_crps"}), how="left")
     table.insert(0, "kind", [_kind(m) for m in table.index])
-    table = table.sort_values("cv_rmse_weighted", na_position="last").reset_index()
+    table = table.sort_values("cv_crps", na_position="last").reset_index()
     mine = allp.loc[chosen]
-    verdict = []
+    verdict = [f"- CRPS: {chosen} {mine['crps']:.4f} vs persistence {pers['crps']:.4f} -> "
+               f"{'below' if mine['crps'] < pers['crps'] else '**not below**'} persistence's",
+               f"- coverage of the test cells: 50 % interval {100 * mine['coverage_50']:.0f} %, "
+               f"80 % interval {100 * mine['coverage_80']:.0f} %, 90 % interval "
+               f"{100 * mine['coverage_90']:.0f} % (nominal 50 / 80 / 90; the test period's "
+               f"{int(mine['n_cells'])} cells give a binomial error of about "
+               f"±{100 * np.sqrt(0.85 * 0.15 / max(mine['n_cells'], 1)):.0f} points at 85 %)"]
+    if "coverage_80" in cv.columns and chosen in cv.index:
+        pooled = _pooled_coverage(val, chosen)
+        verdict.append(f"- pooled over the test period and the cross-validation folds: 80 % "
+                       f"interval {100 * pooled[0]:.0f} %, 90 % interval {100 * pooled[1]:.0f} %")
     for ref in ["persistence", *floris]:
         r = allp.loc[ref]
         for col, label in (("rmse_weighted", "weighted"), ("rmse", "unweighted")):
@@ -65,7 +76,12 @@ def summary_markdown(val) -> str:
         f"floor — the weighted rms standard error of the test means themselves — is "
         f"**{val.noise_floor['weighted']:.4f}** (unweighted: "
         f"{val.noise_floor['unweighted']:.4f}): no forecast can be expected below it.", "",
-        f"## Chosen by {c['folds']}-fold cross-validation over training months: **{chosen}**",
+        "Predictive distributions (`coverage_*`, `crps`, `pit.png`): every method's "
+        "prediction with its own variance (persistence: the training bin's standard error), a "
+        "model-discrepancy term fitted on the training period's cross-validated errors "
+        "(`discrepancy_sd`) and the test bin's own sampling noise; coverage and CRPS are "
+        "weighted by the test samples like the RMSE.", "",
+        f"## Chosen by {c['folds']}-fold cross-validated CRPS over training months: **{chosen}**",
         "", *verdict, "",
         *([f"The lookup tables' realisation of it (per-bin EnKF fits of the shrunk targets, "
            f"`{val.realisation}`): weighted RMSE "
@@ -82,14 +98,53 @@ def summary_markdown(val) -> str:
           if c.get("not_run") else []),
         "## Per pair (weighted RMSE on the test period)", "",
         md_table(pp, "{:.4f}"), "",
+        f"## Per pair: predictive scores of {chosen} and persistence on the test period", "",
+        md_table(val.scores[val.scores.method.isin([chosen, "persistence"])
+                            & (val.scores.up != "all")][
+            ["method", "up", "down", "spacing_d", "n_cells", "coverage_50", "coverage_80",
+             "coverage_90", "crps"]].reset_index(drop=True), "{:.4f}"), "",
         "## Fitted on the whole training period", "",
         *[f"- **{k}**: {v}" for k, v in val.descriptions.items() if v], "",
         "## Static yaw misalignment per turbine (deg, 95 % day-block bootstrap interval)", "",
         "| turbine | training period | test period |", "|---|---|---|", *mis_lines, "",
-        "Figure: `predicted_vs_observed.png` (test bins at the first scored speed, per pair). "
+        "Figures: `predicted_vs_observed.png` (test bins at the first scored speed, per pair), "
+        "`pit.png` (PIT histograms of the test cells). "
         "Per-cell predictions of every method: `validation.csv`; cross-validation per fold: "
         "`cross_validation.csv`.", ""]
     return "\n".join(lines)
+
+
+def _pooled_coverage(val, method) -> tuple[float, float]:
+    """Sample-weighted 80 and 90 % coverage pooled over the test cells and the cross-validated
+    cells of the training folds (the folds' counts from ``cv``)."""
+    cv = val.cv.set_index("method").loc[method]
+    te = val.scores[(val.scores.up == "all")].set_index("method").loc[method]
+    w_cv, w_te = float(cv["n_samples"]), float(te["n_samples"])
+    return tuple((cv[f"coverage_{q}"] * w_cv + te[f"coverage_{q}"] * w_te) / (w_cv + w_te)
+                 for q in (80, 90))
+
+
+def plot_pit(val, path: Path, methods=None) -> Path:
+    """PIT histograms (10 bins, uniform when the predictive distribution is calibrated) of the
+    chosen method, persistence and the FLORIS baselines on the test cells."""
+    import matplotlib.pyplot as plt
+
+    names = methods or [m for m in dict.fromkeys([val.chosen, "persistence", *[
+        m for m in val.cells.method.unique() if str(m).startswith("floris")]])
+        if m in set(val.cells.method)]
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 2.8), squeeze=False,
+                             constrained_layout=True)
+    for ax, name in zip(axes[0], names):
+        c = val.cells[val.cells.method == name]
+        ax.hist(c.pit, bins=np.linspace(0, 1, 11), weights=c.n / c.n.sum() * 10,
+                color="C0", alpha=0.8)
+        ax.axhline(1.0, color="k", ls=":", lw=0.8)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("PIT")
+    axes[0][0].set_ylabel("density (sample-weighted)")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
 
 
 def plot_predicted_vs_observed(val, path: Path) -> Path:

@@ -3,8 +3,10 @@
 1. Prepare (QC, northing) the training and the test period separately, as a user would.
 2. Choose: split the training period into ``folds`` blocks of whole months; fit every
    candidate on the other blocks and predict each block in turn. The candidate calibration
-   with the lowest pooled cross-validated score is *chosen* (the test period is never looked
-   at), and so is whether to apply the static yaw misalignment.
+   with the lowest pooled cross-validated **CRPS** of its predictive distribution
+   (:mod:`casadi_wake.skill.predictive`: point prediction, the method's own variance, a
+   discrepancy fitted on the other folds and the bin's sampling noise) is *chosen* (the test
+   period is never looked at), and so is whether to apply the static yaw misalignment.
 3. Test: fit every method on the whole training period and score it on the test period.
 
 Scored cells are the downstream turbine of each aligned pair within ``window_deg`` of the pair's
@@ -12,7 +14,8 @@ bearing at the ``eval_speeds_ms`` bins, where the training period has the same b
 persistence exists). The score is the RMSE of the predicted ``P_down / P_ref``, weighted by the
 test bin's sample count (a bin of 2 samples has a sampling error of 0.1-0.3, larger than any
 model error, and would otherwise weigh as much as one of 200); the unweighted RMSE and the bias
-are reported beside it, and the noise floor (the weighted rms standard error of the test means
+are reported beside it with the predictive scores (coverage of the 50, 80 and 90 % intervals,
+CRPS, PIT), and the noise floor (the weighted rms standard error of the test means
 themselves) says how far below it no forecast can go.
 """
 
@@ -33,6 +36,7 @@ from ..data.stability import solar_elevation_deg
 from ..model import LiftingLineModel
 from .bintable import BinTable, evaluation_cells
 from .methods import METHODS, PeriodData, make_method
+from .predictive import discrepancy_var, gaussian_scores, pit
 
 DEFAULT_TRAIN = ("2014-01-01", "2014-09-01")
 DEFAULT_TEST = ("2014-09-01", "2015-01-01")
@@ -88,7 +92,7 @@ def _shift(data: PeriodData, offset) -> PeriodData:
 
 
 def _predict_all(names, train: PeriodData, test: PeriodData, model, farm, seed,
-                 offset=None, describe=None):
+                 offset=None, describe=None, variances=None):
     out = {}
     for name in names:
         base = name.removesuffix(MISALIGNMENT)
@@ -97,7 +101,26 @@ def _predict_all(names, train: PeriodData, test: PeriodData, model, farm, seed,
         out[name] = m.predict(te, model, farm)
         if describe is not None:
             describe[name] = m.describe()
+        if variances is not None:
+            variances[name] = m.predict_var(te, model, farm)
     return out
+
+
+def _se2(table: BinTable) -> np.ndarray:
+    """(B, N) the sampling variance of each bin's mean ratio."""
+    return table.std ** 2 / np.maximum(table.n[:, None], 1.0)
+
+
+def _parts(pred, var, table: BinTable, mask):
+    """Errors, sampling variances, method variances and weights of the scored cells."""
+    e, w = _errors(pred, table, mask)
+    return e, _se2(table)[mask], np.broadcast_to(var, mask.shape)[mask], w
+
+
+def _pscore(pred, var, sig2, table: BinTable, mask) -> dict:
+    """RMSE scores and the predictive scores with discrepancy variance ``sig2``."""
+    e, se2, v, w = _parts(pred, var, table, mask)
+    return {**_stats(e, w), **gaussian_scores(e, np.sqrt(se2 + v + sig2), w)}
 
 
 def _errors(pred, table: BinTable, mask):
@@ -199,7 +222,7 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     # --- choose by cross-validation over blocks of training months
     t1 = time.perf_counter()
     candidates = [m for m in methods if make_method(m).kind == "calibration"]
-    cv_rows, cv_preds = [], {m: [] for m in methods}
+    cv_rows, cv_preds, cv_vars = [], {m: [] for m in methods}, {m: [] for m in methods}
     blocks = _month_blocks(pd.to_datetime(clean_tr.time, utc=True), folds)
     fold_data = []
     for k, held in enumerate(blocks):
@@ -208,14 +231,17 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
         fit = _period_data(part_tr, farm, spec, col, day_mask(part_tr))
         out = _period_data(clean_tr[held], farm, spec, col, day_mask(clean_tr[held]))
         fold_data.append((fit, out))
-        preds = _predict_all(methods, fit, out, model, farm, seed)
+        fvars: dict = {}
+        preds = _predict_all(methods, fit, out, model, farm, seed, variances=fvars)
         mask, _ = evaluation_cells(out.all, farm, eval_speeds_ms, window_deg)
         ok = _scored_mask(preds, out.all, mask)
         for name in methods:
             cv_preds[name].append((preds[name], out.all, ok))
+            cv_vars[name].append(fvars[name])
             cv_rows.append(dict(method=name, fold=k + 1, **_score(preds[name], out.all, ok)))
-    cv = _pooled_cv(cv_preds)
-    best = min(candidates, key=lambda m: cv.loc[m, "rmse_weighted"]) if candidates else \
+    cv = _pooled_cv(cv_preds, cv_vars)
+    # chosen by the cross-validated CRPS of its predictive distribution (RMSE beside it)
+    best = min(candidates, key=lambda m: cv.loc[m, "crps"]) if candidates else \
         "persistence"
     # the static misalignment: applied only if it improves the chosen method in CV as well
     variant = best + MISALIGNMENT
@@ -223,14 +249,16 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     for k, (fit, out) in enumerate(fold_data):
         offset = _offsets(static_misalignment(fit.all.bins.samples, farm, n_boot=n_boot,
                                               seed=seed + k), farm.names)
-        p = _predict_all([variant], fit, out, model, farm, seed, offset=offset)[variant]
+        vv: dict = {}
+        p = _predict_all([variant], fit, out, model, farm, seed, offset=offset,
+                         variances=vv)[variant]
         var_preds.append((p, out.all, cv_preds[best][k][2] & np.isfinite(p)))
+        cv_vars.setdefault(variant, []).append(vv[variant])
         cv_rows.append(dict(method=variant, fold=k + 1, **_score(p, out.all,
                                                                  var_preds[-1][2])))
     cv_preds[variant] = var_preds
-    cv = _pooled_cv(cv_preds)
-    chosen = variant if cv.loc[variant, "rmse_weighted"] < cv.loc[best, "rmse_weighted"] \
-        else best
+    cv = _pooled_cv(cv_preds, cv_vars)
+    chosen = variant if cv.loc[variant, "crps"] < cv.loc[best, "crps"] else best
     cv = cv.join(pd.DataFrame(cv_rows).pivot(index="method", columns="fold",
                                              values="rmse_weighted").add_prefix("fold_"))
     timings["cross_validation_s"] = time.perf_counter() - t1
@@ -245,23 +273,28 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     if best.startswith("shrunk k="):      # what the lookup tables fit: the EnKF of the targets
         realisation = "shrunk EnKF k=" + best.split("=", 1)[1] + chosen[len(best):]
     names = methods + [variant] + ([realisation] if realisation else [])
+    tvars: dict = {}
     preds = _predict_all(names, data_tr, data_te, model, farm, seed,
-                         offset=_offsets(mis_tr, farm.names), describe=descriptions)
+                         offset=_offsets(mis_tr, farm.names), describe=descriptions,
+                         variances=tvars)
     mask, pairs = evaluation_cells(data_te.all, farm, eval_speeds_ms, window_deg)
     ok = _scored_mask(preds, data_te.all, mask)
     te = data_te.all
     floor = _stats(*_errors(te.obs + te.std / np.sqrt(te.n[:, None]), te, ok))
     noise = dict(weighted=floor["rmse_weighted"], unweighted=floor["rmse"])
     rows = []
+    sig2 = {name: _discrepancy(cv_preds, cv_vars, name) for name in names}
     for name in names:
         for pr in pairs.itertuples():
             rows.append(dict(method=name, up=pr.up, down=pr.down, spacing_d=pr.spacing_d,
                              bearing_deg=pr.bearing_deg,
-                             **_score(preds[name], te, ok & pr.mask)))
+                             **_pscore(preds[name], tvars[name], sig2[name], te, ok & pr.mask)))
         rows.append(dict(method=name, up="all", down="all", spacing_d=np.nan,
-                         bearing_deg=np.nan, **_score(preds[name], te, ok)))
+                         bearing_deg=np.nan, **_pscore(preds[name], tvars[name], sig2[name],
+                                                       te, ok)))
     scores = pd.DataFrame(rows)
-    cells = _cells(preds, te, ok, pairs)
+    scores["discrepancy_sd"] = [np.sqrt(sig2[m]) for m in scores.method]
+    cells = _cells(preds, te, ok, pairs, tvars, sig2)
     timings["test_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
     mis = pd.concat([mis_tr.assign(period="train"), mis_te.assign(period="test")],
@@ -275,16 +308,44 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
                       realisation, config, timings)
 
 
-def _pooled_cv(cv_preds: dict) -> pd.DataFrame:
+def _fold_parts(cv_preds, cv_vars, name):
+    return [_parts(p, v, t, m) for (p, t, m), v in zip(cv_preds[name], cv_vars[name])]
+
+
+def _discrepancy(cv_preds, cv_vars, name, leave_out=None) -> float:
+    """A method's discrepancy variance from its cross-validated errors (all folds, or all but
+    ``leave_out``); NaN for a method that was not cross-validated (the tables' realisation:
+    then 0 -- its discrepancy is its parent's question)."""
+    if name not in cv_preds or name not in cv_vars:
+        return 0.0
+    parts = [p for k, p in enumerate(_fold_parts(cv_preds, cv_vars, name)) if k != leave_out]
+    if not parts:
+        return 0.0
+    sig2 = discrepancy_var(*(np.concatenate([p[i] for p in parts]) for i in range(4)))
+    return 0.0 if not np.isfinite(sig2) else sig2
+
+
+def _pooled_cv(cv_preds: dict, cv_vars: dict | None = None) -> pd.DataFrame:
+    """Per method: the pooled cross-validated RMSE scores and, with ``cv_vars``, the pooled
+    predictive scores of every fold with the discrepancy fitted on the other folds."""
     rows = {}
     for name, parts in cv_preds.items():
         ew = [_errors(*part) for part in parts]
         rows[name] = _stats(np.concatenate([e for e, _ in ew]),
                             np.concatenate([w for _, w in ew]))
+        if cv_vars is not None and len(cv_vars.get(name, [])) == len(parts):
+            fp = _fold_parts(cv_preds, cv_vars, name)
+            sd = [np.sqrt(se2 + v + _discrepancy(cv_preds, cv_vars, name, k))
+                  for k, (e, se2, v, w) in enumerate(fp)]
+            rows[name].update(gaussian_scores(np.concatenate([p[0] for p in fp]),
+                                              np.concatenate(sd),
+                                              np.concatenate([p[3] for p in fp])))
+            rows[name]["discrepancy_sd"] = float(np.sqrt(_discrepancy(cv_preds, cv_vars,
+                                                                      name)))
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("method")
 
 
-def _cells(preds: dict, te: BinTable, ok, pairs) -> pd.DataFrame:
+def _cells(preds: dict, te: BinTable, ok, pairs, variances=None, sig2=None) -> pd.DataFrame:
     b, j = np.nonzero(ok)
     ws = te.keys.get_level_values(0).to_numpy()[b]
     wd = te.keys.get_level_values(1).to_numpy()[b]
@@ -297,14 +358,21 @@ def _cells(preds: dict, te: BinTable, ok, pairs) -> pd.DataFrame:
                              upstream=pair_of, n=te.n[b].astype(int),
                              direction_mean_deg=te.direction_deg[b], observed=te.obs[b, j],
                              observed_se=te.std[b, j] / np.sqrt(te.n[b])))
-    frames = [base.assign(method=name, predicted=p[b, j], error=p[b, j] - te.obs[b, j])
-              for name, p in preds.items()]
+    se2 = _se2(te)[b, j]
+    frames = []
+    for name, p in preds.items():
+        var = np.zeros_like(se2) if variances is None else \
+            np.broadcast_to(variances[name], ok.shape)[b, j]
+        sd = np.sqrt(se2 + var + (0.0 if sig2 is None else sig2[name]))
+        err = p[b, j] - te.obs[b, j]
+        frames.append(base.assign(method=name, predicted=p[b, j], error=err, predictive_sd=sd,
+                                  pit=pit(err, sd)))
     return pd.concat(frames, ignore_index=True)
 
 
 def write_validation(val: Validation, out) -> None:
     from ..metadata import write_metadata
-    from .report import plot_predicted_vs_observed, summary_markdown
+    from .report import plot_pit, plot_predicted_vs_observed, summary_markdown
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -313,6 +381,7 @@ def write_validation(val: Validation, out) -> None:
     val.cv.to_csv(out / "cross_validation.csv", index=False)
     val.misalignment.to_csv(out / "misalignment.csv", index=False)
     plot_predicted_vs_observed(val, out / "predicted_vs_observed.png")
+    plot_pit(val, out / "pit.png")
     (out / "summary.md").write_text(summary_markdown(val))
     write_metadata(out, config={**val.config, "chosen": val.chosen, "timings": val.timings},
                    seeds={"enkf_and_bootstrap": val.config["seed"]}, command="validate")
