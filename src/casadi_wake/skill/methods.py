@@ -24,6 +24,8 @@ direction, mean speed, vane means) where it can (:meth:`Method.predict`):
 ``shrunk EnKF k=K``
     the per-bin EnKF fitted to the ``shrunk k=K`` targets: the lookup tables' realisation of
     ``shrunk k=K`` (``data.shrinkage_samples = K``).
+``posterior``
+    the MCMC posterior of farm-wide ``kw``, ``sigma0`` and a model-inadequacy sd (emcee).
 ``floris TI=X %``
     FLORIS 4 defaults (GCH/Gauss, its NREL 5 MW turbine, layout scaled to its rotor in
     diameters) at turbulence intensity X; ``floris fitted`` picks X on the training period.
@@ -276,9 +278,58 @@ class Floris(Method):
                    if self.fitted else ""))
 
 
+class PosteriorMethod(Method):
+    """The MCMC posterior of farm-wide ``(kw, sigma0)`` with a model-inadequacy term
+    (:mod:`casadi_wake.estimation.posterior`): predicts the mean over posterior draws, with
+    their spread plus the inadequacy variance as its own predictive variance."""
+
+    name = "posterior"
+
+    def __init__(self, seed: int = 0, n_draws: int = 40):
+        self.seed, self.n_draws = seed, n_draws
+
+    def fit(self, train, model, farm):
+        from ..estimation.posterior import sample_posterior
+
+        t = train.all
+        self.post = sample_posterior(model, farm, t.direction_deg, t.speed_ms, t.yaw_deg, t.ref,
+                                     t.obs, t.std ** 2 / np.maximum(t.n[:, None], 1.0),
+                                     t.direction_sd_deg, n_walkers=12, n_steps=300,
+                                     burn=150, thin=3, seed=self.seed)
+        rng = np.random.default_rng(self.seed)
+        self.draws = self.post.samples_s3[rng.choice(self.post.samples_s3.shape[0],
+                                                     self.n_draws, replace=False)]
+        return self
+
+    def _draw_ratios(self, test, model, farm):
+        key = id(test.all)
+        if getattr(self, "_cache_key", None) != key:
+            n = farm.n_turbines
+            self._cache = np.array([model_ratios(model, farm, test.all, np.full(n, d[0]),
+                                                 np.full(n, d[1])) for d in self.draws])
+            self._cache_key = key
+        return self._cache
+
+    def predict(self, test, model, farm):
+        return self._draw_ratios(test, model, farm).mean(0)
+
+    def predict_var(self, test, model, farm):
+        return self._draw_ratios(test, model, farm).var(0) + np.mean(self.draws[:, 2] ** 2)
+
+    def describe(self):
+        iv = self.post.interval(0.9)
+        return (f"MCMC (emcee, {self.post.config['n_walkers']} walkers x "
+                f"{self.post.config['n_steps']} steps, {self.post.time_s:.0f} s, acceptance "
+                f"{self.post.acceptance:.2f}): kw {np.median(self.post.kw):.3f} "
+                f"[{iv[0, 0]:.3f}, {iv[0, 1]:.3f}], sigma0 {np.median(self.post.sigma0):.3f} "
+                f"[{iv[1, 0]:.3f}, {iv[1, 1]:.3f}], model inadequacy sd "
+                f"{np.median(self.post.sigma_d):.3f} [{iv[2, 0]:.3f}, {iv[2, 1]:.3f}] (90 %)")
+
+
 SHRINK_GRID = (10.0, 30.0, 100.0, 300.0)
 METHODS = ("persistence", "no wake", "shared", "per-turbine", "day/night", "per-bin EnKF",
-           *(f"shrunk k={k:g}" for k in SHRINK_GRID), "floris TI=6 %", "floris fitted")
+           *(f"shrunk k={k:g}" for k in SHRINK_GRID), "posterior", "floris TI=6 %",
+           "floris fitted")
 
 
 def make_method(name: str, seed: int = 0) -> Method:
@@ -291,6 +342,8 @@ def make_method(name: str, seed: int = 0) -> Method:
         return Pooled(name == "shared")
     if name == "day/night":
         return DayNight()
+    if name == "posterior":
+        return PosteriorMethod(seed)
     if name == "per-bin EnKF":
         return PerBinEnKF(seed)
     if name.startswith("shrunk EnKF k="):
