@@ -164,3 +164,28 @@ def test_filter_controller_in_the_loop_learns_and_earns_on_a_perfect_model():
     assert abs(kws[-1] - 0.09) < 0.015
     assert res.energy(3600) > 1.01 * aligned.energy(3600)
     assert all(h["n_observations"] == 6 for h in res.history)   # T1, T5, R free at 270
+
+
+def test_offline_steering_fit_recovers_the_response_of_a_perfect_model_campaign():
+    from casadi_wake.estimation.steering import fit_steering, steering_campaign, steering_gains
+
+    truth = MODEL.with_options(deflection_gain=0.6)
+    plant = ModelPlant(FARM, truth, kw=0.07, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=8 * 3600, turbulence_intensity=0.06),
+                             5)
+    blocks = steering_campaign(plant, FARM, inflow, REF, seed=1)
+    assert blocks.steered.sum() == len(blocks) // 2          # toggled blocks
+    steered = blocks[blocks.steered]
+    assert (steered[[f"setpoint_{i}" for i in range(9)]].abs().sum(1) > 0).all()
+    assert (steered[f"setpoint_{REF}"] == 0).all()
+    cut = 2 * len(blocks) // 3
+    fit = fit_steering(MODEL, FARM, blocks.iloc[:cut], REF)
+    # the forward model is the filter's (farm-mean direction nodes, mean speed), not the
+    # plant's per-second evaluation: recovered to about 0.1
+    assert fit.kw == pytest.approx(0.07, abs=0.012)
+    assert fit.deflection_gain == pytest.approx(0.6, abs=0.15)
+    before = fit_steering(MODEL, FARM, blocks.iloc[:cut], REF, fit_gain=False)
+    assert before.deflection_gain == 1.0
+    gains = steering_gains(MODEL, FARM, blocks.iloc[cut:], REF, fit)
+    assert len(gains) == (len(blocks) - cut) // 2 or len(gains) == (len(blocks) - cut + 1) // 2
+    assert np.mean(np.abs(gains.predicted_pct - gains.realised_pct)) < 1.0

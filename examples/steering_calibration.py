@@ -1,0 +1,133 @@
+"""Calibrate the model's steering response on FLORIS-generated yawed data (issue 21).
+
+    python examples/steering_calibration.py [--hours 12] [--out results/steering] [--overwrite]
+
+A field campaign with toggled 10-min blocks (steering off / upstream turbines at 10, 20 or
+25 deg, nacelle held) on the LES layout, run in FLORIS GCH at TI 6, 10 and 15 % on the
+closed loop's turbulent inflow; every steered block also run aligned on the same seconds (its
+counterfactual). The first two thirds of the blocks (in time) train, the last third tests.
+Two fits per TI: **before** (``kw`` only, the steering response held at the model's 1) and
+**after** (``kw`` and ``deflection_gain``). On the test blocks: the model-predicted against
+FLORIS's realised steering gain, pooled (the ratio of their sums) and per block, and the
+coverage of the 90 % predictive interval (the fit's parameter spread and the gain discrepancy
+of its training blocks). Writes ``summary.md``, ``gains.csv``, ``blocks.csv``,
+``steering_gain.png`` and ``metadata.json``.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from casadi_wake import LiftingLineModel, WindFarm
+from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
+from casadi_wake.closedloop.plant import FlorisPlant, floris_rotor_diameter
+from casadi_wake.estimation.steering import (fit_steering, steering_campaign, steering_gains,
+                                             steering_skill)
+from casadi_wake.metadata import write_metadata
+from casadi_wake.outputs import OutputSet
+
+TIS = (0.06, 0.10, 0.15)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hours", type=float, default=12.0)
+    ap.add_argument("--out", default="results/steering")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--overwrite", action="store_true")
+    args = ap.parse_args(argv)
+    farm = WindFarm.les_layout(floris_rotor_diameter())
+    ref = farm.names.index("R")
+    rows, gains_all, blocks_all = [], [], []
+    with OutputSet(Path(args.out), "steering-calibration", overwrite=args.overwrite,
+                   resumable=False) as work:
+        for ti in TIS:
+            plant = FlorisPlant(farm, ti)
+            model = LiftingLineModel(power_exponent=plant.yaw_loss_exponent,
+                                     negative_kw="allow")
+            spec = InflowSpec(duration_s=int(args.hours * 3600), turbulence_intensity=ti)
+            inflow = generate_inflow(farm, spec, args.seed + int(round(1000 * ti)))
+            blocks = steering_campaign(plant, farm, inflow, ref, seed=args.seed)
+            cut = int(round(2 * len(blocks) / 3))
+            train, test = blocks.iloc[:cut], blocks.iloc[cut:]
+            blocks_all.append(blocks.assign(turbulence_intensity=ti,
+                                            part=np.where(blocks.index < cut, "train", "test")))
+            for label, fit_gain in (("before", False), ("after", True)):
+                fit = fit_steering(model, farm, train, ref, fit_gain=fit_gain)
+                g = steering_gains(model, farm, test, ref, fit)
+                sk = steering_skill(g, fit.gain_discrepancy_sd)
+                gains_all.append(g.assign(turbulence_intensity=ti, fit=label))
+                rows.append(dict(turbulence_intensity=ti, fit=label, kw=fit.kw,
+                                 deflection_gain=fit.deflection_gain,
+                                 gain_sd=float(np.sqrt(max(fit.covariance[1, 1], 0.0))),
+                                 ratio_residual_sd=fit.residual_sd,
+                                 gain_discrepancy_sd_pct=fit.gain_discrepancy_sd, **sk))
+        table = pd.DataFrame(rows)
+        gains = pd.concat(gains_all, ignore_index=True)
+        table.to_csv(work / "summary.csv", index=False)
+        gains.to_csv(work / "gains.csv", index=False)
+        pd.concat(blocks_all, ignore_index=True).to_csv(work / "blocks.csv", index=False)
+        _figure(gains, work / "steering_gain.png")
+        pooled = {lab: steering_skill(gains[gains.fit == lab], 0.0)["ratio"]
+                  for lab in ("before", "after")}
+        cover = {lab: float(np.average(table[table.fit == lab].coverage,
+                                       weights=table[table.fit == lab].n_blocks))
+                 for lab in ("before", "after")}
+        lines = ["# Steering response calibrated on FLORIS-generated yawed data", "",
+                 f"LES layout, FLORIS GCH at TI {', '.join(f'{100 * t:.0f}' for t in TIS)} %, "
+                 f"{args.hours:g} h of the closed loop's 1-s inflow per TI cut into 10-min "
+                 "blocks toggled between aligned and steering (upstream turbines at 10, 20 or "
+                 "25 deg, nacelle held), every steered block also run aligned on the same "
+                 "seconds. Train: the first two thirds of the blocks; test: the last third "
+                 "(blocks the fit never saw). `python examples/steering_calibration.py`.", "",
+                 "| TI | fit | kw | deflection gain | test blocks | predicted (%) | "
+                 "realised (%) | predicted / realised | 90 % coverage |",
+                 "|---|---|---|---|---|---|---|---|---|"]
+        for r in table.itertuples():
+            lines.append(f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | {r.kw:.3f} | "
+                         f"{r.deflection_gain:.2f} ± {r.gain_sd:.2f} | {r.n_blocks} | "
+                         f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | "
+                         f"{r.ratio:.2f} | {100 * r.coverage:.0f} % |")
+        lines += ["", f"Pooled over the TIs, predicted / realised steering gain: before "
+                  f"{pooled['before']:.2f}, after {pooled['after']:.2f} (target [0.8, 1.25]); "
+                  f"90 % interval coverage of the steered test blocks: before "
+                  f"{100 * cover['before']:.0f} %, after {100 * cover['after']:.0f} % (target "
+                  "≥ 85 %).", "",
+                  "Reading: `before` is the lifting-line model with only its wake growth fitted "
+                  "to the same blocks; `after` adds the steering response. The predictive "
+                  "interval is Gaussian: the spread of the predicted gain over draws of the "
+                  "fit's (kw, gain) covariance plus the rms gain residual of the training "
+                  "blocks.", ""]
+        (work / "summary.md").write_text("\n".join(lines))
+        write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(TIS),
+                                         offsets_deg=[10, 20, 25], block_min=10),
+                       seeds={"inflow": args.seed}, command="steering-calibration")
+    print("\n".join(lines))
+    return table
+
+
+def _figure(gains: pd.DataFrame, path: Path) -> None:
+    from casadi_wake.plotting import plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4), sharex=True, sharey=True,
+                             constrained_layout=True)
+    for ax, lab in zip(axes, ("before", "after")):
+        g = gains[gains.fit == lab]
+        for j, (ti, h) in enumerate(g.groupby("turbulence_intensity")):
+            ax.errorbar(h.realised_pct, h.predicted_pct, yerr=1.645 * h.predicted_sd_pct,
+                        fmt="o", ms=3, color=f"C{j}", label=f"TI {100 * ti:.0f} %", alpha=0.7)
+        lim = [float(min(gains[["predicted_pct", "realised_pct"]].min().min(), -1)),
+               float(max(gains[["predicted_pct", "realised_pct"]].max().max(), 1))]
+        ax.plot(lim, lim, "k:", lw=0.8)
+        ax.set_title(f"{lab}: steering gain of test blocks", fontsize=9)
+        ax.set_xlabel("FLORIS realised (%)")
+    axes[0].set_ylabel("model predicted (%)")
+    axes[0].legend(fontsize=7)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,211 @@
+"""Calibrating the steering response from yawed data (issue 21), numpy + scipy.
+
+There is no open yawed SCADA, so the data are generated as a field campaign runs them: the
+closed loop's turbulent 1-s inflow through an independent plant (FLORIS), cut into
+``block_min``-minute blocks, each block **toggled** between steering off (aligned) and one of
+the campaign's offset sets (the upstream turbines at ``+-offset`` deg, the sign following the
+side the wind comes from, nacelle held over the block so the misalignment follows the wind),
+the reference turbine aligned. Each block keeps the 10-min statistics a SCADA system logs: mean
+direction and speed, the direction deviations' quantile nodes, each turbine's mean
+misalignment and mean power. The plant is also run aligned on the same inflow, so every steered
+block has its counterfactual: the **realised steering gain** of the block is the non-reference
+energy with steering over that without, on the same seconds.
+
+:func:`fit_steering` fits ``kw`` and the model's ``deflection_gain`` by least squares to the
+training blocks' power ratios (each waked turbine over the mean aligned-equivalent power of the
+turbines the model sees unwaked, the filter's observation of :mod:`casadi_wake.estimation.
+tracking`), at each block's direction nodes. :func:`steering_skill` scores a fit on blocks it
+did not see: the model-predicted gain of every steered block against the realised one, pooled
+and per direction bin, with a predictive interval from the fit's parameter uncertainty and a
+discrepancy fitted on the training blocks' gain residuals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+from scipy.optimize import least_squares
+
+from ..angles import circular_mean_deg, wrap180
+
+N_NODES = 9
+
+
+def _nodes(dev):
+    return np.quantile(dev, (np.arange(N_NODES) + 0.5) / N_NODES)
+
+
+def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=(10.0, 20.0, 25.0),
+                      block_min: float = 10.0, seed: int = 0) -> pd.DataFrame:
+    """One row per block of ``inflow`` (see the module docstring): ``block, steered, offset_deg,
+    direction_deg, speed_ms, node_k`` (K direction nodes, deg), ``gamma_<i>`` (mean
+    misalignment, deg), ``power_<i>`` (mean power, plant units), ``aligned_power_<i>`` (the
+    same seconds run aligned) for every turbine ``i``. Block ``b`` is steered when ``b`` is
+    odd (toggled blocks), its offset drawn from ``offsets_deg`` with a seeded generator."""
+    from ..geometry import wind_frame
+
+    rng = np.random.default_rng(seed)
+    n = farm.n_turbines
+    length = int(round(block_min * 60))
+    rows = []
+    for b, a in enumerate(range(0, inflow.time_s.size - length + 1, length)):
+        sl = slice(a, a + length)
+        wd_tn = inflow.direction_deg_tn[sl]
+        mean_n = circular_mean_deg(wd_tn, 0)
+        farm_dir = circular_mean_deg(wd_tn, 1)
+        mean = float(circular_mean_deg(farm_dir))
+        dev = wrap180(farm_dir - mean)
+        steered = bool(b % 2)
+        off = float(rng.choice(offsets_deg)) if steered else 0.0
+        g = np.zeros(n)
+        if steered:
+            # the upstream turbines of the block's mean direction (anything with a turbine
+            # 1-10 D behind it within 2 D cross-stream) at +off; the side flips with the
+            # direction's side of the row, as a table would
+            xp, yp = wind_frame(farm.x_m, farm.y_m, np.radians([mean]), farm.diameter_m)
+            dx = xp[0][None, :] - xp[0][:, None]
+            dy = yp[0][None, :] - yp[0][:, None]
+            hit = (dx > 1.0) & (dx < 10.0) & (np.abs(dy) < 2.0)
+            for i in range(n):
+                if i != reference and hit[i].any():
+                    side = np.sign(np.mean(dy[i][hit[i]])) or 1.0
+                    g[i] = off * side
+        gam = g[None, :] + wrap180(wd_tn - mean_n[None, :])
+        p = plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl], gam)
+        p0 = (plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl],
+                           wrap180(wd_tn - mean_n[None, :])) if steered else p)
+        row = dict(block=b, steered=steered, offset_deg=off, direction_deg=mean,
+                   speed_ms=float(inflow.speed_ms_tn[sl].mean()))
+        row.update({f"node_{k}": v for k, v in enumerate(_nodes(dev))})
+        row.update({f"setpoint_{i}": g[i] for i in range(n)})
+        row.update({f"gamma_{i}": float(np.mean(gam[:, i])) for i in range(n)})
+        row.update({f"power_{i}": float(p[:, i].mean()) for i in range(n)})
+        row.update({f"aligned_power_{i}": float(p0[:, i].mean()) for i in range(n)})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _block_arrays(blocks: pd.DataFrame, n: int):
+    nodes = blocks[[f"node_{k}" for k in range(N_NODES)]].to_numpy(float)
+    sp = blocks[[f"setpoint_{i}" for i in range(n)]].to_numpy(float)
+    p = blocks[[f"power_{i}" for i in range(n)]].to_numpy(float)
+    p0 = blocks[[f"aligned_power_{i}" for i in range(n)]].to_numpy(float)
+    return blocks.direction_deg.to_numpy(float), blocks.speed_ms.to_numpy(float), nodes, sp, p, p0
+
+
+def model_block_powers(model, farm, direction_b, speed_b, nodes_bk, setpoint_bn, kw, sigma0,
+                       gain) -> np.ndarray:
+    """(B, N) the model's mean powers of each block over its direction nodes (nacelle held:
+    the misalignment at node ``d`` is ``setpoint + d``)."""
+    b, k = nodes_bk.shape
+    wd = (direction_b[:, None] + nodes_bk).ravel()
+    yaw = np.clip(np.repeat(setpoint_bn, k, 0) + nodes_bk.ravel()[:, None], -89.0, 89.0)
+    p = model.turbine_powers(farm, wd, np.repeat(speed_b, k), yaw, kw, sigma0,
+                             deflection_gain=np.full(wd.size, float(gain)))
+    return p.reshape(b, k, -1).mean(1)
+
+
+def _ratios(p_bn, free_n, setpoint_bn, power_exponent, nodes_bk=None):
+    cos_p = np.cos(np.radians(setpoint_bn[:, free_n])) ** power_exponent
+    ref = (p_bn[:, free_n] / np.maximum(cos_p, 1e-3)).mean(1)
+    return p_bn[:, ~free_n] / ref[:, None]
+
+
+@dataclass
+class SteeringFit:
+    kw: float
+    deflection_gain: float
+    sigma0: float
+    covariance: np.ndarray          # (2, 2) of (kw, gain) from the Jacobian
+    residual_sd: float              # rms ratio residual of the training blocks
+    gain_discrepancy_sd: float      # sd of the training blocks' gain residuals (% points)
+    free_n: np.ndarray
+
+
+def fit_steering(model, farm, blocks: pd.DataFrame, reference: int, sigma0: float = 0.25,
+                 free_n=None, fit_gain: bool = True) -> SteeringFit:
+    """Least-squares ``kw`` (and ``deflection_gain`` with ``fit_gain``) to the blocks' power
+    ratios; ``free_n`` (N,) bool the turbines used as the free-stream reference (default:
+    those the model sees unwaked at the blocks' median direction, aligned)."""
+    n = farm.n_turbines
+    wd, ws, nodes, sp, p, p0 = _block_arrays(blocks, n)
+    pe = model.power_exponent
+    if free_n is None:
+        ue = model.evaluate(farm, float(np.median(wd)), float(np.median(ws)), np.zeros(n),
+                            0.06, sigma0)["ue"][0]
+        free_n = ue >= 0.995
+    obs = _ratios(p, free_n, sp, pe)
+
+    def resid(th):
+        g = th[1] if fit_gain else 1.0
+        pm = model_block_powers(model, farm, wd, ws, nodes, sp, th[0], sigma0, g)
+        return (_ratios(pm, free_n, sp, pe) - obs).ravel()
+
+    res = least_squares(resid, [0.08, 1.0] if fit_gain else [0.08, 1.0],
+                        bounds=([0.005, 0.0], [0.4, 5.0]) if fit_gain else ([0.005, 0.999],
+                                                                              [0.4, 1.001]),
+                        diff_step=1e-3)
+    dof = max(res.fun.size - 2, 1)
+    s2 = float(np.sum(res.fun ** 2) / dof)
+    jac = res.jac if fit_gain else res.jac[:, :1]
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * s2
+    except np.linalg.LinAlgError:
+        cov = np.full((jac.shape[1],) * 2, np.nan)
+    if not fit_gain:
+        cov = np.array([[cov[0, 0], 0.0], [0.0, 0.0]])
+    fit = SteeringFit(float(res.x[0]), float(res.x[1]) if fit_gain else 1.0, sigma0, cov,
+                      float(np.sqrt(s2)), 0.0, free_n)
+    tr = steering_gains(model, farm, blocks, reference, fit)
+    fit.gain_discrepancy_sd = float(np.sqrt(max(0.0, np.mean(
+        (tr.predicted_pct - tr.realised_pct) ** 2)))) if len(tr) else 0.0
+    return fit
+
+
+def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: SteeringFit,
+                   n_draws: int = 40, seed: int = 0) -> pd.DataFrame:
+    """Per steered block: the model-predicted and the realised steering gain (% of the
+    non-reference energy) and the predicted gain's sd from the fit's parameter uncertainty
+    (draws of ``(kw, gain)`` from its covariance)."""
+    n = farm.n_turbines
+    st = blocks[blocks.steered]
+    if st.empty:
+        return pd.DataFrame(columns=["block", "direction_deg", "offset_deg", "predicted_pct",
+                                     "realised_pct", "predicted_sd_pct"])
+    wd, ws, nodes, sp, p, p0 = _block_arrays(st, n)
+    others = np.arange(n) != reference
+    real = 100 * (p[:, others].sum(1) / p0[:, others].sum(1) - 1)
+
+    def gain_of(kw, g):
+        on = model_block_powers(model, farm, wd, ws, nodes, sp, kw, fit.sigma0, g)
+        off = model_block_powers(model, farm, wd, ws, nodes, np.zeros_like(sp), kw, fit.sigma0,
+                                 g)
+        return 100 * (on[:, others].sum(1) / off[:, others].sum(1) - 1)
+
+    pred = gain_of(fit.kw, fit.deflection_gain)
+    rng = np.random.default_rng(seed)
+    cov = np.nan_to_num(fit.covariance)
+    draws = rng.multivariate_normal([fit.kw, fit.deflection_gain], cov, n_draws)
+    draws = np.clip(draws, [0.005, 0.0], [0.4, 5.0])
+    spread = np.array([gain_of(*d) for d in draws]).std(0)
+    return pd.DataFrame(dict(block=st.block.to_numpy(), direction_deg=wd,
+                             offset_deg=st.offset_deg.to_numpy(), predicted_pct=pred,
+                             realised_pct=real, predicted_sd_pct=spread))
+
+
+def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float = 0.9) -> dict:
+    """Pooled ratio of predicted to realised gain (sum over blocks), and the coverage of the
+    ``level`` predictive interval (parameter spread and the training discrepancy)."""
+    if gains.empty:
+        return dict(n_blocks=0, ratio=np.nan, coverage=np.nan)
+    sd = np.sqrt(gains.predicted_sd_pct ** 2 + discrepancy_sd_pct ** 2)
+    half = stats.norm.ppf(0.5 + level / 2) * sd
+    inside = np.abs(gains.predicted_pct - gains.realised_pct) <= half
+    real = gains.realised_pct.sum()
+    return dict(n_blocks=int(len(gains)), predicted_mean_pct=float(gains.predicted_pct.mean()),
+                realised_mean_pct=float(gains.realised_pct.mean()),
+                ratio=float(gains.predicted_pct.sum() / real) if real != 0 else np.nan,
+                coverage=float(inside.mean()))
