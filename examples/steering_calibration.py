@@ -37,13 +37,17 @@ def main(argv=None):
     ap.add_argument("--out", default="results/steering")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--overwrite", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="a smoke run: 1.5 h at TI 6 %%")
     args = ap.parse_args(argv)
+    tis = (0.06,) if args.quick else TIS
+    if args.quick:
+        args.hours = 1.5
     farm = WindFarm.les_layout(floris_rotor_diameter())
     ref = farm.names.index("R")
     rows, gains_all, blocks_all = [], [], []
     with OutputSet(Path(args.out), "steering-calibration", overwrite=args.overwrite,
                    resumable=False) as work:
-        for ti in TIS:
+        for ti in tis:
             plant = FlorisPlant(farm, ti)
             model = LiftingLineModel(power_exponent=plant.yaw_loss_exponent,
                                      negative_kw="allow")
@@ -76,7 +80,7 @@ def main(argv=None):
                                        weights=table[table.fit == lab].n_blocks))
                  for lab in ("before", "after")}
         lines = ["# Steering response calibrated on FLORIS-generated yawed data", "",
-                 f"LES layout, FLORIS GCH at TI {', '.join(f'{100 * t:.0f}' for t in TIS)} %, "
+                 f"LES layout, FLORIS GCH at TI {', '.join(f'{100 * t:.0f}' for t in tis)} %, "
                  f"{args.hours:g} h of the closed loop's 1-s inflow per TI cut into 10-min "
                  "blocks toggled between aligned and steering (upstream turbines at 10, 20 or "
                  "25 deg, nacelle held), every steered block also run aligned on the same "
@@ -101,7 +105,7 @@ def main(argv=None):
                   "fit's (kw, gain) covariance plus the rms gain residual of the training "
                   "blocks.", ""]
         (work / "summary.md").write_text("\n".join(lines))
-        write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(TIS),
+        write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(tis),
                                          offsets_deg=[10, 20, 25], block_min=10),
                        seeds={"inflow": args.seed}, command="steering-calibration")
     print("\n".join(lines))

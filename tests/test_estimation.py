@@ -148,3 +148,27 @@ def test_nan_members_raise_clear_error(monkeypatch):
     with pytest.raises(EstimationError, match="NaN"):
         estimate_parameters(MODEL, farm, 270.0, 7.0, [0, 0], [1.0, 0.5], [0.0, 0.1],
                             bin_label="bad bin")
+
+
+def test_posterior_scenarios_for_the_tables_cover_the_truth(synthetic_calibration):
+    """``data.parameter_scenarios = "posterior"``: every bin of a *_param strategy plans over
+    the same equally weighted posterior draws, which bracket the synthetic truth."""
+    from casadi_wake.config import load_config
+    from casadi_wake.tables.synthesis import build_tasks
+
+    cal, truth = synthetic_calibration
+    names = list(ROW.names)
+    cfg = load_config({"data": {"parameter_scenarios": "posterior", "n_scenarios": 7,
+                                "static_misalignment": "none"},
+                       "farm": {"layout": {"x_m": ROW.x_m.tolist(), "y_m": ROW.y_m.tolist(),
+                                           "diameter_m": ROW.diameter_m, "names": names}},
+                       "model": {"power_exponent": 2.0},
+                       "bins": {"speeds_ms": [7.0]},
+                       "table": {"strategies": ["a0_param"]}})
+    tasks = [t for t in build_tasks(cfg, cal) if t["status"] == "ok"]
+    assert tasks and all(t.get("parameter_scenarios") == "posterior" for t in tasks)
+    kw = np.asarray(tasks[0]["kw_scen"])
+    assert kw.shape == (7, ROW.n_turbines)
+    assert all(np.array_equal(np.asarray(t["kw_scen"]), kw) for t in tasks)
+    np.testing.assert_allclose(tasks[0]["weights_scen"], 1 / 7)
+    assert kw.min() <= 0.05 + 0.015 and kw.max() >= 0.05 - 0.015

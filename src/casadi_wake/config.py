@@ -186,8 +186,7 @@ class FarmConfig(Section):
 
 class EnergyConfig(Section):
     # wind rose for the AEP of a table (needs farm.turbine): "none", "scada" (the configured
-    # SCADA over energy.time_range, default data.time_range), or a long csv
-    # (wind_direction_deg, wind_speed_ms, frequency)
+    # SCADA over energy.time_range, default data.time_range), or a long csv (direction, ...)
     wind_rose: str = "none"
     time_range: Period | None = None
     bootstrap: Annotated[int, Field(ge=0, le=10000)] = 200
@@ -230,9 +229,10 @@ class DataConfig(Section):
     time_range: Period | None = None         # [start, end) UTC of the calibration data
     northing: bool = True
     n_scenarios: Annotated[int, Field(ge=1, le=99)] = 9
-    # bin targets shrunk toward a per-turbine pooled fit with weight n / (n + k); "none": raw
-    # bin means (30: chosen by `casadi-wake validate` on La Haute Borne)
+    # bin targets shrunk toward a per-turbine pooled fit, weight n / (n + k); "none": raw means
     shrinkage_samples: Union[NonNegative, Literal["none"]] = 30.0
+    # the *_param strategies' scenarios: the per-bin EnKF's, or draws of the MCMC posterior
+    parameter_scenarios: Literal["enkf", "posterior"] = "enkf"
     # the vane means of turbines with a significant static misalignment shifted by it
     static_misalignment: Literal["significant", "none"] = "significant"
     kw: Annotated[FiniteFloat, Field(gt=0.0, lt=1.0)] = 0.05       # prescribed only

@@ -151,6 +151,28 @@ def _no_wake_scenarios(t: dict, n_scen: int) -> dict:
                 weights_scen=[1.0 / n_scen] * n_scen)
 
 
+def posterior_scenarios(cfg, calibration, farm, n_scen: int) -> dict:
+    """The MCMC posterior of farm-wide ``(kw, sigma0)`` (with its model-inadequacy term,
+    :mod:`casadi_wake.estimation.posterior`) on the calibration's bins; ``n_scen`` of its
+    draws as equally weighted parameter scenarios of every bin (seeded by the config's
+    ``seed``)."""
+    from ..estimation.posterior import sample_posterior
+    from ..model import LiftingLineModel
+    from ..skill.bintable import BinTable
+
+    t = BinTable.from_bins(calibration.binned, list(farm.names))
+    post = sample_posterior(LiftingLineModel(**cfg.model.options()), farm, t.direction_deg,
+                            t.speed_ms, t.yaw_deg, t.ref, t.obs,
+                            t.std ** 2 / np.maximum(t.n[:, None], 1.0), t.direction_sd_deg,
+                            n_walkers=12, n_steps=300, burn=150, thin=3, seed=cfg.seed)
+    sc = post.scenario_set(n_scen, seed=cfg.seed)
+    n = farm.n_turbines
+    return dict(kw_scen=np.repeat(sc.kw[:, :1], n, 1).tolist(),
+                sigma0_scen=np.repeat(sc.sigma0[:, :1], n, 1).tolist(),
+                weights_scen=(sc.weights / sc.weights.sum()).tolist(),
+                parameter_scenarios="posterior")
+
+
 def build_tasks(cfg, calibration=None) -> list[dict]:
     """Task dicts for every (strategy, speed, direction) bin of the configuration."""
     farm = farm_from_config(cfg)
@@ -161,7 +183,7 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
     ye_plain = ye.model_dump() if hasattr(ye, "model_dump") else ye
     n_scen = cfg.data.n_scenarios
     tasks = []
-    bins = scen = cond = None
+    bins = scen = cond = posterior = None
     if cfg.data.source == "calibration":
         if calibration is None:
             raise ValueError("data.source = 'calibration' needs a calibration")
@@ -174,6 +196,8 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
         scen_groups = {k: g for k, g in scen.groupby(["wind_speed_ms", "wind_direction_deg"])} \
             if len(scen) else {}
         pooled_sd = pooled_yaw_sd(calibration.conditions)
+        if cfg.data.parameter_scenarios == "posterior":
+            posterior = posterior_scenarios(cfg, calibration, farm, n_scen)
         correction = static_corrections(cfg, calibration, names)
     if bins is None:
         correction = [0.0] * n
@@ -204,7 +228,9 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
                     t["yaw_error"] = (dict(mean_deg=0.0, sd_deg=shrunk_sd(
                         float(c.yaw_error_sd_deg), int(c.n), pooled_sd))
                                       if ye == "from_bins" else ye_plain)
-                    if st.parameters:
+                    if st.parameters and posterior is not None:
+                        t.update(posterior)
+                    elif st.parameters:
                         g = scen_groups.get((ws, wd))
                         if g is not None:
                             g = g.sort_values(["scenario", "turbine"])
