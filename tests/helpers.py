@@ -47,3 +47,15 @@ def start_table_run(cfg_path, out, n_bins: int, scheduler: str = "inprocess",
     while len(list(bins.glob("*.json"))) < n_bins and time.time() - t0 < 120:
         time.sleep(0.1)
     return proc
+
+
+def load_example(name: str):
+    """The module of ``examples/<name>.py`` (its ``main`` runs it as the command line would)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

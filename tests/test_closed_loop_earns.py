@@ -192,15 +192,10 @@ def test_offline_steering_fit_recovers_the_response_of_a_perfect_model_campaign(
 
 
 def test_steering_calibration_example_quick(tmp_path):
-    import importlib.util
-    from pathlib import Path
+    from helpers import load_example
 
     pytest.importorskip("floris")
-    path = Path(__file__).resolve().parents[1] / "examples" / "steering_calibration.py"
-    spec = importlib.util.spec_from_file_location("steering_calibration", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    table = mod.main(["--quick", "--out", str(tmp_path / "s")])
+    table = load_example("steering_calibration").main(["--quick", "--out", str(tmp_path / "s")])
     assert set(table.fit) == {"before", "after"}
     assert (table[table.fit == "before"].deflection_gain == 1.0).all()
     for name in ("summary.md", "gains.csv", "blocks.csv", "steering_gain.png",

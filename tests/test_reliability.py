@@ -398,12 +398,9 @@ def test_reliability_report_script_quick(tmp_path):
 
 
 def test_closed_loop_example_quick(tmp_path):
-    import importlib.util
+    from helpers import load_example
 
-    spec = importlib.util.spec_from_file_location("closed_loop_example",
-                                                  ROOT / "examples" / "closed_loop.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_example("closed_loop")
     pytest.importorskip("floris")
     res = mod.main(["--quick", "--out", str(tmp_path / "cl"), "--periods-out",
                     str(tmp_path / "periods")])
