@@ -286,3 +286,41 @@ def test_large_diagonal_solves_converge_to_a_stationary_point(rows, s, wd):
             assert abs(slope) < 1e-4, (j, y[j], slope)
         else:
             assert slope * np.sign(y[j]) > -1e-4, (j, y[j], slope)
+
+
+def test_cvar_objective_is_no_better_in_the_mean_and_no_worse_in_the_tail():
+    """risk_alpha (issue 20): the CVaR solution's worst-share mean gain is at least the
+    mean-optimal solution's, and its mean gain at most the mean-optimal one's (each is the
+    optimum of its own objective); the CVaR is computed here by hand from the scenario gains."""
+    from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
+    from casadi_wake.scenarios import ScenarioSet
+
+    farm = WindFarm.les_layout(126.0)
+    model = LiftingLineModel(power_exponent=1.88)
+    d = np.linspace(-6.0, 6.0, 10)
+    sc = ScenarioSet.from_samples(direction_offset_deg=d, yaw_error_deg=d[:, None])
+    bounds = np.tile([-30.0, 30.0], (9, 1))
+    bounds[8] = 0.0
+    r = sc.resolve(9, 272.0, 8.0, 0.06, 0.25)
+
+    def gains(g):
+        p = model.turbine_powers(farm, r["wind_direction_deg"], 8.0, g[None, :] +
+                                 r["yaw_error_deg"], 0.06, 0.25).sum(1)
+        p0 = model.turbine_powers(farm, r["wind_direction_deg"], 8.0, r["yaw_error_deg"], 0.06,
+                                  0.25).sum(1)
+        return p - p0
+
+    def cvar(x, alpha):                  # equal masses: the mean of the worst alpha share
+        return np.sort(x)[: int(round(alpha * x.size))].mean()
+
+    out = {}
+    for alpha in (None, 0.3):
+        res = solve_setpoints(model, farm, 272.0, 8.0, 0.06, 0.25, scenarios=sc,
+                              yaw_bounds_deg=bounds, risk_alpha=alpha)
+        assert res.success, res.status
+        out[alpha] = gains(res.yaw_deg)
+    assert out[0.3].mean() <= out[None].mean() + 1e-6
+    assert cvar(out[0.3], 0.3) >= cvar(out[None], 0.3) - 1e-6
+    assert cvar(out[0.3], 0.3) >= -1e-6             # aligned (gain 0) is feasible
+    with pytest.raises(ValueError, match="risk_alpha"):
+        solve_setpoints(model, farm, 272.0, 8.0, 0.06, 0.25, scenarios=sc, risk_alpha=1.0)

@@ -135,6 +135,7 @@ class Controller:
     plant: object = None
     table: object = None
     oracle_stride_s: int = 30
+    risk_alpha: float | None = None     # CVaR level of the farm gain (None: the expected power)
     seed: int = 0
     history: list = field(default_factory=list)
     _last_gamma: np.ndarray | None = None
@@ -321,7 +322,8 @@ class Controller:
         res = solve_setpoints(model, self.farm, [alpha, alpha], st.speed_ms, kw, sig,
                               scenarios=[sets, sets], yaw_bounds_deg=self._bounds(),
                               dt_s=[t1, period_s - t1], rate_limit_deg_s=self.rate_deg_s,
-                              nacelle_deg=nacelle_deg, yaw_prev_deg=self._last_gamma)
+                              nacelle_deg=nacelle_deg, yaw_prev_deg=self._last_gamma,
+                              risk_alpha=self.risk_alpha)
         gamma = np.where(np.arange(n) == self.reference, 0.0, res.yaw_deg[-1])
         info = dict(status=res.status, kw=float(np.mean(kw)), sigma0=float(np.mean(sig)),
                     deflection_gain=float(gain), expected_power=res.expected_power,

@@ -173,7 +173,7 @@ class SetpointOptimizer:
     def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,
                  horizon: int = 1, rate_limited: bool = False, soft_bounds: bool = True,
                  hessian: str = "limited-memory", ipopt_options: dict | None = None,
-                 pairs: str = "auto"):
+                 pairs: str = "auto", risk_alpha: float | None = None):
         v.choice("hessian", hessian, ("exact", "limited-memory"))
         v.choice("pairs", pairs, PAIRS)
         if pairs == "pruned" and not model.footprint:
@@ -183,8 +183,11 @@ class SetpointOptimizer:
         n = farm.n_turbines
         self.pruned = pairs == "pruned" or (pairs == "auto" and model.footprint and (
             n >= PRUNE_MIN_TURBINES or n_scenarios * n * (n - 1) // 2 >= PRUNE_MIN_PAIR_SCENARIOS))
+        if risk_alpha is not None and not 0.0 < float(risk_alpha) < 1.0:
+            raise ValueError(f"risk_alpha must lie in (0, 1) (1 is the mean: leave it None), "
+                             f"got {risk_alpha!r}")
         self._nlp_args = (n_scenarios, horizon, rate_limited, soft_bounds, hessian,
-                          ipopt_options)
+                          ipopt_options, risk_alpha)
         self._sectors: dict = {}      # sector key -> PairStructure
         self._nlps: dict = {}         # structure key -> SetpointNLP
         self._dense = None if self.pruned else SetpointNLP(
@@ -349,19 +352,23 @@ def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direct
     return float(np.dot(r["weights"] * speed_factor(farm, r), p.sum(1)))
 
 
-def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian):
+def _optimizer_for(model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian,
+                   risk_alpha=None):
     # the steering response enters the pair numbers only: one NLP serves every gain
     key = (tuple(kv for kv in model_key(model) if kv[0] != "deflection_gain"), farm.x_m.tobytes(), farm.y_m.tobytes(), farm.diameter_m,
-           farm.turbine_key, n_scenarios, horizon, rate_limited, soft_bounds, hessian)
+           farm.turbine_key, n_scenarios, horizon, rate_limited, soft_bounds, hessian,
+           risk_alpha)
     return CACHE.get("optimizer", key, lambda: SetpointOptimizer(
-        model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian))
+        model, farm, n_scenarios, horizon, rate_limited, soft_bounds, hessian,
+        risk_alpha=risk_alpha))
 
 
 def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, wind_speed_ms,
                     kw=0.1, sigma0=0.25, scenarios=None, yaw_bounds_deg=DEFAULT_BOUNDS_DEG,
                     dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S, nacelle_deg=None,
                     yaw_init_deg=None, yaw_prev_deg=None, travel_penalty=0.0,
-                    soft_bounds=True, hessian="limited-memory") -> SetpointResult:
+                    soft_bounds=True, hessian="limited-memory",
+                    risk_alpha: float | None = None) -> SetpointResult:
     """Maximise expected farm power over yaw set-points with IPOPT.
 
     Parameters
@@ -386,6 +393,11 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     soft_bounds : bool, with rate limits, bound violations are penalised and reported rather
         than making the problem infeasible
     hessian : {"exact", "limited-memory"}
+    risk_alpha : float in (0, 1), optional
+        Maximise the CVaR of the farm gain over the scenarios (the mean of the worst
+        ``risk_alpha`` share of their gains over aligned operation) instead of the expected
+        power: a risk-aware objective (:class:`~casadi_wake.graph.nlp.SetpointNLP`). None:
+        the expected power.
 
     Returns
     -------
@@ -396,7 +408,7 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     s = (scenarios[0] if isinstance(scenarios, (list, tuple)) else
          scenarios or ScenarioSet.deterministic()).n
     rate_limited = dt_s is not None
-    opt = _optimizer_for(model, farm, s, k, rate_limited, soft_bounds, hessian)
+    opt = _optimizer_for(model, farm, s, k, rate_limited, soft_bounds, hessian, risk_alpha)
     return opt.solve(wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios, yaw_bounds_deg,
                      dt_s, rate_limit_deg_s, nacelle_deg, yaw_init_deg, yaw_prev_deg,
                      travel_penalty, deflection_gain=model.deflection_gain)

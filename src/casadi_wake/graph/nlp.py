@@ -58,11 +58,17 @@ class SetpointNLP:
         violation instead of an infeasible problem.
     hessian : {"exact", "limited-memory"}
     ipopt_options : dict, extra IPOPT options
+    risk_alpha : float, optional
+        Maximise the CVaR of the farm gain instead of its mean: per step, the weighted mean
+        of the worst ``risk_alpha`` share of the scenarios' gains over aligned operation
+        (Rockafellar-Uryasev: ``max eta - (1/alpha) sum_s w_s z_s`` with ``z_s >= eta -
+        (P_s(gamma) - P_s(0))``, ``z_s >= 0``: one ``eta`` per step and one ``z`` per
+        scenario and step as extra variables). ``None``: the mean (the paper's objective).
     """
 
     def __init__(self, graph: WakeGraph, n_scenarios: int, horizon: int = 1,
                  rate_limited: bool = False, soft_bounds: bool = True, hessian: str = "exact",
-                 ipopt_options: dict | None = None):
+                 ipopt_options: dict | None = None, risk_alpha: float | None = None):
         t0 = time.perf_counter()
         self.n, self.s, self.k = graph.n, n_scenarios, horizon
         self.rate_limited = rate_limited
@@ -83,6 +89,21 @@ class SetpointNLP:
         total = ca.sum1(ca.vertcat(*values))
         g_rows = []
         f = -total
+        self.risk_alpha = None if risk_alpha is None else float(risk_alpha)
+        s = self.s
+        eta = ca.MX.sym("eta", k) if self.risk_alpha else ca.MX(0, 1)
+        zs = ca.MX.sym("z", s * k) if self.risk_alpha else ca.MX(0, 1)
+        p_base = ca.MX.sym("p_base", s * k) if self.risk_alpha else ca.MX(0, 1)
+        risk_rows = []
+        if self.risk_alpha:
+            cvar = []
+            for i in range(k):
+                w = self.expect.split(p_steps[i * self.expect.size:
+                                              (i + 1) * self.expect.size])["weight"]
+                z_i = zs[i * s:(i + 1) * s]
+                cvar.append(ca.sum1(w) * eta[i] - ca.dot(w, z_i) / self.risk_alpha)
+                risk_rows.append(z_i - eta[i] + farms[i] - p_base[i * s:(i + 1) * s])
+            f = -ca.sum1(ca.vertcat(*cvar))
         if rate_limited:
             prev = ca.vertcat(ca.MX.zeros(n), gamma[:-n]) if k > 1 else ca.MX.zeros(n)
             dphi = p_c - gamma + prev
@@ -91,8 +112,9 @@ class SetpointNLP:
         if self.soft:
             g_rows += [gamma + slack, gamma - slack]
             f = f + SLACK_PENALTY * ca.sum1(slack)
-        x = ca.vertcat(gamma, slack)
-        p = ca.vertcat(p_steps, p_c, p_travel)
+        g_rows += risk_rows             # after the rate and bound rows (solve's order)
+        x = ca.vertcat(gamma, slack, eta, zs)
+        p = ca.vertcat(p_steps, p_c, p_travel, p_base)
         g = ca.vertcat(*g_rows) if g_rows else ca.MX(0, 1)
         # The objective is the mean turbine power (normalised by N): its gradients shrink as
         # 1/N, IPOPT then judges a 400-turbine problem converged at its start (a saddle of the
@@ -114,7 +136,8 @@ class SetpointNLP:
             opts["ipopt.limited_memory_max_history"] = LBFGS_HISTORY
         for key, val in (ipopt_options or {}).items():
             opts[key if "." in key or key in CASADI_KEYS else f"ipopt.{key}"] = val
-        self.sweep_gradient = not rate_limited and graph.n < SWEEP_GRADIENT_MAX_TURBINES
+        self.sweep_gradient = (not rate_limited and not self.risk_alpha
+                               and graph.n < SWEEP_GRADIENT_MAX_TURBINES)
         if self.sweep_gradient:
             # the objective's gradient from the mapped per-scenario SX reverse sweeps instead
             # of CasADi's MX differentiation of the mapped call: ~30 % cheaper per call, but
@@ -161,12 +184,29 @@ class SetpointNLP:
             lbx, ubx = np.ravel(lo_rad_kn), np.ravel(hi_rad_kn)
             x0 = np.clip(np.ravel(x0_rad_kn), lbx, ubx)
         lbg, ubg = [], []
+        if self.risk_alpha:
+            # the scenarios' aligned farm powers (the gains' base) and a feasible start
+            s = self.s
+            extra = np.zeros(k + s * k)
+            _, base = self.diagnose(np.concatenate([np.zeros_like(x0), extra]),
+                                    np.concatenate([p, np.zeros(s * k)]))
+            _, start = self.diagnose(np.concatenate([x0, extra]),
+                                     np.concatenate([p, np.zeros(s * k)]))
+            gain0 = start - base
+            eta0 = gain0.min(1)
+            p = np.concatenate([p, np.ravel(base)])
+            lbx = np.concatenate([lbx, np.full(k, -np.inf), np.zeros(s * k)])
+            ubx = np.concatenate([ubx, np.full(k, np.inf), np.full(s * k, np.inf)])
+            x0 = np.concatenate([x0, eta0, np.ravel(np.maximum(eta0[:, None] - gain0, 0.0))])
         if self.rate_limited:
             lbg.append(-np.ravel(rate_rad_kn))
             ubg.append(np.ravel(rate_rad_kn))
         if self.soft:
             lbg += [np.ravel(lo_rad_kn), np.full(n * k, -np.inf)]
             ubg += [np.full(n * k, np.inf), np.ravel(hi_rad_kn)]
+        if self.risk_alpha:
+            lbg.append(np.zeros(self.s * k))
+            ubg.append(np.full(self.s * k, np.inf))
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx)
         if lbg:
             args.update(lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
