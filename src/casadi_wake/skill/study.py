@@ -284,6 +284,8 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     noise = dict(weighted=floor["rmse_weighted"], unweighted=floor["rmse"])
     rows = []
     sig2 = {name: _discrepancy(cv_preds, cv_vars, name) for name in names}
+    if realisation:          # not cross-validated itself: its parent's discrepancy
+        sig2[realisation] = sig2[chosen]
     for name in names:
         for pr in pairs.itertuples():
             rows.append(dict(method=name, up=pr.up, down=pr.down, spacing_d=pr.spacing_d,
@@ -314,8 +316,8 @@ def _fold_parts(cv_preds, cv_vars, name):
 
 def _discrepancy(cv_preds, cv_vars, name, leave_out=None) -> float:
     """A method's discrepancy variance from its cross-validated errors (all folds, or all but
-    ``leave_out``); NaN for a method that was not cross-validated (the tables' realisation:
-    then 0 -- its discrepancy is its parent's question)."""
+    ``leave_out``); 0 for a method that was not cross-validated (the tables' realisation
+    takes its parent's, see :func:`validate`)."""
     if name not in cv_preds or name not in cv_vars:
         return 0.0
     parts = [p for k, p in enumerate(_fold_parts(cv_preds, cv_vars, name)) if k != leave_out]
