@@ -35,14 +35,15 @@ RATE_DEG_S = Controller.rate_deg_s     # the controllers' yaw drive (deg/s)
 #: this 2-core machine with both cores busy (in-process, or two single-threaded Dask workers,
 #: whose per-worker times are twice these): the issue-20 sweep (git 1c517e5, 10 seeds x 3 h x
 #: 3 TI, T = 12.5 min, 2 workers; runs.csv / 2). The oracle's serial refine in the plant is
-#: the costliest controller. The estimate before a long study is their sum over its runs.
+#: the costliest controller. The own model's: a 1-h run, another study sharing the cores.
+#: The estimate before a long study is their sum over its runs.
 SECONDS_PER_RUN_HOUR = {
     "floris": {"aligned": 2.2, "deterministic": 2.5, "stochastic_conditions": 2.4,
                "stochastic_parameters": 2.8, "floris_table": 2.3, "oracle": 10.3},
     "floris-cc": {"aligned": 3.1, "deterministic": 3.3, "stochastic_conditions": 3.3,
                   "stochastic_parameters": 3.5, "floris_table": 3.0, "oracle": 13.1},
-    "model": {"aligned": 0.25, "deterministic": 0.5, "stochastic_conditions": 0.7,
-              "stochastic_parameters": 1.5, "floris_table": 0.5, "oracle": 3.0}}
+    "model": {"aligned": 0.25, "deterministic": 0.5, "stochastic_conditions": 1.8,
+              "stochastic_parameters": 2.2, "floris_table": 0.2, "oracle": 0.4}}
 ESTIMATE_SAY_S = 600.0        # a study estimated longer than this says so before it starts
 
 
