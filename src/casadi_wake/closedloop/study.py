@@ -206,7 +206,8 @@ def _say_layout_ignored(plant, floris_config, farm) -> None:
 def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                controllers=CONTROLLERS, plant="floris", progress=True,
                advection_delay: bool = False, controller_power_exponent: float | None = None,
-               floris_config="defaults", workers: int = 1, turbulence_intensity=0.15) -> dict:
+               floris_config="defaults", workers: int = 1, turbulence_intensity=0.15,
+               controller_options: dict | None = None) -> dict:
     """The study's files written into the folder ``work`` of an output set the caller owns
     (:class:`~casadi_wake.outputs.OutputSet`): for scripts that add to the study's folder."""
     seeds = tuple(int(s) for s in seeds)
@@ -215,7 +216,7 @@ def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     Path(work).mkdir(parents=True, exist_ok=True)
     return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plants,
                       progress, advection_delay, controller_power_exponent, floris_config,
-                      workers, tis, None)
+                      workers, tis, None, controller_options)
 
 
 def make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config="defaults",
