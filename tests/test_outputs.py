@@ -307,6 +307,7 @@ def test_dot_and_dotdot_as_out(tmp_path, config, monkeypatch):
 def test_the_committed_results_count_as_their_commands_own():
     expected = {"demo": "demo", "validation": "validate", "closed_loop": "closed-loop",
                 "closed_loop_periods": "closed-loop", "steering": "steering-calibration",
+                "closed_loop_risk": "closed-loop-risk",
                 "la_haute_borne": "calibrate", "open_loop": "open-loop-case-studies"}
     for folder, command in expected.items():
         st = folder_state(ROOT / "results" / folder)
