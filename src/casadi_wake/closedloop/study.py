@@ -250,11 +250,18 @@ def window_direction_sd(farm, spec: InflowSpec, window_s: int = 600) -> float:
     together in ``UncertainFlorisModel``)."""
     from ..angles import circular_mean_deg, wrap180
 
+    key = (farm.x_m.tobytes(), farm.y_m.tobytes(), spec, int(window_s))
+    if key in _WINDOW_SD:           # one per set-up, not one per run
+        return _WINDOW_SD[key]
     sample = generate_inflow(farm, InflowSpec(**{**spec.__dict__, "duration_s": 3 * 3600}), 0)
     fd = circular_mean_deg(sample.direction_deg_tn, 1)
     var = [np.var(wrap180(fd[a:a + window_s] - circular_mean_deg(fd[a:a + window_s])))
            for a in range(0, fd.size - window_s + 1, window_s)]
-    return float(np.sqrt(np.mean(var)))
+    _WINDOW_SD[key] = float(np.sqrt(np.mean(var)))
+    return _WINDOW_SD[key]
+
+
+_WINDOW_SD: dict = {}
 
 
 def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers,

@@ -244,6 +244,7 @@ class SetpointOptimizer:
         direction bins (the first step is free). ``deflection_gain``: the steering response
         of this solve (default: the model's); it changes numbers only, not the NLP."""
         model = (self.model if deflection_gain is None
+                 or float(deflection_gain) == self.model.deflection_gain
                  else self.model.with_options(deflection_gain=float(deflection_gain)))
         prob = build_problem(model, self.farm, wind_direction_deg, wind_speed_ms, kw,
                              sigma0, scenarios, dt_s,

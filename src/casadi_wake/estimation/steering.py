@@ -108,7 +108,7 @@ def model_block_powers(model, farm, direction_b, speed_b, nodes_bk, setpoint_bn,
     return p.reshape(b, k, -1).mean(1)
 
 
-def _ratios(p_bn, free_n, setpoint_bn, power_exponent, nodes_bk=None):
+def _ratios(p_bn, free_n, setpoint_bn, power_exponent):
     cos_p = np.cos(np.radians(setpoint_bn[:, free_n])) ** power_exponent
     ref = (p_bn[:, free_n] / np.maximum(cos_p, 1e-3)).mean(1)
     return p_bn[:, ~free_n] / ref[:, None]
