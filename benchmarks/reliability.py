@@ -261,12 +261,13 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
     # ---------------------------------------------------------------- closed loop
     r.cli(["closed-loop", "--seeds", "0", "--out", "cl0"], "`--seeds 0`", "closed loop")
     rc, out, _ = r.cli(["closed-loop", "--plant", "model", "--hours", "0.25", "--out", "cl1",
-                        "--no-progress"], "`--plant model` on a short run", "closed loop")
+                        "--controllers", "aligned", "deterministic", "--no-progress"],
+                       "`--plant model` on a short run", "closed loop")
     text = (tmp / "cl1" / "summary.md").read_text() if (tmp / "cl1").exists() else ""
     r.rows[-1]["user_sees"] = (
         "summary names the plant as the own model: "
         + ("yes" if "own lifting-line model" in text and "FLORIS" not in text else "NO")
-        + "; robustness: " + ("not applicable" if "not applicable" in text else "TABLE"))
+        + "; robustness: " + ("not applicable" if "not applicable" in text.lower() else "TABLE"))
     return pd.DataFrame(r.rows)
 
 
