@@ -20,11 +20,11 @@ import pandas as pd
 from ..farm import WindFarm
 from ..metadata import write_metadata
 from ..outputs import OutputSet
-from ..statistics import paired_summary
 from ..model import LiftingLineModel
 from .controllers import CONTROLLERS, PACKAGE_CONTROLLERS, Controller
 from .inflow import InflowSpec, generate_inflow
 from .plant import FlorisPlant, ModelPlant, floris_rotor_diameter
+from .pairing import paired_table
 from .report import summary_markdown
 from .simulate import setpoint_robustness, simulate
 
@@ -458,44 +458,6 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
     (out / "summary.md").write_text(summary)
     return dict(runs=runs, energy_ratio=er, robustness=rob, results=results, wall_s=wall,
                 summary=summary, paired=paired, setup=setup, updates=updates)
-
-
-PAIRS = (("deterministic", "aligned"), ("stochastic_conditions", "aligned"),
-         ("stochastic_parameters", "aligned"), ("floris_table", "aligned"),
-         ("oracle", "aligned"), ("stochastic_conditions", "deterministic"),
-         ("stochastic_parameters", "deterministic"),
-         ("stochastic_parameters", "stochastic_conditions"),
-         ("stochastic_parameters", "floris_table"), ("stochastic_parameters", "oracle"))
-METRICS = {"energy": "energy of the non-reference turbines (the headline)",
-           "energy_ratio": "E_r (divides by the reference turbine's energy)"}
-
-
-def paired_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """Paired differences between controllers in the same inflow (same plant, turbulence,
-    seed and T), in percent of the second controller's value, for both metrics: mean, 95 %
-    t-interval, paired t and Wilcoxon p-values over seeds."""
-    rows = []
-    runs = runs.assign(plant=runs.get("plant", "floris"),
-                       turbulence_intensity=runs.get("turbulence_intensity", np.nan))
-    idx = runs.set_index(["plant", "turbulence_intensity", "seed", "period_min", "controller"])
-    for (plant, ti, period), g in runs.groupby(["plant", "turbulence_intensity", "period_min"],
-                                               sort=False, dropna=False):
-        for metric in METRICS:
-            if metric not in runs:
-                continue
-            val = idx[metric]
-            for a, b in PAIRS:
-                seeds = [s for s in g.seed.unique() if (plant, ti, s, period, a) in val.index
-                         and (plant, ti, s, period, b) in val.index]
-                if not seeds:
-                    continue
-                d = [100 * (val[(plant, ti, s, period, a)] / val[(plant, ti, s, period, b)] - 1)
-                     for s in seeds]
-                rows.append(dict(plant=plant, turbulence_intensity=ti, metric=metric,
-                                 period_min=period, controller=a, versus=b,
-                                 **{f"diff_pct_{k}" if k not in ("n",) else "n_seeds": v
-                                    for k, v in paired_summary(d).items()}))
-    return pd.DataFrame(rows)
 
 
 def _nan_stat(fn, vals, need: int = 1) -> float:
