@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t1_model
+
+# %%
+print(1)

@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t2_scada_to_scenarios
+
+# %%
+print(1)

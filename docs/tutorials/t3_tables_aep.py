@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t3_tables_aep
+
+# %%
+print(1)

@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t4_floris_yaml
+
+# %%
+print(1)

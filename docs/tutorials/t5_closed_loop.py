@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t5_closed_loop
+
+# %%
+print(1)

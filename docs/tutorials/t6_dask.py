@@ -1,0 +1,5 @@
+# %% [markdown]
+# # t6_dask
+
+# %%
+print(1)
