@@ -47,6 +47,7 @@ plugins:
       allow_errors: false
       include_source: true
       ignore_h1_titles: false
+      cache: false
   - mkdocstrings:
       default_handler: python
       handlers:
