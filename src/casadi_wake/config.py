@@ -484,9 +484,25 @@ from .config_files import (PATH_KEYS, describe_changes, flat, read_config_file, 
 
 
 def load_config(source) -> RunConfig:
-    """A :class:`RunConfig` from a TOML/YAML file path, a plain dict, or a RunConfig. In a
-    file, relative paths are relative to the file's folder (:func:`resolve_paths`); in a dict,
-    to the current folder."""
+    """The one typed configuration, checked whole before any work.
+
+    Parameters
+    ----------
+    source : str, Path, dict or RunConfig
+        A TOML/YAML file path, a plain dict, or a RunConfig (returned as it is). In a file,
+        relative paths are relative to the file's folder (:func:`resolve_paths`); in a
+        dict, to the current folder.
+
+    Returns
+    -------
+    RunConfig
+        Frozen; ``cfg.replace(section={...})`` gives a changed copy, validated again.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file, the key path and the value.
+    """
     if isinstance(source, RunConfig):
         return source
     if isinstance(source, dict):

@@ -85,6 +85,12 @@ class LiftingLineModel:
         What to do with ``kw < 0`` (an EnKF can produce it): raise; clip to 0 (a wake that does
         not grow, ``d_w = 1``); or allow it (the wake contracts, ``d_w < 1``; where ``d_w`` would
         fall below 0.05 D it is floored there, so the model stays finite).
+    deflection_gain : float
+        Steering response ``g`` >= 0: a factor on every yawed wake's lateral deflection
+        ``y_c`` (1, the default, is the paper's model exactly). Calibrated offline by
+        :func:`~casadi_wake.estimation.fit_steering` and online by
+        :class:`~casadi_wake.estimation.ParameterFilter`; ``turbine_powers`` and
+        ``evaluate`` also take it per call, shape ``(S,)``, without a new graph.
     """
 
     def __init__(self, ct: float = 0.75, power_exponent: float = 2.5,

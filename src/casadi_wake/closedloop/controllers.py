@@ -50,8 +50,12 @@ from ..scenarios import ScenarioSet
 
 PACKAGE_CONTROLLERS = ("aligned", "deterministic", "stochastic_conditions",
                        "stochastic_parameters")
+"""The package's controllers: zero misalignment, mean conditions, the next window's
+condition scenarios, and those crossed with the filter's parameter scenarios."""
 PEERS = ("floris_table", "oracle")
+"""The peers run in the same loop: a FLORIS user's table and the clairvoyant oracle."""
 CONTROLLERS = PACKAGE_CONTROLLERS + PEERS
+"""Every controller kind :class:`Controller` accepts."""
 PARAMETER_MODES = ("filter", "refit", "fixed")
 FREE_UE = 0.995          # a turbine whose rotor speed the model keeps above this is unwaked
 
@@ -110,11 +114,55 @@ def quantile_nodes(samples, n: int) -> np.ndarray:
 class Controller:
     """One controller strategy with its own model, estimator state and solver caches.
 
-    ``persistence``: widen the next window's direction nodes by the persistence error of the
-    window-mean direction (the root-mean-square change between successive window means seen
-    so far, with a prior of ``persistence_prior_sd`` deg worth ``persistence_prior_n``
-    windows). ``plant`` (oracle only): the plant it optimises in. ``table`` (floris_table
-    only): a :class:`~casadi_wake.closedloop.peers.FlorisTable`."""
+    Parameters
+    ----------
+    kind : str
+        One of :data:`CONTROLLERS`: ``aligned``, ``deterministic``,
+        ``stochastic_conditions``, ``stochastic_parameters`` (the package's), or the peers
+        ``floris_table`` and ``oracle``.
+    farm : WindFarm
+    model : LiftingLineModel
+        The controller's model (take the plant turbine's yaw-loss exponent).
+    reference : int
+        Index of the reference turbine R (kept aligned by every controller).
+    rate_deg_s : float
+        Yaw-drive rate limit (deg/s).
+    bounds_deg : (min, max)
+        Set-point bounds (deg).
+    parameters : str
+        Where the wake parameters come from: ``"filter"`` (the ensemble Kalman filter over
+        time, :class:`~casadi_wake.estimation.ParameterFilter`), ``"refit"`` (a fresh fit
+        from the prior every window) or ``"fixed"`` (``kw``, ``sigma0`` below).
+    kw, sigma0 : float
+        Fixed wake parameters (dimensionless; rotor diameters).
+    n_direction_nodes, n_speed_nodes : int
+        Direction and speed nodes of the next window's condition scenarios.
+    n_param_scenarios : int
+        Gauss-Hermite nodes of the filter's ``kw`` (``stochastic_parameters``).
+    persistence : bool
+        Widen the next window's direction nodes by the persistence error of the window-mean
+        direction (the root-mean-square change between successive window means seen so far,
+        with a prior of ``persistence_prior_sd`` deg worth ``persistence_prior_n`` windows).
+    persistence_prior_sd : float
+        That prior (deg).
+    persistence_prior_n : int
+        Its weight (windows).
+    tracking : TrackingSettings, optional
+        The filter's prior, drift and noise.
+    plant : FlorisPlant or ModelPlant, optional
+        ``oracle`` only: the plant it optimises in.
+    table : FlorisTable, optional
+        ``floris_table`` only: the FLORIS table it reads.
+    oracle_stride_s : int
+        ``oracle`` only: every this many seconds of the coming window are evaluated.
+    risk_alpha : float in (0, 1), optional
+        Plan for the CVaR of the farm gain over the worst ``risk_alpha`` of the scenarios
+        (None: the expected power).
+    seed : int
+        Seed of the filter's draws.
+    history : list
+        Per update: the controller's diagnostics (filled while it runs).
+    """
 
     kind: str
     farm: WindFarm

@@ -79,7 +79,22 @@ def _ou(rng, n_steps, tau, chol):
 
 
 def generate_inflow(farm, spec: InflowSpec | None = None, seed: int = 0) -> Inflow:
-    """Seeded inflow for ``farm`` (see the module docstring)."""
+    """Seeded 1-s inflow for ``farm`` (see the module docstring).
+
+    Parameters
+    ----------
+    farm : WindFarm
+    spec : InflowSpec, optional
+        Duration, mean direction and speed, turbulence intensity, time scales, drift and
+        coherence length (default :class:`InflowSpec`).
+    seed : int
+        Seed of every draw.
+
+    Returns
+    -------
+    Inflow
+        ``time_s`` (T,), ``direction_deg_tn`` and ``speed_ms_tn`` (T, N).
+    """
     spec = spec or InflowSpec()
     rng = np.random.default_rng(seed)
     n, t = farm.n_turbines, int(spec.duration_s)
@@ -95,7 +110,18 @@ def generate_inflow(farm, spec: InflowSpec | None = None, seed: int = 0) -> Infl
 
 
 def steady_inflow(farm, duration_s: int, direction_deg: float, speed_ms: float) -> Inflow:
-    """A constant inflow (for convergence tests)."""
+    """A constant inflow (for convergence tests).
+
+    Parameters
+    ----------
+    farm : WindFarm
+    duration_s : int
+        Length (s).
+    direction_deg : float
+        Direction (deg).
+    speed_ms : float
+        Speed (m/s).
+    """
     n = farm.n_turbines
     spec = InflowSpec(duration_s=duration_s, mean_direction_deg=direction_deg,
                       mean_speed_ms=speed_ms, turbulence_intensity=0.0, direction_sd_deg=0.0,

@@ -37,8 +37,19 @@ def hysteresis_zones(directions_deg, offsets_dn, min_zone_width: float = 8.0,
                      yaw_rate_threshold: float = 10.0) -> list[list[tuple[float, float]]]:
     """Hysteresis zones per turbine: ``[[(lower_deg, upper_deg), ...] per turbine]``.
 
-    ``directions_deg`` (D,) increasing table directions; ``offsets_dn`` (D, N) the offsets
-    (deg) at one speed (or the largest jump over speeds, see :class:`FlorisTable`)."""
+    Parameters
+    ----------
+    directions_deg : array (D,)
+        Increasing table directions (deg).
+    offsets_dn : array (D, N)
+        The offsets (deg) at one speed (:class:`FlorisTable` merges the zones of every
+        speed).
+    min_zone_width : float
+        Width of a zone centred on a jump (deg of direction).
+    yaw_rate_threshold : float
+        A jump of at least this many degrees of offset per degree of direction between two
+        table directions opens a zone.
+    """
     wd = np.asarray(directions_deg, float)
     off = np.asarray(offsets_dn, float)
     if wd.ndim != 1 or wd.size < 2 or off.shape[0] != wd.size:
@@ -68,8 +79,23 @@ def _merge(sorted_zones) -> list[tuple[float, float]]:
 
 @dataclass
 class FlorisTable:
-    """A FLORIS yaw-offset table ``offsets_dsn`` (D directions, S speeds, N turbines; deg)
-    with hysteresis zones, read by :meth:`lookup`."""
+    """A FLORIS yaw-offset table with hysteresis zones, read by :meth:`lookup`.
+
+    Parameters
+    ----------
+    directions_deg : array (D,)
+        Table directions (deg), increasing.
+    speeds_ms : array (S,)
+        Table speeds (m/s), increasing.
+    offsets_dsn : array (D, S, N)
+        Yaw offsets (deg) per direction, speed and turbine.
+    min_zone_width : float
+        Width of a hysteresis zone (deg of direction).
+    yaw_rate_threshold : float
+        A jump of at least this many degrees of offset per degree of direction opens a zone.
+    zones : list, optional
+        Per turbine, the ``(lo, hi)`` direction zones (default: from the table).
+    """
 
     directions_deg: np.ndarray
     speeds_ms: np.ndarray
@@ -121,8 +147,30 @@ def floris_table(farm: WindFarm, turbulence_intensity: float, wd_std_deg: float,
                  speeds_ms=(7.0, 8.0, 9.0), config="defaults") -> FlorisTable:
     """The FLORIS user's table for ``farm`` (cached per argument set in this process):
     ``UncertainFlorisModel(wd_std=wd_std_deg)`` on FLORIS's ``config`` (GCH defaults),
-    ``YawOptimizationSR`` over ``directions_deg`` (default 220-320 deg every 2 deg) and
-    ``speeds_ms``, the reference turbine's offset fixed at 0."""
+    ``YawOptimizationSR`` over the directions and speeds, the reference turbine held at 0.
+
+    Parameters
+    ----------
+    farm : WindFarm
+    turbulence_intensity : float
+        FLORIS's turbulence intensity (fraction).
+    wd_std_deg : float
+        Direction spread of ``UncertainFlorisModel`` (deg).
+    reference : int
+        Index of the turbine held at zero offset.
+    bounds_deg : (min, max)
+        Yaw-offset bounds (deg).
+    directions_deg : array (D,), optional
+        Table directions (deg; default 220-320 every 2 deg).
+    speeds_ms : sequence of float
+        Table speeds (m/s).
+    config : str or FlorisModel
+        FLORIS's input: ``"defaults"`` (GCH) or a FLORIS YAML.
+
+    Returns
+    -------
+    FlorisTable
+    """
     directions = (np.arange(220.0, 320.0 + 1e-9, 2.0) if directions_deg is None
                   else np.asarray(directions_deg, float))
     speeds = np.asarray(speeds_ms, float)
@@ -175,11 +223,33 @@ def _downstream_most(farm: WindFarm, direction_deg: float) -> np.ndarray:
 def oracle_offsets(plant, farm: WindFarm, reference: int, time_s, direction_deg_tn,
                    speed_ms_tn, bounds_deg=(-30.0, 30.0), stride_s: int = 30,
                    passes=(11, 4)) -> np.ndarray:
-    """(N,) offsets (deg) maximising the plant's non-reference energy over the coming
-    window's inflow (``direction_deg_tn``, ``speed_ms_tn`` (T, N), ``time_s`` (T,)) with the
-    nacelle held at ``window mean - offset``: a serial refine, upstream turbines first,
-    ``passes[0]`` values over the bounds, then ``passes[1]`` around the best at half the
-    spacing."""
+    """Offsets maximising the plant's non-reference energy over the coming window's inflow
+    with the nacelle held at ``window mean - offset``: a serial refine, upstream turbines
+    first, ``passes[0]`` values over the bounds, then ``passes[1]`` around the best at half
+    the spacing.
+
+    Parameters
+    ----------
+    plant : FlorisPlant or ModelPlant
+    farm : WindFarm
+    reference : int
+        Index of the reference turbine (held aligned).
+    time_s : array (T,)
+        Times of the window (s).
+    direction_deg_tn, speed_ms_tn : array (T, N)
+        The window's 1-s directions (deg) and speeds (m/s) per turbine.
+    bounds_deg : (min, max)
+        Offset bounds (deg).
+    stride_s : int
+        Every ``stride_s``-th second of the window is evaluated.
+    passes : (int, int)
+        Candidates of the coarse and of the fine pass.
+
+    Returns
+    -------
+    array (N,)
+        Offsets (deg).
+    """
     sl = slice(0, None, max(int(stride_s), 1))
     wd, ws, t = direction_deg_tn[sl], speed_ms_tn[sl], np.asarray(time_s)[sl]
     dev = wrap180(wd - circular_mean_deg(wd, 0)[None, :])

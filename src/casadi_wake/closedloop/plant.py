@@ -22,10 +22,18 @@ from ..model import LiftingLineModel
 
 
 class ModelPlant:
-    """The controller's own lifting-line model with (possibly time-varying) true parameters.
+    """The controller's own lifting-line model with (possibly time-varying) true parameters:
+    the perfect-model plant.
 
-    ``kw``, ``sigma0``: float, (N,), or callables of time (s, shape (T,)) returning (T,) or
-    (T, N)."""
+    Parameters
+    ----------
+    farm : WindFarm
+    model : LiftingLineModel, optional
+        The plant's model (default options when None).
+    kw, sigma0 : float, array (N,), or callable
+        True wake parameters (dimensionless; rotor diameters), or callables of time (s,
+        shape (T,)) returning (T,) or (T, N).
+    """
 
     name = "model"
 
@@ -79,7 +87,19 @@ class FlorisPlant:
     turbine, whose rotor must be the farm's (an error otherwise).
 
     ``yaw_loss_exponent`` is the plant's true ``cos^p`` yaw loss (FLORIS's
-    ``cosine_loss_exponent_yaw`` of its turbine: 1.88 for the NREL 5 MW)."""
+    ``cosine_loss_exponent_yaw`` of its turbine: 1.88 for the NREL 5 MW).
+
+    Parameters
+    ----------
+    farm : WindFarm
+    turbulence_intensity : float
+        The plant's ambient turbulence intensity (fraction), set like the inflow's.
+    config : FlorisModel, str
+        A FLORIS input YAML, a ``FlorisModel`` or ``"defaults"``.
+    velocity_model : str, optional
+        Replace the configuration's velocity model (``"cc"``: cumulative curl, the
+        ``floris-cc`` plant).
+    """
 
     name = "floris"
 

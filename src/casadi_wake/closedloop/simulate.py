@@ -30,8 +30,26 @@ from ..angles import circular_mean_deg
 
 def yaw_drive(phi0_n: np.ndarray, target_n: np.ndarray, n_steps: int, rate_deg_s: float,
               dt_s: float = 1.0) -> np.ndarray:
-    """Nacelle positions (n_steps, N) tracking fixed targets at a limited rate (shortest way
-    round); the first row is ``phi0``."""
+    """Nacelle positions tracking fixed targets at a limited rate (the shortest way round).
+
+    Parameters
+    ----------
+    phi0_n : array (N,)
+        Nacelle positions at the start (compass deg).
+    target_n : array (N,)
+        Target nacelle positions (compass deg).
+    n_steps : int
+        Time steps to return.
+    rate_deg_s : float
+        Yaw rate (deg/s).
+    dt_s : float
+        Step length (s).
+
+    Returns
+    -------
+    array (n_steps, N)
+        Nacelle positions (deg, 0-360); the first row is ``phi0_n``.
+    """
     delta = wrap180(target_n - phi0_n)
     t = np.arange(n_steps)[:, None] * dt_s
     move = np.sign(delta) * np.minimum(rate_deg_s * t, np.abs(delta))
@@ -95,7 +113,29 @@ def delayed_powers(plant, inflow: Inflow, gamma_tn: np.ndarray, start: int, stop
 
 def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
              progress=None, advection_delay: bool = False) -> LoopResult:
-    """Run one controller with one update period over the whole inflow."""
+    """Run one controller with one update period over the whole inflow: every period the
+    controller sees the last window's statistics and sets new targets, which the yaw drive
+    follows at its rate limit; the plant is evaluated every second.
+
+    Parameters
+    ----------
+    inflow : Inflow
+        The 1-s inflow (``direction_deg_tn``, ``speed_ms_tn`` of shape (T, N)).
+    plant : FlorisPlant or ModelPlant
+    controller : Controller
+    period_min : float
+        Update period T (min).
+    progress : callable, optional
+        ``progress(k, n)`` after each window (seconds done, total).
+    advection_delay : bool
+        The plant's wakes carry upstream yaw changes at the mean speed.
+
+    Returns
+    -------
+    LoopResult
+        Per-second powers, nacelle positions and misalignments (T, N), the set-points per
+        update (K, N) and the controller's history.
+    """
     t0 = time.perf_counter()
     period = int(round(period_min * 60))
     if period < 2:
@@ -144,7 +184,14 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
 
 def setpoint_robustness(a: LoopResult, b: LoopResult) -> float:
     """``dgamma_s = (1/N) sum_i <(gamma_a - interp(gamma_b))^2>`` (deg^2): the slower series
-    linearly interpolated onto the faster one's update times (reference turbine excluded)."""
+    linearly interpolated onto the faster one's update times (reference turbine excluded);
+    the paper's Table 2 metric.
+
+    Parameters
+    ----------
+    a, b : LoopResult
+        Two runs of the same inflow with different update periods.
+    """
     fast, slow = (a, b) if a.period_min <= b.period_min else (b, a)
     others = [i for i in range(fast.setpoints_kn.shape[1]) if i != fast.reference]
     if len(slow.update_time_s) < 2 or len(fast.update_time_s) < 1:

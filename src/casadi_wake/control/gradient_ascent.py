@@ -42,10 +42,43 @@ def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg:
                     clip_to_bounds: bool = False, yaw_bounds_deg=DEFAULT_BOUNDS_DEG,
                     learning_rate: float = 1e-3, betas=(0.9, 0.999), eps: float = 1e-12,
                     max_iter: int = 1000, rtol: float = 1e-8) -> SetpointResult:
-    """Adam gradient ascent of the expected power (one decision, no rate limits).
+    """Adam gradient ascent of the expected power (one decision, no rate limits): the
+    paper's optimiser, kept as the comparison baseline.
 
-    Arguments as :func:`casadi_wake.solve_setpoints`; ``yaw_bounds_deg`` is used to clip when
-    ``clip_to_bounds`` and otherwise only to report the bound violation.
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    wind_direction_deg : float
+        Wind direction (deg, meteorological); one decision only.
+    wind_speed_ms : float
+        Nominal free-stream speed (m/s).
+    kw, sigma0 : float or array (N,)
+        Wake expansion rate (dimensionless) and initial wake width (rotor diameters); a
+        scenario set with parameter scenarios replaces them.
+    scenarios : ScenarioSet, optional
+        Scenarios of the expectation (None: deterministic).
+    clip_to_bounds : bool
+        Project every iterate on ``yaw_bounds_deg``; otherwise the bounds are only used to
+        report ``bound_violation_deg``.
+    yaw_bounds_deg : (min, max) or array (N, 2)
+        Yaw bounds (deg).
+    learning_rate : float
+        Adam step (rad), default 1e-3.
+    betas : (float, float)
+        Adam's moment decay rates, default (0.9, 0.999); no bias correction (the paper's).
+    eps : float
+        Adam's denominator offset, default 1e-12.
+    max_iter : int
+        Iteration limit, default 1000.
+    rtol : float
+        Stop when the relative change of the objective falls below it (default 1e-8).
+
+    Returns
+    -------
+    SetpointResult
+        The best iterate seen (``method = "gradient-ascent"``), the same type as
+        :func:`~casadi_wake.solve_setpoints`.
     """
     if np.ndim(wind_direction_deg) != 0:
         raise ValueError(f"gradient_ascent solves one decision: wind_direction_deg must be a "

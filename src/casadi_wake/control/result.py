@@ -12,15 +12,44 @@ import pandas as pd
 class SetpointResult:
     """Yaw set-points and how they were found.
 
-    ``yaw_deg``: (N,) for a single decision, (K, N) for a horizon (deg, positive
-    counter-clockwise seen from above). ``nacelle_deg`` (K, N): compass nacelle positions
-    ``phi = alpha - gamma``. ``expected_power``: expected farm power in units of one free-stream
-    turbine's zero-yaw power at the nominal wind speed (the horizon's time-weighted mean for
-    K > 1); ``step_expected_power`` (K,); ``baseline_power`` / ``step_baseline_power`` the same
-    with zero yaw (IPOPT results; :attr:`gain` compares them); ``scenario_power`` (S,) or (K, S): each scenario's
-    farm power (same units, unweighted). ``status`` is the solver's own word; on failure
-    ``yaw_deg`` holds the documented fallback (the previous set-points, else zero yaw) and
-    ``success`` is False.
+    Parameters
+    ----------
+    yaw_deg : array (N,) or (K, N)
+        Set-points (deg, positive counter-clockwise seen from above): (N,) for a single
+        decision, (K, N) for a horizon. On failure the documented fallback (the previous
+        set-points, else zero yaw).
+    expected_power : float
+        Expected farm power in units of one free-stream turbine's zero-yaw power at the
+        nominal speed (kW for a farm with turbine curves); the horizon's time-weighted mean
+        for K > 1.
+    scenario_power : array (S,) or (K, S)
+        Each scenario's farm power (same units, unweighted).
+    success : bool
+        Whether the solver reached its tolerance (IPOPT's ``Solve_Succeeded`` or
+        ``Solved_To_Acceptable_Level``).
+    status : str
+        The solver's own word (IPOPT's return status).
+    method : str
+        ``"ipopt"`` or ``"gradient-ascent"``.
+    iterations : int
+        Solver iterations.
+    n_evals_f, n_evals_grad : int
+        Objective and gradient evaluations.
+    wall_time_s : float
+        Wall time of the solve (s).
+    bound_violation_deg : float
+        Largest violation of the yaw bounds (deg; soft bounds under a rate limit, or an
+        unclipped gradient ascent).
+    rate_violation_deg : float
+        Largest violation of the yaw-rate limit per step (deg).
+    nacelle_deg : array (K, N), optional
+        Compass nacelle positions ``phi = alpha - gamma`` (deg).
+    step_expected_power : array (K,), optional
+        Expected power per step.
+    baseline_power, step_baseline_power : float, array (K,), optional
+        The same at zero yaw (IPOPT results; :attr:`gain` compares them).
+    info : dict
+        Solver details (``tie_break``, the CVaR level, the IPOPT statistics).
     """
 
     yaw_deg: np.ndarray

@@ -57,10 +57,30 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
                   kw, sigma0, scenarios, dt_s=None, pick_structure=None) -> Problem:
     """Resolve nominal conditions and scenario sets into per-step numbers.
 
-    ``wind_direction_deg``: float or (K,) deg; ``scenarios``: a ScenarioSet, a list of K sets of
-    one shape, or None (deterministic); ``dt_s``: step lengths (s), also the time weights;
-    ``pick_structure(active_pairs, directions_deg, kw_max)``: for a pruned problem, returns the
-    :class:`~casadi_wake.pairs.PairStructure` covering every interacting pair of every step.
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    wind_direction_deg : float or array (K,)
+        Nominal wind direction per step (deg).
+    wind_speed_ms : float
+        Nominal free-stream speed (m/s).
+    kw, sigma0 : float or array (N,)
+        Nominal wake parameters (dimensionless; rotor diameters); parameter scenarios
+        replace them.
+    scenarios : ScenarioSet, list of K ScenarioSets of one shape, or None
+        None: deterministic.
+    dt_s : float or array (K,), optional
+        Step lengths (s), also the time weights of the steps.
+    pick_structure : callable, optional
+        ``pick_structure(active_pairs, directions_deg, kw_max)``: for a pruned problem, the
+        :class:`~casadi_wake.pairs.PairStructure` covering every interacting pair of every
+        step.
+
+    Returns
+    -------
+    Problem
+        Per-step conditions, weights and pair arrays, ready for an NLP.
     """
     wd_k = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(0, 1)).reshape(-1)
     k = wd_k.size
@@ -154,7 +174,8 @@ class SetpointOptimizer:
 
     Parameters
     ----------
-    model, farm
+    model : LiftingLineModel
+    farm : WindFarm
     n_scenarios : int, scenarios per step (S)
     horizon : int, decisions (K)
     rate_limited : bool, include yaw-rate rows (nacelle position limits between steps)
@@ -168,6 +189,12 @@ class SetpointOptimizer:
         ``PRUNE_MIN_TURBINES`` turbines on, or from ``PRUNE_MIN_PAIR_SCENARIOS`` scenarios x
         pairs per step (a small farm under many scenarios: 3x3 with 405 scenarios solves in
         about half the time), when the model has the footprint. Identical results.
+    ipopt_options : dict, optional
+        IPOPT (``ipopt.*`` names without the prefix) or CasADi ``nlpsol`` options merged
+        into the defaults, e.g. ``{"tol": 1e-8}`` or ``{"jit": True, "compiler": "shell"}``.
+    risk_alpha : float in (0, 1), optional
+        Maximise the CVaR of the farm gain over the worst ``risk_alpha`` share of the
+        scenarios instead of the expected power (see :func:`solve_setpoints`).
     """
 
     def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,

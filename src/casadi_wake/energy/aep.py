@@ -21,6 +21,7 @@ import pandas as pd
 from .windrose import WindRose
 
 HOURS_PER_YEAR = 8766.0
+"""Hours of the AEP's year (365.25 days)."""
 
 
 def _per_bin(name: str, value, d: int, u: int, n: int) -> np.ndarray:
@@ -36,11 +37,28 @@ def _per_bin(name: str, value, d: int, u: int, n: int) -> np.ndarray:
 
 
 def bin_nodes(rose: WindRose, nodes: tuple[int, int] = (5, 3), mask_dv=None):
-    """The quadrature of a bin average: ``(di, ui, wd, ws, w)`` with ``di, ui`` (B,) the
-    evaluated bins (``mask_dv`` (D, V) bool, default the populated ones), ``wd`` (B, Q) deg
-    and ``ws`` (B, Q) m/s the Gauss-Legendre nodes (``nodes`` = points across the direction
-    and the speed width; ``(1, 1)`` is the bin centre) and ``w`` (Q,) their weights (sum 1).
-    Speeds are floored at 0.05 m/s."""
+    """The quadrature of a bin average.
+
+    Parameters
+    ----------
+    rose : WindRose
+    nodes : (int, int)
+        Gauss-Legendre points across the direction and the speed width; ``(1, 1)`` is the
+        bin centre.
+    mask_dv : array (D, V) of bool, optional
+        The bins to evaluate (default: the populated ones).
+
+    Returns
+    -------
+    di, ui : array (B,)
+        Direction and speed index of each evaluated bin.
+    wd : array (B, Q)
+        Direction nodes (deg).
+    ws : array (B, Q)
+        Speed nodes (m/s, floored at 0.05).
+    w : array (Q,)
+        Their weights (sum 1).
+    """
     nd, ns = (int(n) for n in nodes)
     if nd < 1 or ns < 1:
         raise ValueError(f"nodes must be two whole numbers >= 1, got {nodes}")
@@ -62,7 +80,19 @@ def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 
     over each bin as :func:`bin_mean_power` averages it: ``sum_j P_j(c_j U)`` with ``c_j``
     the model's rotor-averaged shear factor (:meth:`LiftingLineModel.rotor_factors`) and the
     interpolant the graph uses. The AEP it gives is the part of a comparison that no wake
-    model touches; the rest is the wake loss."""
+    model touches; the rest is the wake loss.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+        A farm with turbine curves.
+    rose : WindRose
+    nodes : (int, int)
+        Quadrature points per bin (:func:`bin_nodes`).
+    mask_dv : array (D, V) of bool, optional
+        Bins to evaluate (others are 0).
+    """
     if not farm.has_turbines:
         raise ValueError("energy in kWh needs turbine curves")
     d, u = rose.freq_dv.shape
@@ -80,9 +110,23 @@ def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 
 
 def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
                    nodes: tuple[int, int] = (5, 3), mask_dv=None) -> np.ndarray:
-    """(D, V) farm power (kW) averaged over each bin of ``rose`` with set-points ``yaw_dvn``
-    (D, V, N) deg held; ``kw``, ``sigma0`` scalars, (N,) or (D, V, N). ``mask_dv`` (D, V) bool
-    limits the bins evaluated (others are 0)."""
+    """(D, V) farm power (kW) averaged over each bin of ``rose`` with set-points held.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+        A farm with turbine curves.
+    rose : WindRose
+    yaw_dvn : array (D, V, N)
+        Set-points per bin (deg).
+    kw, sigma0 : float, array (N,) or (D, V, N)
+        Wake parameters (dimensionless; rotor diameters).
+    nodes : (int, int)
+        Quadrature points per bin (:func:`bin_nodes`).
+    mask_dv : array (D, V) of bool, optional
+        Bins to evaluate (others are 0).
+    """
     if not farm.has_turbines:
         raise ValueError("energy in kWh needs turbine curves: build the WindFarm with "
                          "turbines=Turbine(...) (the abstract farm's powers are normalised)")
@@ -108,7 +152,23 @@ def setpoints_from_table(table: pd.DataFrame, rose: WindRose, names) -> tuple[di
     """Per strategy, (D, V, N) set-points (deg) on the rose's bins from a tidy table (rows
     ``strategy, wind_speed_ms, wind_direction_deg, turbine, yaw_deg``); bins the table lacks or
     holds as NaN (empty/failed) are zero yaw, and their share of the rose's frequency is
-    returned per strategy."""
+    returned per strategy.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A tidy lookup table.
+    rose : WindRose
+    names : sequence of str
+        The farm's turbine names, in its order.
+
+    Returns
+    -------
+    setpoints : dict
+        Strategy -> array (D, V, N) of set-points (deg).
+    missing : dict
+        Strategy -> share of the rose's frequency without a set-point.
+    """
     d, u = rose.freq_dv.shape
     out, missing = {}, {}
     find = rose.bin_of()
@@ -131,7 +191,33 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
     """AEP (MWh/yr) of each strategy's (D, V, N) set-points and of zero yaw, the gain and its
     paired bootstrap interval (5-95 %); beside them the free-stream AEP (no wake,
     :func:`free_stream_power`) and the zero-yaw wake loss against it (%), at the same
-    quadrature ``nodes``. One row per strategy."""
+    quadrature ``nodes``. One row per strategy.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+        A farm with turbine curves (powers in kW).
+    rose : WindRose
+    setpoints : dict
+        Strategy -> array (D, V, N) of set-points (deg) (:func:`setpoints_from_table`).
+    kw, sigma0 : float, array (N,) or (D, V, N)
+        Wake parameters.
+    n_boot : int
+        Day-block bootstrap resamples of the rose (0: no interval).
+    seed : int
+        Seed of the bootstrap.
+    missing : dict, optional
+        Strategy -> rose frequency without a set-point (reported beside the AEP).
+    nodes : (int, int)
+        Quadrature points per bin.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``strategy, aep_mwh, aep_baseline_mwh, aep_gain_mwh, aep_gain_pct,
+        aep_gain_low_mwh, aep_gain_high_mwh, aep_free_stream_mwh, wake_loss_pct, ...``
+    """
     d, u = rose.freq_dv.shape
     n = farm.n_turbines
     base_dv = bin_mean_power(model, farm, rose, np.zeros((d, u, n)), kw, sigma0, nodes)

@@ -28,12 +28,32 @@ from ..angles import wrap180
 
 @dataclass(frozen=True)
 class WindRose:
-    """``wind_direction_deg`` (D,) deg, ``wind_speed_ms`` (V,) m/s bin centres; ``freq_dv``
-    (D, V) frequencies (sum <= 1); half-widths of the bins (deg, m/s); ``source`` text;
-    ``record_dv`` (R,) flat bin index of each record (-1 outside) and ``record_day`` (R,) its
-    day, when built from samples; ``n_records`` the record count (for resampling);
-    ``ti_dv`` (D, V) turbulence intensity of each bin (fraction, e.g. 0.06) when the source
-    gives one (a FLORIS ``WindRose``'s ``ti_table``), else None."""
+    """A wind rose: the frequency of each direction and speed bin.
+
+    Parameters
+    ----------
+    wind_direction_deg : array (D,)
+        Direction-bin centres (deg).
+    wind_speed_ms : array (V,)
+        Speed-bin centres (m/s).
+    freq_dv : array (D, V)
+        Frequencies (sum <= 1; what lies outside counts at zero power).
+    direction_half_width_deg : float
+        Half width of a direction bin (deg).
+    speed_half_width_ms : float
+        Half width of a speed bin (m/s).
+    source : str
+        Where the rose came from (for reports).
+    n_records : int, optional
+        Record count, when built from samples (for resampling).
+    record_dv : array (R,) of int, optional
+        Flat bin index of each record (-1 outside).
+    record_day : array (R,), optional
+        Each record's day (the day-block bootstrap resamples whole days).
+    ti_dv : array (D, V), optional
+        Turbulence intensity of each bin (fraction, e.g. 0.06) when the source gives one (a
+        FLORIS ``WindRose``'s ``ti_table``).
+    """
 
     wind_direction_deg: np.ndarray
     wind_speed_ms: np.ndarray

@@ -90,10 +90,28 @@ def authors_settings() -> EnKFSettings:
 
 @dataclass
 class ParameterEstimate:
-    """Parameter scenarios of one bin. Arrays: ``kw``, ``sigma0`` (n_scenarios, N);
-    ``weights``, ``z`` (n_scenarios,); ``targets``, ``predicted`` (n_scenarios, N);
-    ``kw_mean``, ``sigma0_mean``, ``predicted_mean`` (N,) the deterministic fit; ``error``
-    (n_scenarios,) mean absolute power error of each run; ``estimated`` (N,) bool."""
+    """Parameter scenarios of one bin.
+
+    Parameters
+    ----------
+    kw, sigma0 : array (n_scenarios, N)
+        Wake expansion rate (dimensionless) and initial width (rotor diameters) of every
+        scenario and turbine.
+    weights, z : array (n_scenarios,)
+        The scenarios' masses (sum to one) and their standard-normal shifts ``z_p``.
+    targets, predicted : array (n_scenarios, N)
+        The shifted target power ratios and the model's fit to them.
+    error : array (n_scenarios,)
+        Mean absolute power error of each run.
+    kw_mean, sigma0_mean, predicted_mean : array (N,)
+        The deterministic fit to the bin's mean ratios.
+    error_mean : float
+        Its mean absolute power error.
+    estimated : array (N,) of bool
+        Turbines whose wake reaches another turbine (the others keep the prior).
+    info : dict
+        Settings and diagnostics of the runs.
+    """
 
     kw: np.ndarray
     sigma0: np.ndarray
@@ -115,6 +133,23 @@ class ParameterEstimate:
 
 
 def scenario_masses(z: np.ndarray, equal: bool = False, z_max: float = 1.0) -> np.ndarray:
+    """The masses of the EnKF's scenarios (spec §6): the standard-normal probability of the
+    cell around each node.
+
+    Parameters
+    ----------
+    z : array (P,)
+        Equally spaced nodes, ``linspace(-z_max, z_max, P)``.
+    equal : bool
+        Equal masses ``1/P`` instead.
+    z_max : float
+        The outermost node; the outer cell edges are ``±(z_max + h/2)``, ``h`` the spacing.
+
+    Returns
+    -------
+    array (P,)
+        Masses, renormalised to sum to one.
+    """
     if equal or z.size == 1:
         return np.full(z.size, 1.0 / z.size)
     h = z[1] - z[0]
@@ -141,7 +176,8 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
 
     Parameters
     ----------
-    model, farm
+    model : LiftingLineModel
+    farm : WindFarm
     wind_direction_deg : float, deg (northing-corrected bin direction)
     wind_speed_ms : float, m/s
     yaw_deg : (N,), deg, the yaw misalignments applied while the data was recorded
@@ -151,6 +187,14 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
     seed : int, seeds every random draw
     equal_weights : bool, equal masses instead of Gaussian cell masses
     settings : EnKFSettings (default: this package's; ``authors_settings()`` for the paper's)
+    bin_label : str
+        The bin's name in error messages (e.g. ``"7 m/s, 330 deg"``).
+
+    Returns
+    -------
+    ParameterEstimate
+        ``kw``, ``sigma0`` of shape (n_scenarios, N) with their masses ``weights``
+        (n_scenarios,); :meth:`ParameterEstimate.scenario_set` gives the optimiser's input.
     """
     st = settings or EnKFSettings()
     n = farm.n_turbines
@@ -289,11 +333,36 @@ def fit_sector(model: LiftingLineModel, farm, wind_direction_deg, wind_speed_ms,
                bounds=((0.0, 0.4), (0.05, 1.0))):
     """Joint least-squares fit of ``kw``, ``sigma0`` over the bins (or samples) of a sector.
 
-    ``wind_direction_deg`` (B,) deg, ``yaw_deg`` and ``power_mean`` (B, N) normalised powers,
-    ``power_std`` (B, N) optional weights (floored at 0.01). One pair per turbine whose wake
-    reaches another turbine in some bin (the others stay at the start values), or, with
-    ``shared=True``, one pair for the whole farm. A turbine's pair is separable only if its
-    wake is seen at two or more distances. Returns ``(kw (N,), sigma0 (N,), result)``.
+    One pair per turbine whose wake reaches another turbine in some bin (the others stay at
+    the start values), or, with ``shared=True``, one pair for the whole farm. A turbine's
+    pair is separable only if its wake is seen at two or more distances.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    wind_direction_deg : array (B,)
+        Bin directions (deg).
+    wind_speed_ms : float
+        Speed of the bins (m/s).
+    yaw_deg : array (B, N)
+        Applied yaw misalignments (deg).
+    power_mean : array (B, N)
+        Normalised powers ``P_j / P_ref``.
+    power_std : array (B, N), optional
+        Their standard deviations, used as weights (floored at 0.01).
+    kw0, sigma0_0 : float
+        Start values (dimensionless; rotor diameters).
+    shared : bool
+        One pair for the whole farm.
+    bounds : ((kw_lo, kw_hi), (sigma0_lo, sigma0_hi))
+        Bounds of the fit.
+
+    Returns
+    -------
+    kw : array (N,)
+    sigma0 : array (N,)
+    result : scipy.optimize.OptimizeResult
     """
     wd = v.finite_array("wind_direction_deg", wind_direction_deg, ndim=(1,))
     b, n = wd.size, farm.n_turbines

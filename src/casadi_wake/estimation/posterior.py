@@ -34,8 +34,20 @@ LOG_SD_BOUNDS = (np.log(1e-3), np.log(0.3))
 
 @dataclass
 class Posterior:
-    """Posterior draws ``samples_s3`` (S, 3): ``kw, sigma0, sigma_d``; ``acceptance`` the
-    mean acceptance fraction; ``time_s`` the sampling time."""
+    """Draws of the calibration's posterior.
+
+    Parameters
+    ----------
+    samples_s3 : array (S, 3)
+        Draws of farm-wide ``kw`` (dimensionless), ``sigma0`` (rotor diameters) and the
+        model-inadequacy standard deviation ``sigma_d`` (power ratio).
+    acceptance : float
+        Mean acceptance fraction of the walkers.
+    time_s : float
+        Sampling wall time (s).
+    config : dict
+        The sampler's settings (walkers, steps, burn-in, thinning, seed).
+    """
 
     samples_s3: np.ndarray
     acceptance: float
@@ -71,10 +83,40 @@ def sample_posterior(model, farm, direction_deg_b, speed_ms_b, yaw_deg_bn, ref_b
                      se2_bn, direction_sd_deg_b=None, n_walkers: int = 16,
                      n_steps: int = 400, burn: int = 200, thin: int = 5,
                      seed: int = 0) -> Posterior:
-    """Sample ``(kw, sigma0, sigma_d)`` given binned ratios ``obs_bn`` (B, N; NaN ignored, the
-    reference turbine's own ratio of 1 too) with sampling variances ``se2_bn`` (B, N), at bin
-    conditions as in :func:`~casadi_wake.estimation.pooling.reference_ratios` (directions and
-    speeds (B,), vane means (B, N) deg, reference indices (B,), spreads (B,) deg)."""
+    """Sample the posterior of farm-wide ``(kw, sigma0)`` and a model-inadequacy standard
+    deviation ``sigma_d`` with emcee's affine-invariant ensemble sampler.
+
+    The likelihood of each observed ratio is Gaussian with variance ``se2 + sigma_d**2``;
+    the priors are uniform inside the pooled fit's bounds (``log sigma_d`` uniform). Walkers
+    start in a small ball around the maximum of the posterior.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    direction_deg_b : array (B,)
+        Bin directions (deg).
+    speed_ms_b : float or array (B,)
+        Bin speeds (m/s).
+    yaw_deg_bn : array (B, N)
+        Vane means of the bins (deg).
+    ref_b : array (B,) of int
+        Index of each bin's reference turbine.
+    obs_bn : array (B, N)
+        Observed mean ratios ``P_j / P_ref`` (NaN ignored; the reference's own ratio too).
+    se2_bn : array (B, N)
+        Their sampling variances.
+    direction_sd_deg_b : array (B,), optional
+        Direction spread within each bin (deg): predictions are averaged over it.
+    n_walkers, n_steps, burn, thin : int
+        Walkers, steps per walker, steps discarded, thinning of the chains.
+    seed : int
+        Seed of the walkers' start and of the sampler.
+
+    Returns
+    -------
+    Posterior
+    """
     try:
         import emcee
     except ImportError as exc:  # pragma: no cover - a core dependency

@@ -40,11 +40,33 @@ def _nodes(dev):
 
 def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=(10.0, 20.0, 25.0),
                       block_min: float = 10.0, seed: int = 0) -> pd.DataFrame:
-    """One row per block of ``inflow`` (see the module docstring): ``block, steered, offset_deg,
-    direction_deg, speed_ms, node_k`` (K direction nodes, deg), ``gamma_<i>`` (mean
-    misalignment, deg), ``power_<i>`` (mean power, plant units), ``aligned_power_<i>`` (the
-    same seconds run aligned) for every turbine ``i``. Block ``b`` is steered when ``b`` is
-    odd (toggled blocks), its offset drawn from ``offsets_deg`` with a seeded generator."""
+    """A toggled steering campaign in a plant: blocks of ``inflow`` alternately aligned and
+    steered (see the module docstring).
+
+    Parameters
+    ----------
+    plant : FlorisPlant or ModelPlant
+        The plant the campaign runs in.
+    farm : WindFarm
+    inflow : Inflow
+        The 1-s inflow, ``direction_deg_tn`` and ``speed_ms_tn`` of shape (T, N).
+    reference : int
+        Index of the reference turbine (never steered).
+    offsets_deg : sequence of float
+        Steering offsets a steered block draws from (deg).
+    block_min : float
+        Block length (min).
+    seed : int
+        Seed of the offsets' draws.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per block: ``block, steered, offset_deg, direction_deg, speed_ms, node_k``
+        (K direction nodes, deg), ``gamma_<i>`` (mean misalignment, deg), ``power_<i>``
+        (mean power, plant units), ``aligned_power_<i>`` (the same seconds run aligned) for
+        every turbine ``i``. Block ``b`` is steered when ``b`` is odd.
+    """
     from ..geometry import wind_frame
 
     rng = np.random.default_rng(seed)
@@ -128,8 +150,29 @@ class SteeringFit:
 def fit_steering(model, farm, blocks: pd.DataFrame, reference: int, sigma0: float = 0.25,
                  free_n=None, fit_gain: bool = True) -> SteeringFit:
     """Least-squares ``kw`` (and ``deflection_gain`` with ``fit_gain``) to the blocks' power
-    ratios; ``free_n`` (N,) bool the turbines used as the free-stream reference (default:
-    those the model sees unwaked at the blocks' median direction, aligned)."""
+    ratios.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    blocks : pandas.DataFrame
+        Campaign blocks as :func:`steering_campaign` returns them.
+    reference : int
+        Index of the reference turbine.
+    sigma0 : float
+        Initial wake width held fixed (rotor diameters).
+    free_n : array (N,) of bool, optional
+        The turbines used as the free-stream reference (default: those the model sees
+        unwaked at the blocks' median direction, aligned).
+    fit_gain : bool
+        Fit the steering response too (else it stays 1).
+
+    Returns
+    -------
+    SteeringFit
+        ``kw``, ``deflection_gain``, their covariance and the residual spreads.
+    """
     n = farm.n_turbines
     wd, ws, nodes, sp, p, p0 = _block_arrays(blocks, n)
     pe = model.power_exponent
@@ -168,8 +211,27 @@ def fit_steering(model, farm, blocks: pd.DataFrame, reference: int, sigma0: floa
 def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: SteeringFit,
                    n_draws: int = 40, seed: int = 0) -> pd.DataFrame:
     """Per steered block: the model-predicted and the realised steering gain (% of the
-    non-reference energy) and the predicted gain's sd from the fit's parameter uncertainty
-    (draws of ``(kw, gain)`` from its covariance)."""
+    non-reference energy) and the predicted gain's sd from the fit's parameter uncertainty.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+    farm : WindFarm
+    blocks : pandas.DataFrame
+        Campaign blocks (:func:`steering_campaign`); only the steered ones are scored.
+    reference : int
+        Index of the reference turbine.
+    fit : SteeringFit
+    n_draws : int
+        Draws of ``(kw, gain)`` from the fit's covariance for the predicted gain's spread.
+    seed : int
+        Seed of those draws.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``block, direction_deg, offset_deg, predicted_pct, realised_pct, predicted_sd_pct``.
+    """
     n = farm.n_turbines
     st = blocks[blocks.steered]
     if st.empty:

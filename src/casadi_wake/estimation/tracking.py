@@ -41,11 +41,23 @@ STATE = ("kw", "sigma0", "deflection_gain")
 class TrackingSettings:
     """Prior, drift and noise of :class:`ParameterFilter`.
 
-    ``prior`` (3,): median ``kw``, ``sigma0`` (D) and ``deflection_gain``; ``prior_sd`` (3,):
-    their standard deviations in log space; ``drift_sd`` (3,): the random-walk step per window
-    in log space; ``model_error_sd``: power-ratio error of the model added to every
-    observation's noise (dimensionless); ``estimate``: the parameters tracked (the others are
-    held at the prior).
+    Parameters
+    ----------
+    n_members : int
+        Ensemble members (>= 4).
+    prior : (3,)
+        Median ``kw`` (dimensionless), ``sigma0`` (rotor diameters) and
+        ``deflection_gain``.
+    prior_sd : (3,)
+        Their standard deviations in log space.
+    drift_sd : (3,)
+        The random-walk step per window in log space.
+    model_error_sd : float
+        Power-ratio error of the model added to every observation's noise.
+    estimate : tuple of str
+        The parameters tracked; the others are held at the prior.
+    bounds : ((lo, hi), (lo, hi), (lo, hi))
+        Bounds of ``kw``, ``sigma0`` and ``deflection_gain``; members are clipped to them.
 
     The default tracks ``kw`` and the steering response and holds ``sigma0`` at its prior:
     from the aligned powers of one layout, ``kw`` and ``sigma0`` trade off along a ridge (a
@@ -88,10 +100,19 @@ class TrackingSettings:
 
 @dataclass
 class ParameterFilter:
-    """An ensemble of ``(kw, sigma0, deflection_gain)`` carried over time.
+    """An ensemble of ``(kw, sigma0, deflection_gain)`` carried over time: a random-walk
+    forecast between windows and an ensemble Kalman analysis of each window's power ratios.
 
-    ``log_md`` (M, 3): the members in log space. Seeded: the same seed and inputs give the
-    same trajectory."""
+    Parameters
+    ----------
+    settings : TrackingSettings
+    seed : int
+        Seed of every draw: the same seed and inputs give the same trajectory.
+    log_md : array (M, 3), optional
+        The members in log space (default: drawn from the prior).
+    n_updates : int
+        Analyses done so far.
+    """
 
     settings: TrackingSettings = field(default_factory=TrackingSettings)
     seed: int = 0

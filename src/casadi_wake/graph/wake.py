@@ -214,7 +214,25 @@ class FarmExpressions:
 
 
 def build_farm_function(n: int, opts: GraphOptions, up_q=None, down_q=None) -> ca.Function:
-    """The single-scenario farm function (see :func:`farm_expressions`)."""
+    """The single-scenario farm function (see :func:`farm_expressions`).
+
+    Parameters
+    ----------
+    n : int
+        Turbines.
+    opts : GraphOptions
+        The model's options as the graph needs them (superposition, secondary steering,
+        yaw mode, turbine curves).
+    up_q, down_q : array (Q,) of int, optional
+        A pruned pair structure: the upstream and downstream turbine of each of the Q pairs
+        the graph holds (in upstream-first order); None: every pair (dense).
+
+    Returns
+    -------
+    casadi.Function
+        ``(gamma (N,) rad, amp, inv_width, integral, y (pair arrays)) -> (power (N,), ue
+        (N,), du0 (N,), tilt (N,))``.
+    """
     ex = farm_expressions(n, opts, up_q, down_q)
     return ex.function("farm", ex.outputs, ex.output_names, function_options(opts))
 
@@ -225,6 +243,16 @@ class WakeGraph:
     ``evaluate`` maps the single-scenario function over S scenarios (threads over the machine's
     cores); ``objective_gradient`` returns the weighted total power and its exact gradient with
     respect to every scenario's yaw vector. Mapped functions are cached per S.
+
+    Parameters
+    ----------
+    n : int
+        Turbines.
+    opts : GraphOptions
+        The model's graph options.
+    structure : PairStructure, optional
+        A pruned pair structure (:mod:`casadi_wake.pairs`): the graph holds only its pairs,
+        in its upstream-first order. None: dense packing, every pair.
     """
 
     def __init__(self, n: int, opts: GraphOptions, structure=None):

@@ -15,11 +15,31 @@ from ..data.northing import aligned_pairs
 
 @dataclass(frozen=True)
 class BinTable:
-    """One period's bins. Keys ``(wind_speed_ms, wind_direction_deg)`` of the B bins (bin
-    centres); per bin and turbine (B, N): ``obs`` mean ``P_j / P_ref`` (level-corrected),
-    ``std`` its sample std, ``yaw_deg`` vane mean (deg); per bin (B,): ``n`` samples,
-    ``direction_deg`` and ``speed_ms`` means, ``ref`` reference-turbine index,
-    ``direction_sd_deg`` the spread of the samples' directions about the bin centre."""
+    """One period's bins, as arrays.
+
+    Parameters
+    ----------
+    keys : pandas.MultiIndex
+        ``(wind_speed_ms, wind_direction_deg)`` bin centres of the B bins.
+    obs : array (B, N)
+        Mean ``P_j / P_ref`` (level-corrected).
+    std : array (B, N)
+        Its sample standard deviation.
+    yaw_deg : array (B, N)
+        Vane means (deg).
+    n : array (B,)
+        Samples per bin.
+    direction_deg, speed_ms : array (B,)
+        Mean direction (deg) and speed (m/s) of each bin's samples.
+    ref : array (B,) of int
+        Reference-turbine index of each bin.
+    names : tuple of str
+        Turbine names (the N columns).
+    direction_sd_deg : array (B,), optional
+        Spread of the samples' directions about the bin centre (deg).
+    bins : Bins, optional
+        The binning it came from.
+    """
 
     keys: pd.MultiIndex
     obs: np.ndarray
@@ -80,8 +100,24 @@ class BinTable:
 
 def period_bins(clean: pd.DataFrame, farm, spec: BinSpec, direction_column: str,
                 time_range=None) -> BinTable:
-    """Bin the rows of a prepared (QC'd, northing-corrected) SCADA table inside
-    ``time_range`` ``(start, end)`` (all rows when None)."""
+    """Bin the rows of a prepared (QC'd, northing-corrected) SCADA table of one period.
+
+    Parameters
+    ----------
+    clean : pandas.DataFrame
+        The prepared long SCADA table (:func:`~casadi_wake.data.prepare.prepare_scada`).
+    farm : WindFarm
+    spec : BinSpec
+        Speed and direction bins.
+    direction_column : str
+        The direction column to bin on (``wind_direction_cal_deg`` after northing).
+    time_range : (str, str), optional
+        ``[start, end)`` UTC of the rows to bin (all rows when None).
+
+    Returns
+    -------
+    BinTable
+    """
     rows = clean
     if time_range is not None:
         t = pd.to_datetime(clean.time, utc=True)

@@ -330,10 +330,19 @@ SHRINK_GRID = (10.0, 30.0, 100.0, 300.0)
 METHODS = ("persistence", "no wake", "shared", "per-turbine", "day/night", "per-bin EnKF",
            *(f"shrunk k={k:g}" for k in SHRINK_GRID), "posterior", "floris TI=6 %",
            "floris fitted")
+"""The methods ``validate`` can score: baselines, candidate calibrations and FLORIS."""
 
 
 def make_method(name: str, seed: int = 0) -> Method:
-    """A fresh, unfitted method by name (see :data:`METHODS`)."""
+    """A fresh, unfitted method by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`METHODS` (``"persistence"``, ``"shrunk k=30"``, ``"posterior"``, ...).
+    seed : int
+        Seed of the method's random draws (EnKF ensembles, posterior chains).
+    """
     if name == "persistence":
         return Persistence()
     if name == "no wake":

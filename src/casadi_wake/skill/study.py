@@ -163,7 +163,10 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
     ``eval_speeds_ms``: bin centres scored; ``window_deg``: scored half-window around each
     pair's bearing (deg); ``n_boot``: bootstrap draws of the static misalignment;
     ``northing``: calibrate the direction frame per period; ``floris``: False leaves the
-    FLORIS baselines out of the default methods."""
+    FLORIS baselines out of the default methods; ``folds``: blocks of training months of
+    the cross-validation that chooses the method (>= 2); ``model``: the lifting-line model
+    (default: the utility settings, ``power_exponent`` 2); ``seed``: seed of every draw;
+    ``progress``: a progress callback or None."""
     t0 = time.perf_counter()
     say = progress or (lambda msg: None)
     table, farm = read_layout(layout)
@@ -373,6 +376,17 @@ def _cells(preds: dict, te: BinTable, ok, pairs, variances=None, sig2=None) -> p
 
 
 def write_validation(val: Validation, out) -> None:
+    """Write a validation's files into the folder ``out``: ``summary.md``,
+    ``validation.csv``, ``scores.csv``, ``cross_validation.csv``, ``misalignment.csv``,
+    ``predicted_vs_observed.png``, ``pit.png`` and ``metadata.json``.
+
+    Parameters
+    ----------
+    val : Validation
+        The result of :func:`validate`.
+    out : str or Path
+        The folder (``casadi-wake validate`` passes the staged folder it owns).
+    """
     from ..metadata import write_metadata
     from .report import plot_pit, plot_predicted_vs_observed, summary_markdown
 

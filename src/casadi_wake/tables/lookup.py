@@ -10,9 +10,17 @@ import pandas as pd
 class LookupTable:
     """Yaw set-points of one strategy on a speed x direction grid.
 
-    ``table``: tidy rows with ``strategy, wind_speed_ms, wind_direction_deg, turbine, yaw_deg``.
     Empty bins (NaN set-points) are treated as zero yaw by :meth:`setpoints` and counted in
     ``n_empty`` (a controller must answer; the table itself keeps them marked).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Tidy rows with ``strategy, wind_speed_ms, wind_direction_deg, turbine, yaw_deg``.
+    strategy : str
+        The strategy to read.
+    turbines : sequence of str
+        Turbine names, in the order of the set-points returned.
     """
 
     def __init__(self, table: pd.DataFrame, strategy: str, turbines):

@@ -202,9 +202,41 @@ def config_inputs(cfg: RunConfig, config_path=None) -> dict:
 def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False,
                      restart=False, progress=True, n_workers=None, overwrite=False,
                      config_path=None) -> pd.DataFrame:
-    """Write ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure to
-    ``out`` (an output set the command owns: :class:`~casadi_wake.outputs.OutputSet`);
-    returns the tidy table (one row per strategy, bin and turbine)."""
+    """Solve a lookup table: what ``casadi-wake table`` runs.
+
+    Writes ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure (and,
+    with a wind rose and turbine curves, ``aep.csv`` / ``aep.md``; with ``farm.floris``,
+    ``table_floris.csv``) to ``out``, an output folder the command owns
+    (:class:`~casadi_wake.outputs.OutputSet`: new, empty, or its own earlier result).
+
+    Parameters
+    ----------
+    cfg : str, Path, dict or RunConfig
+        The configuration (:func:`~casadi_wake.config.load_config`).
+    out : str or Path
+        The output folder.
+    calibration : Calibration, optional
+        A calibration to reuse instead of running one (``data.source = "calibration"``).
+    scheduler : str
+        ``"local"`` (a Dask ``LocalCluster``), ``"inprocess"``, or a scheduler address.
+    resume : bool
+        Continue an unfinished run of the same configuration (stored bins are reused).
+    restart : bool
+        Discard an unfinished run's own files and start over.
+    progress : bool
+        Show a progress bar on a terminal.
+    n_workers : int, optional
+        Workers of the local cluster (default: the machine's cores).
+    overwrite : bool
+        Replace this command's finished result in ``out`` (only the files it wrote).
+    config_path : str or Path, optional
+        The config file the configuration came from (refused if inside ``out``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The tidy table: one row per strategy, bin and turbine.
+    """
     cfg = load_config(cfg)
     from ..data.scada import set_naive_timezone
 

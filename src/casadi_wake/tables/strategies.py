@@ -9,8 +9,20 @@ from ..config import PRESETS
 
 @dataclass(frozen=True)
 class Strategy:
-    """Direction uncertainty ``+-half_width_deg`` (uniform, ``n_direction`` nodes) crossed with
-    deterministic (``parameters=False``, sigma_p = 0) or EnKF parameter scenarios."""
+    """A lookup-table strategy: direction uncertainty crossed with parameter scenarios.
+
+    Parameters
+    ----------
+    name : str
+        Its name in the table (the presets: ``a0_det``, ``a0_param``, ..., ``a10_param``).
+    half_width_deg : float
+        Uniform direction uncertainty ``±half_width_deg`` (deg).
+    parameters : bool
+        Plan over the parameter scenarios (EnKF or posterior; ``sigma_p != 0``), or their
+        deterministic fit (``sigma_p = 0``).
+    n_direction : int
+        Equal-weight direction nodes over the half width.
+    """
 
     name: str
     half_width_deg: float
@@ -24,10 +36,20 @@ class Strategy:
 
 
 STRATEGIES = {name: Strategy(name, hw, par, nd) for name, (hw, par, nd) in PRESETS.items()}
+"""The paper's Table 1 rows by name: direction half width x parameter scenarios."""
 DETERMINISTIC = "a0_det"
+"""The strategy the others are compared with."""
 
 
 def get_strategy(name: str) -> Strategy:
+    """A preset strategy by name (a key of :data:`STRATEGIES`).
+
+    Parameters
+    ----------
+    name : str
+        ``a0_det``, ``a0_param``, ``a2.5_det``, ``a2.5_param``, ``a5_det``, ``a5_param`` or
+        ``a10_param``.
+    """
     if name not in STRATEGIES:
         raise ValueError(f"unknown strategy {name!r}; presets are {list(STRATEGIES)}")
     return STRATEGIES[name]

@@ -1,0 +1,141 @@
+"""The documentation site: it builds in strict mode with every tutorial executed, its API
+reference holds every public name, and its configuration reference every key the parser
+accepts.
+
+The public names are found by walking the installed package (``pkgutil``), not from the
+site's own list of pages; the configuration keys from pydantic's JSON schema of
+``RunConfig``, not from the reference's own walk of the models."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+import pkgutil
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import casadi_wake
+from casadi_wake.config import RunConfig
+from casadi_wake.config_reference import configuration_markdown, reference_rows
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def public_packages() -> dict:
+    """``{module name: __all__}`` of casadi_wake and every subpackage that declares one."""
+    found = {"casadi_wake": list(casadi_wake.__all__)}
+    for info in pkgutil.iter_modules(casadi_wake.__path__, "casadi_wake."):
+        if info.ispkg:
+            mod = importlib.import_module(info.name)
+            if hasattr(mod, "__all__"):
+                found[info.name] = list(mod.__all__)
+    return found
+
+
+def schema_keys() -> set[str]:
+    """Every key path of pydantic's JSON schema of RunConfig (lists of tables as ``[]``)."""
+    schema = RunConfig.model_json_schema()
+    defs = schema.get("$defs", {})
+    keys = set()
+
+    def resolve(node):
+        while "$ref" in node:
+            node = defs[node["$ref"].split("/")[-1]]
+        return node
+
+    def tables(node):
+        node = resolve(node)
+        for alt in node.get("anyOf", []) + node.get("oneOf", []):
+            yield from tables(alt)
+        if node.get("type") == "object" and "properties" in node:
+            yield node, ""
+        if node.get("type") == "array" and "items" in node:
+            for sub, _ in tables(node["items"]):
+                yield sub, "[]"
+
+    def walk(node, prefix):
+        for name, prop in node.get("properties", {}).items():
+            keys.add(prefix + name)
+            for sub, sep in tables(prop):
+                walk(sub, prefix + name + sep + ".")
+
+    walk(schema, "")
+    return keys
+
+
+def test_configuration_reference_lists_every_key_the_parser_accepts():
+    rows = reference_rows()
+    assert {r["key"] for r in rows} == schema_keys()
+    undocumented = [r["key"] for r in rows if len(r["description"]) < 10]
+    assert undocumented == []
+    page = configuration_markdown()
+    for r in rows:
+        assert f"| `{r['key']}` |" in page
+
+
+def test_configuration_reference_types_and_defaults_are_the_parsers():
+    rows = {r["key"]: r for r in reference_rows()}
+    assert rows["model.ct"]["type"] == "number > 0.0, < 1.0"
+    assert rows["model.ct"]["default"] == "`0.75`"
+    assert rows["farm.grid.rows"]["default"] == "required"
+    assert rows["table.warm_start"]["default"] == "`true`"
+    assert rows["bins.speeds_ms"]["default"] == "`[5.0, 7.0, 9.0]`"
+    assert RunConfig().bins.speeds_ms == (5.0, 7.0, 9.0)
+
+
+def test_every_public_callable_documents_every_argument():
+    """Each parameter of a public function or class is named in its docstring (numpy
+    style: with its type, unit and shape), so the API reference never shows a bare
+    signature."""
+    missing = []
+    for module, names in public_packages().items():
+        mod = importlib.import_module(module)
+        for name in names:
+            obj = getattr(mod, name)
+            if not callable(obj) or name.startswith("__"):
+                continue
+            doc = inspect.getdoc(obj) or ""
+            if not doc:
+                missing.append(f"{module}.{name}: no docstring")
+                continue
+            try:
+                params = inspect.signature(obj).parameters
+            except (TypeError, ValueError):
+                continue
+            for p in params:
+                if p in ("self", "args", "kwargs") or p.startswith("_"):
+                    continue
+                if not re.search(rf"\b{re.escape(p)}\b", doc):
+                    missing.append(f"{module}.{name}({p})")
+    assert missing == []
+
+
+@pytest.mark.slow
+def test_site_builds_strict_with_every_tutorial_and_public_name(tmp_path):
+    site = tmp_path / "site"
+    env = {**os.environ, "DISABLE_MKDOCS_2_WARNING": "true", "NO_MKDOCS_2_WARNING": "1",
+           "MPLBACKEND": "Agg"}
+    run = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(site)],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=1200)
+    assert run.returncode == 0, run.stderr[-3000:]
+    # every public name has its entry in the API reference
+    html = "\n".join(p.read_text() for p in (site / "reference").rglob("index.html"))
+    absent = [f"{m}.{n}" for m, names in public_packages().items() for n in names
+              if not n.startswith("__") and f'id="{m}.{n}"' not in html]
+    assert absent == []
+    # every tutorial ran: its page holds the outputs of its last cell
+    for page, pattern in {"t1_model": r"per step \(deg\): \[",
+                          "t2_scada_to_scenarios": r"chosen by cross-validation: shrunk",
+                          "t3_tables_aep": r"<th>aep_gain_low_mwh</th>",
+                          "t4_floris_yaml": r"\(equal weights\): [+-]\d",
+                          "t5_closed_loop": r"<th>predicted_gain_pct</th>",
+                          "t6_dask": r"\d+ turbines: table in \d"}.items():
+        body = (site / "tutorials" / page / "index.html").read_text()
+        assert re.search(pattern, body), page
+    assert (site / "concepts" / "configuration" / "index.html").is_file()
+    assert (site / "results" / "closed_loop" / "summary" / "index.html").is_file()
