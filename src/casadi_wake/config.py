@@ -484,24 +484,14 @@ from .config_files import (PATH_KEYS, describe_changes, flat, read_config_file, 
 
 
 def load_config(source) -> RunConfig:
-    """The one typed configuration, checked whole before any work.
+    """The one typed configuration, checked whole before any work (a :class:`ConfigError`,
+    one line naming the file, key path and value, otherwise).
 
     Parameters
     ----------
     source : str, Path, dict or RunConfig
-        A TOML/YAML file path, a plain dict, or a RunConfig (returned as it is). In a file,
-        relative paths are relative to the file's folder (:func:`resolve_paths`); in a
-        dict, to the current folder.
-
-    Returns
-    -------
-    RunConfig
-        Frozen; ``cfg.replace(section={...})`` gives a changed copy, validated again.
-
-    Raises
-    ------
-    ConfigError
-        One line naming the file, the key path and the value.
+        A TOML/YAML file path (relative paths in it are relative to its folder), a plain dict
+        (relative to the current folder) or a RunConfig (returned as it is).
     """
     if isinstance(source, RunConfig):
         return source
