@@ -8,17 +8,8 @@ mode gives that (``bins.speeds_ms.0``), forbids unknown keys at every depth, ref
 the code a hand-written checker would need.
 
 TOML cannot write ``null``: an optional value is left out, and ``yaw_error = "none"`` switches
-the yaw-error scenarios off. Example (``examples/configs/`` has complete files)::
-
-    [farm]
-    layout = "la_haute_borne"          # or a turbine csv, or grid = {rows, cols, spacing_d}
-    [data]
-    source = "calibration"             # or "prescribed" with kw, sigma0
-    time_range = ["2014-01-01", "2014-09-01"]
-    [bins]
-    speeds_ms = [7.0]
-    [table]
-    strategies = ["a0_det", "a0_param", "a5_param"]
+the yaw-error scenarios off. Every key, type, default and unit: the configuration reference
+of the documentation (``casadi_wake.config_reference``); complete files: ``examples/configs/``.
 """
 
 from __future__ import annotations
