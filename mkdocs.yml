@@ -87,6 +87,7 @@ nav:
       - Output files: concepts/outputs.md
       - Reliability guarantees: concepts/reliability.md
       - How it is built: concepts/architecture.md
+      - Modules: concepts/modules.md
   - Results: results/index.md
   - API reference:
       - casadi_wake: reference/casadi_wake.md

@@ -29,6 +29,22 @@ for page, module in REFERENCE_PAGES.items():
 with mkdocs_gen_files.open("concepts/configuration.md", "w") as f:
     f.write(configuration_markdown())
 
+# ------------------------------------------------------------------ the module list
+import ast  # noqa: E402
+
+PKG = ROOT / "src" / "casadi_wake"
+mod_lines = ["# Modules", "", "Every module of `src/casadi_wake/` with the first line of its "
+             "docstring (generated when the site is built).", "", "| module | lines | purpose |",
+             "|---|---|---|"]
+for path in sorted(PKG.rglob("*.py")):
+    rel = path.relative_to(PKG.parent).as_posix()
+    text = path.read_text()
+    doc = ast.get_docstring(ast.parse(text)) or ""
+    first = " ".join(doc.split("\n\n")[0].split()).replace("|", "\\|")
+    mod_lines.append(f"| `{rel}` | {len(text.splitlines())} | {first} |")
+with mkdocs_gen_files.open("concepts/modules.md", "w") as f:
+    f.write("\n".join(mod_lines) + "\n")
+
 # ------------------------------------------------------------------ the results pages
 RESULT_SUFFIXES = {".md", ".png", ".csv"}
 SKIP_PARTS = {"bins"}          # the tables' per-bin stores: thousands of json files

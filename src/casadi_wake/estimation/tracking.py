@@ -59,6 +59,8 @@ class TrackingSettings:
     bounds : ((lo, hi), (lo, hi), (lo, hi))
         Bounds of ``kw``, ``sigma0`` and ``deflection_gain``; members are clipped to them.
 
+    Notes
+    -----
     The default tracks ``kw`` and the steering response and holds ``sigma0`` at its prior:
     from the aligned powers of one layout, ``kw`` and ``sigma0`` trade off along a ridge (a
     wider initial wake and a slower growth give the same powers), and a filter over both
