@@ -16,13 +16,47 @@ REFERENCE_PAGES = {
 }
 
 
+def documented_path(module: str, name: str) -> str:
+    """Where a public name is defined: a function or class by its own module (so that a
+    function named like its module, ``closedloop.simulate``, is not read as the module),
+    a constant by the package that exports it."""
+    obj = getattr(importlib.import_module(module), name)
+    if callable(obj) and getattr(obj, "__module__", None) and hasattr(obj, "__qualname__"):
+        return f"{obj.__module__}.{obj.__qualname__}"
+    return f"{module}.{name}"
+
+
+def _elsewhere(module: str, name: str) -> str | None:
+    """The page of another package that documents the same object (a name the top-level
+    package re-exports from a subpackage), or None: each object has one entry, the others
+    link to it."""
+    obj = getattr(importlib.import_module(module), name)
+    for page, other in REFERENCE_PAGES.items():
+        if other == module:
+            continue
+        mod = importlib.import_module(other)
+        if name in getattr(mod, "__all__", ()) and getattr(mod, name) is obj \
+                and other.startswith(module + "."):
+            return page
+    return None
+
+
 def reference_markdown(module: str) -> str:
     """The Markdown of one package's reference page: its docstring, then every public name."""
     mod = importlib.import_module(module)
     doc = (mod.__doc__ or "").strip()
     lines = [f"# `{module}`", "", doc, ""]
+    links = []
     for name in mod.__all__:
         if name.startswith("__"):
             continue
-        lines += [f"::: {module}.{name}", ""]
+        page = _elsewhere(module, name)
+        path = documented_path(module, name)
+        if page is not None:
+            links.append(f"- [`{name}`]({page}.md#{path}): documented in "
+                         f"`{REFERENCE_PAGES[page]}`")
+        else:
+            lines += [f"::: {path}", ""]
+    if links:
+        lines += ["## Re-exported here", ""] + links + [""]
     return "\n".join(lines)

@@ -125,8 +125,16 @@ def test_site_builds_strict_with_every_tutorial_and_public_name(tmp_path):
     assert run.returncode == 0, run.stderr[-3000:]
     # every public name has its entry in the API reference
     html = "\n".join(p.read_text() for p in (site / "reference").rglob("index.html"))
-    absent = [f"{m}.{n}" for m, names in public_packages().items() for n in names
-              if not n.startswith("__") and f'id="{m}.{n}"' not in html]
+    absent = []
+    for m, names in public_packages().items():
+        for n in names:
+            obj = getattr(importlib.import_module(m), n)
+            if n.startswith("__"):
+                continue
+            # a function or class under the module that defines it, a constant where exported
+            where = (f"{obj.__module__}.{obj.__qualname__}" if callable(obj) else f"{m}.{n}")
+            if f'id="{where}"' not in html:
+                absent.append(where)
     assert absent == []
     # every tutorial ran: its page holds the outputs of its last cell
     for page, pattern in {"t1_model": r"per step \(deg\): \[",
