@@ -43,7 +43,7 @@ def run_closed_loop(args) -> int:
                     periods_min=cl.periods_min, controllers=cl.controllers, plant=cl.plant,
                     turbulence_intensity=cl.turbulence_intensity,
                     progress=not args.no_progress, floris_config=cl.floris,
-                    overwrite=args.overwrite, restart=args.restart,
+                    overwrite=args.overwrite, restart=args.restart, resume=args.resume,
                     inputs={"--config": args.config, "--floris": cl.floris},
                     workers=args.workers)
     _say(args, res["summary"])
@@ -96,5 +96,5 @@ def add_closed_loop(sub, help_class, positive_int, resume_flags) -> None:
                     "processes (2 uses both cores of a 2-core machine; the numbers are the "
                     "in-process ones)")
     cl.add_argument("--no-progress", action="store_true", help="no progress bars")
-    resume_flags(cl, resumable=False)
+    resume_flags(cl, resumable=True)
     cl.set_defaults(func=run_closed_loop)

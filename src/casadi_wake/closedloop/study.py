@@ -26,6 +26,7 @@ from .inflow import InflowSpec, generate_inflow
 from .plant import FlorisPlant, ModelPlant, floris_rotor_diameter
 from .pairing import paired_table
 from .report import summary_markdown
+from .store import drop_store, load_task, save_task, study_fingerprint, task_name
 from .simulate import setpoint_robustness, simulate
 
 PERIODS_MIN = (12.5, 18.75, 25.0)
@@ -126,7 +127,8 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               advection_delay: bool = False, controller_power_exponent: float | None = None,
               floris_config="defaults", overwrite: bool = False, restart: bool = False,
               inputs: dict | None = None, workers: int = 1,
-              turbulence_intensity=0.15, controller_options: dict | None = None) -> dict:
+              turbulence_intensity=0.15, controller_options: dict | None = None,
+              resume: bool = False) -> dict:
     """Run the study into ``out`` (an output set the command owns, committed at the end; an
     interrupted study leaves no result). Returns the tables and the summary text.
 
@@ -142,7 +144,10 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     parallel on a Dask local cluster of that many processes (each is independent: the same
     numbers as in-process; 1, the default: in-process). ``controller_options``: keyword
     arguments of every package controller (:class:`~casadi_wake.closedloop.Controller`, e.g.
-    ``{"tracking": TrackingSettings(...)}``), recorded in the metadata.
+    ``{"tracking": TrackingSettings(...)}``), recorded in the metadata. ``resume``: continue
+    an interrupted study in ``out`` with the same settings: every (plant, turbulence, seed)
+    task it finished is stored as it finishes (:mod:`~casadi_wake.closedloop.store`) and
+    only the others run.
     """
     seeds = tuple(int(s) for s in seeds)
     plants = _as_tuple(plant)
@@ -165,13 +170,19 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         if c not in CONTROLLERS:
             raise ValueError(f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}")
     previous = _previous_run(out)
-    outputs = OutputSet(out, "closed-loop", restart=restart, overwrite=overwrite,
-                        resumable=False, inputs=inputs)        # refused before any work
+    fingerprint = study_fingerprint(
+        hours=hours, seeds=tuple(seeds), periods_min=tuple(periods_min),
+        controllers=tuple(controllers), plants=plants, tis=tis, advection_delay=advection_delay,
+        power_exponent=controller_power_exponent, options=controller_options,
+        floris_config=floris_config)
+    outputs = OutputSet(out, "closed-loop", resume=resume, restart=restart,
+                        overwrite=overwrite, resumable=True, fingerprint=fingerprint,
+                        inputs=inputs)                          # refused before any work
     check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
     with outputs as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plants,
                           progress, advection_delay, controller_power_exponent, floris_config,
-                          workers, tis, previous, controller_options)
+                          workers, tis, previous, controller_options, fingerprint)
 
 
 def _previous_run(out) -> dict | None:
@@ -327,20 +338,26 @@ def one_thread_per_worker() -> None:
         pass
 
 
-def _on_workers(job: dict, tasks, workers: int, bar) -> dict:
+def _on_workers(job: dict, tasks, workers: int, bar, done=None) -> dict:
     """The (plant, TI, seed) tasks on a Dask local cluster of ``workers`` single-threaded
-    processes (each task is independent, so the results equal the in-process ones)."""
+    processes (each task is independent, so the results equal the in-process ones);
+    ``done(task, runs)`` is called as each one finishes."""
+    from dask.distributed import as_completed
+
     from ..tables.engine import _client
 
     cluster, client = _client("local", workers)
     try:
-        futures = {t: client.submit(seed_task, job, *t, pure=False) for t in tasks}
+        futures = {client.submit(seed_task, job, *t, pure=False): t for t in tasks}
         out = {}
-        for t, fut in futures.items():
+        for fut in as_completed(futures):
+            t = futures[fut]
             out[t] = fut.result()
+            if done is not None:
+                done(t, out[t])
             if bar is not None:
                 bar.update(len(out[t]))
-        return out
+        return {t: out[t] for t in tasks}
     finally:
         client.close()
         if cluster is not None:
@@ -350,7 +367,7 @@ def _on_workers(job: dict, tasks, workers: int, bar) -> dict:
 def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progress,
                advection_delay=False, controller_power_exponent=None,
                floris_config="defaults", workers: int = 1, tis=(0.15,), previous=None,
-               options=None) -> dict:
+               options=None, fingerprint: str = "") -> dict:
     from ..plotting import plot_inflow
     from ..progress import bar as make_bar
     from .analysis import update_table
@@ -376,15 +393,29 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
     job = dict(hours=hours, periods_min=periods_min, controllers=controllers,
                advection_delay=advection_delay, power_exponent=controller_power_exponent,
                floris_config=floris_config, options=options)
-    if workers > 1 and len(tasks) > 1:
-        per_task = _on_workers(job, tasks, workers, bar)
+    from ..progress import log
+
+    stored = {t: load_task(out, task_name(*t), fingerprint) for t in tasks}
+    stored = {t: r for t, r in stored.items() if r is not None}
+    if stored:
+        log.info("closed loop: %d of %d tasks resumed from the store", len(stored), len(tasks))
+        bar.update(sum(len(r) for r in stored.values()))
+    todo = [t for t in tasks if t not in stored]
+
+    def done(t, runs):
+        save_task(out, task_name(*t), runs, fingerprint)
+
+    if workers > 1 and len(todo) > 1:
+        fresh = _on_workers(job, todo, workers, bar, done)
     else:
-        per_task = {}
-        for p, ti, s in tasks:
+        fresh = {}
+        for p, ti, s in todo:
             farm, spec, plant_obj, model, ref, _ = parts[(p, ti)]
-            per_task[(p, ti, s)] = _seed_runs(s, farm, spec, plant_obj, model, ref,
-                                              periods_min, controllers, advection_delay,
-                                              progress, bar, floris_config, options)
+            fresh[(p, ti, s)] = _seed_runs(s, farm, spec, plant_obj, model, ref,
+                                           periods_min, controllers, advection_delay,
+                                           progress, bar, floris_config, options)
+            done((p, ti, s), fresh[(p, ti, s)])
+    per_task = {t: stored[t] if t in stored else fresh[t] for t in tasks}
     runs, results = [], {}
     for (p, ti, seed), runs_of_seed in per_task.items():
         for (period, kind), res in runs_of_seed.items():
@@ -395,6 +426,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
                              rate_saturation=res.saturation_fraction(RATE_DEG_S),
                              updates=len(res.update_time_s), wall_time_s=res.wall_time_s))
     bar.close()
+    drop_store(out)                 # the per-second arrays are not part of the result
     wall = time.perf_counter() - t_all
     runs = pd.DataFrame(runs)
     keys = ["plant", "turbulence_intensity", "seed", "period_min"]
