@@ -18,6 +18,7 @@ September-December. Writes ``table1.md``,
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ RATE_AWARE = {"rate_aware_step_limit_deg": 5.0, "rate_aware_strategies": ["a0_de
 
 
 def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, scheduler, seed,
-                   plant="model", ti=(0.06, 0.09), resume=False):
+                   plant="model", ti=(0.06, 0.09), resume=False, scenarios="enkf"):
     """``plant="model"``: SCADA from the controller's own model with a time-varying true kw (the
     control: no structural error); ``"floris"``: SCADA from FLORIS (GCH/Gauss, NREL 5 MW rotor)
     with the turbulence intensity drawn per sample from ``ti`` (the cluster's), so the lifting-
@@ -66,7 +67,8 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
     grid = np.arange(0.0, 360.0, 5.0)   # the calibration's direction bin centres
     dirs = grid[np.abs((grid - centre + 180.0) % 360.0 - 180.0) <= 30.0].tolist()
     cfg = {"farm": {"layout": str(layout)}, "model": MODEL_OPTS,
-           "data": {"source": "calibration", "northing": False},
+           "data": {"source": "calibration", "northing": False,
+                    "parameter_scenarios": scenarios},
            "bins": {"speeds_ms": [7.0], "directions_deg": dirs}, "seed": seed,
            "table": RATE_AWARE,
            "case_study": {"name": name, "train": ["2014-01-01", "2015-01-01"],
@@ -169,12 +171,13 @@ def truth_markdown(results) -> list[str]:
     return lines
 
 
-def lhb_case(out, scheduler, seed, max_test, resume=False):
+def lhb_case(out, scheduler, seed, max_test, resume=False, scenarios="enkf"):
     cs = {"name": "la_haute_borne", "train": ["2014-01-01", "2014-09-01"],
           "test": ["2014-09-01", "2015-01-01"]}
     if max_test:
         cs["max_test_samples"] = max_test
-    cfg = {"model": MODEL_OPTS, "data": {"source": "calibration"},
+    cfg = {"model": MODEL_OPTS, "data": {"source": "calibration",
+                                         "parameter_scenarios": scenarios},
            "bins": {"speeds_ms": [7.0]}, "seed": seed, "table": RATE_AWARE, "case_study": cs}
     return run_case("la_haute_borne", cfg, out, scheduler=scheduler, resume=resume)
 
@@ -209,8 +212,9 @@ def reading(summary: pd.DataFrame) -> list[str]:
     return out
 
 
-def changes(previous, summary) -> list[str]:
-    """What changed against the previous run's table (power change vs aligned, %)."""
+def changes(previous, summary, previous_meta: dict | None, label: str) -> list[str]:
+    """What changed against the run compared with (``label``: the one this run replaced, or
+    the reference run given by ``--compare``), described from that run's own metadata."""
     if previous is None or "power_change_pct" not in previous:
         return []
     old = previous.set_index(["case", "strategy"]).power_change_pct
@@ -218,24 +222,15 @@ def changes(previous, summary) -> list[str]:
     both = [k for k in new.index if k in old.index]
     if not both:
         return []
-    lines = ["## What changed against the previous run", "",
-             "Previous numbers: the run committed before the fidelity audit (issue 13). Since "
-             "then: the footprint is an overlap test (a `kw < 0` wake no longer vanishes); "
-             "powers are energy-weighted (U³); the tables' yaw error is zero-mean with the bin "
-             "spread shrunk to the pooled one (no compensation of per-bin vane noise); bins no "
-             "wake reaches get zero set-points; the FLORIS clusters are new. Power change vs "
-             "aligned, %:", "",
-             "| case | strategy | previous | now |", "|---|---|---|---|"]
+    meta = previous_meta or {}
+    was = (meta.get("config") or {}).get("parameter_scenarios", "enkf")
+    lines = [f"## What changed against {label}", "",
+             f"That run: git {meta.get('git_revision', 'unknown')}, made "
+             f"{meta.get('created_utc', 'at an unknown time')}, `*_param` strategies over "
+             f"`{was}` parameter scenarios. Power change vs aligned, %; the `*_det` rows change "
+             f"only where the code or the data path did:", "",
+             "| case | strategy | before | now |", "|---|---|---|---|"]
     lines += [f"| {c} | {s} | {old[(c, s)]:+.2f} | {new[(c, s)]:+.2f} |" for c, s in both]
-    if "ks_significant" in previous:
-        was = previous[previous.ks_significant.fillna(False).astype(bool)]
-        now = summary[summary.ks_significant.fillna(False).astype(bool)]
-        lines += ["", f"KS-significant marks: {len(was)} before (two-sample KS over all test "
-                  f"samples, unwaked ones included: "
-                  + (", ".join(f"{r.case}/{r.strategy}" for r in was.itertuples()) or "none")
-                  + f"); {len(now)} now with the KS test on waked samples only. The paired "
-                  "intervals are now day-block bootstraps (before: sample-wise), so they are "
-                  "wider where samples of a day move together."]
     return lines
 
 
@@ -252,6 +247,12 @@ def main(argv=None):
     ap.add_argument("--scheduler", default="local", help="local | inprocess | ADDRESS")
     ap.add_argument("--quick", action="store_true", help="one small synthetic case")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--parameter-scenarios", choices=("enkf", "posterior"), default="enkf",
+                    help="what the *_param strategies plan over: the per-bin EnKF's scenarios "
+                    "or draws of the MCMC posterior (with its model-inadequacy term)")
+    ap.add_argument("--compare", default=None,
+                    help="a finished run of this study to compare with (default: the run "
+                    "in --out this one replaces)")
     ap.add_argument("--resume", action="store_true",
                     help="continue an unfinished run in OUT (or reuse a finished one's bins)")
     ap.add_argument("--restart", action="store_true", help="discard an unfinished run in OUT")
@@ -266,7 +267,12 @@ def main(argv=None):
 
 def study(args, final: Path, out: Path):
     n_train, n_test = (4000, 300) if args.quick else (30000, 1500)
-    previous = (pd.read_csv(final / "table1.csv") if (final / "table1.csv").exists() else None)
+    ref = Path(args.compare) if args.compare else final
+    previous = pd.read_csv(ref / "table1.csv") if (ref / "table1.csv").exists() else None
+    previous_meta = (json.loads((ref / "metadata.json").read_text())
+                     if (ref / "metadata.json").exists() else None)
+    label = (f"the reference run `{args.compare}`" if args.compare
+             else "the run this one replaced")
     b, a = (230.0, 290.0), (330.0, 30.0)
     cases = [("cluster_b_low_ti", cluster_b, 0.03, b, 260.0, "model", (0.05, 0.08))]
     if not args.quick:
@@ -277,10 +283,12 @@ def study(args, final: Path, out: Path):
                    (0.10, 0.14)),
                   ("cluster_a_floris", cluster_a, 0.04, a, 357.5, "floris", (0.06, 0.10))]
     results = [synthetic_case(name, cl, kw, sec, c, out, n_train, n_test, args.scheduler,
-                              args.seed + (i % 3), plant=pl, ti=ti, resume=args.resume)
+                              args.seed + (i % 3), plant=pl, ti=ti, resume=args.resume,
+                              scenarios=args.parameter_scenarios)
                for i, (name, cl, kw, sec, c, pl, ti) in enumerate(cases)]
     if not args.quick:
-        results.append(lhb_case(out, args.scheduler, args.seed, None, resume=args.resume))
+        results.append(lhb_case(out, args.scheduler, args.seed, None, resume=args.resume,
+                                scenarios=args.parameter_scenarios))
     summary = pd.concat([r.summary for r in results], ignore_index=True)
     summary.to_csv(out / "table1.csv", index=False)
     text = ["# Open-loop case studies: Table 1 analogue", "",
@@ -307,13 +315,17 @@ def study(args, final: Path, out: Path):
             "**lower**) only where the paired day-block interval excludes zero and the "
             "sign-flip test over days gives p < 0.05; the paper's KS "
             "test is computed on waked samples only and kept for comparison.", "",
-            *changes(previous, summary), "",
-            f"`python examples/open_loop_case_studies.py{' --quick' if args.quick else ''}`; "
+            *changes(previous, summary, previous_meta, label), "",
+            f"`*_param` strategies plan over `{args.parameter_scenarios}` parameter scenarios. "
+            f"`python examples/open_loop_case_studies.py{' --quick' if args.quick else ''}"
+            f"{' --parameter-scenarios posterior' if args.parameter_scenarios == 'posterior' else ''}`; "
             "per-case folders hold the calibration, the tables, the per-sample powers and the "
             "time-averaged power figure."]
     (out / "table1.md").write_text("\n".join(text) + "\n")
     write_metadata(out, config={"study": "open_loop_case_studies", "quick": args.quick,
-                                "model": MODEL_OPTS}, seeds={"base": args.seed},
+                                "model": MODEL_OPTS,
+                                "parameter_scenarios": args.parameter_scenarios,
+                                "compare": args.compare}, seeds={"base": args.seed},
                    command="open-loop-case-studies")
     print("\n".join(text))
     return results
