@@ -69,3 +69,17 @@ def test_mutation_check_catches_every_blind_spot(tmp_path):
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     text = (tmp_path / "m.md").read_text()
     assert text.count("| caught |") == 7 and "NOT CAUGHT" not in text and "not applied" not in text
+
+
+def test_bench_oracle_smoke(tmp_path):
+    """The oracle-stride benchmark end to end on a short inflow: every stride's gain is the
+    energy ratio of two runs of the same seed, and the plant's per-call cost is positive."""
+    pytest.importorskip("floris")
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_oracle.py"),
+                           "--seeds", "1", "--hours", "0.25", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads((tmp_path / "oracle.json").read_text())["results"]
+    assert [r["stride_s"] for r in data["runs"]] == [30, 60, 90]
+    assert all(c["call_s"] > c["set_s"] > 0 for c in data["plant_costs"])
+    assert "stride (s)" in (tmp_path / "oracle.md").read_text()
