@@ -54,10 +54,10 @@ def test_interrupted_run_resumes_without_redoing(tmp_path):
     pd.testing.assert_frame_equal(resumed.drop(columns="key"), fresh.drop(columns="key"))
 
 
-def test_warm_started_table_equals_the_cold_one_with_fewer_iterations(tmp_path):
-    """Each bin starts from its direction neighbour's set-points: the same optima to the
-    solver's tolerance as every bin started cold, chain heads cold, and on Dask the same
-    numbers as in-process."""
+def test_warm_started_table_never_loses_to_the_cold_one(tmp_path):
+    """Each bin is started from its direction neighbour's set-points and from the default
+    start, the better kept: never below the cold table, chain heads cold, and on Dask the
+    same numbers as in-process."""
     cfg = dict(PRESCRIBED, bins={"speeds_ms": [7.0, 9.0],
                                  "directions_deg": np.arange(250.0, 291.0, 2.5).tolist()})
     warm = synthesize_table(cfg, tmp_path / "w", scheduler="inprocess", progress=False)
@@ -72,10 +72,35 @@ def test_warm_started_table_equals_the_cold_one_with_fewer_iterations(tmp_path):
     steered = per[per.status.str.startswith("Solve")]
     assert steered.warm_start.mean() > 0.8
     cper = cold.drop_duplicates("key").set_index("key").loc[per.index]
-    assert not cper.warm_start.any()
-    # the same optimum: expected gains agree to the solver's tolerance (relative 1e-6)
-    np.testing.assert_allclose(per.expected_gain, cper.expected_gain, rtol=1e-6, atol=1e-9)
-    assert per.iterations.sum() < cper.iterations.sum()
+    assert not cper.warm_start.fillna(False).any() and (cper.start.dropna() == "default").all()
+    assert (per.expected_gain >= cper.expected_gain - 1e-9).all()
+
+
+def test_a_neighbours_start_alone_would_lose_where_the_optimum_flips(tmp_path):
+    """Cluster B at kw 0.03: from 260 to 265 deg the optimum changes branch. Started only
+    from the 260-deg set-points IPOPT ends below zero yaw (gain -9 %); the cold start finds
+    +53 %. The table keeps the better of the two starts, so its 265-deg bin is the cold
+    optimum."""
+    from casadi_wake.tables.case_study import cluster_b
+
+    farm = cluster_b()
+    model = LiftingLineModel(power_exponent=2.0)
+    at_260 = solve_setpoints(model, farm, 260.0, 7.0, 0.03, 0.25, yaw_bounds_deg=(-30, 30))
+    only_neighbour = solve_setpoints(model, farm, 265.0, 7.0, 0.03, 0.25,
+                                     yaw_bounds_deg=(-30, 30), yaw_init_deg=at_260.yaw_deg)
+    cold = solve_setpoints(model, farm, 265.0, 7.0, 0.03, 0.25, yaw_bounds_deg=(-30, 30))
+    assert only_neighbour.gain < 0.0 < 0.5 < cold.gain          # the trap, measured
+    layout = {"x_m": farm.x_m.tolist(), "y_m": farm.y_m.tolist(),
+              "diameter_m": float(farm.diameter_m), "names": list(farm.names)}
+    cfg = {"farm": {"layout": layout}, "model": {"power_exponent": 2.0},
+           "data": {"source": "prescribed", "kw": 0.03, "sigma0": 0.25},
+           "bins": {"speeds_ms": [7.0], "directions_deg": [255.0, 260.0, 265.0, 270.0]},
+           "table": {"strategies": ["a0_det"], "yaw_bounds_deg": [-30.0, 30.0],
+                     "yaw_error": "none"}}
+    tab = synthesize_table(cfg, tmp_path, scheduler="inprocess", progress=False)
+    row = tab[tab.wind_direction_deg == 265.0].iloc[0]
+    assert row.warm_start and row.start == "default"
+    assert row.expected_gain == pytest.approx(cold.gain, rel=1e-6)
 
 
 def test_one_node_preset_is_the_deterministic_solve(tmp_path):

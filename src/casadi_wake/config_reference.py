@@ -100,7 +100,8 @@ DESCRIPTIONS = {
     "table.yaw_error.mean_deg": "Mean yaw error (deg).",
     "table.yaw_error.sd_deg": "Standard deviation of the yaw error (deg).",
     "table.yaw_error_nodes": "Gauss-Hermite nodes of the yaw-error scenarios.",
-    "table.warm_start": "Each bin starts from the set-points of its direction neighbour.",
+    "table.warm_start": "Each bin is also started from the set-points of its direction "
+                        "neighbour, and the better of that and the default start is kept.",
     "table.rate_aware_step_limit_deg": "Largest set-point change between neighbouring "
                                        "direction bins of the rate-aware rows (deg).",
     "table.rate_aware_strategies": "Strategies that get rate-aware rows (`<name>_rate`).",

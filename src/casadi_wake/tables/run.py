@@ -71,6 +71,11 @@ def write_calibration_outputs(cal, out: Path) -> None:
     plot_pair_fits(cal, Path(out))
 
 
+#: Revision of the per-bin solve (starts tried, kept optimum): stored bins of another
+#: revision are not reused. 2: a warm-started bin is also solved from the default start.
+BIN_SOLVER = 2
+
+
 def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=None) -> dict:
     """Everything that determines a table's bins: the resolved configuration sections, the
     digest of the input SCADA (calibrated tables only), the calibration period, the settings
@@ -81,7 +86,8 @@ def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=N
 
     desc = {"config": cfg.section_dump(TABLE_SECTIONS),
             "turbines": [t.to_dict() for t in farm_from_config(cfg).turbine_types],
-            "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")}}
+            "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")},
+            "bin_solver": BIN_SOLVER}
     if cfg.farm.floris is not None:     # the YAML's layout is not in the config's text
         from ..outputs import file_digest
 

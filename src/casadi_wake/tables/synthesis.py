@@ -293,9 +293,12 @@ def solve_task(t: dict, previous: list[dict] | None = None) -> list[dict]:
     correction beside its set-point. Never raises for a failed solve.
 
     ``previous``: the rows of the bin before it in its warm-start chain (the neighbouring
-    direction at the same speed and strategy, :func:`chain_tasks`); IPOPT then starts from
-    its set-points when that bin was solved and steers (:func:`warm_start_of`), else from the
-    default start."""
+    direction at the same speed and strategy, :func:`chain_tasks`). When that bin was solved
+    and steers (:func:`warm_start_of`), IPOPT is started from its set-points *and* from the
+    default start, and the better optimum is kept: a neighbour's start alone can hold the
+    solve in the neighbour's local optimum (measured: -1.37 points of farm gain in the
+    open-loop Cluster B low-turbulence case, where the optimum at 265 deg flips the second
+    row's sign), so the second start can only add gain."""
     return with_correction(_solve_bin(t, warm_start_of(previous, t["names"])), t)
 
 
@@ -360,9 +363,18 @@ def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
         return [dict(base, turbine=name, yaw_deg=0.0, expected_power=p0, baseline_power=p0,
                      expected_gain=0.0, status="no wake", success=True, iterations=0,
                      n_scenarios=sc.n) for name in names]
-    res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
-                          np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
-                          yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=yaw_init)
+    def solve(start):
+        return solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
+                               np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
+                               yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=start)
+
+    res = solve(None)
+    start, iterations = "default", res.iterations
+    if yaw_init is not None:
+        warm = solve(yaw_init)
+        iterations += warm.iterations
+        if warm.success and (not res.success or warm.expected_power > res.expected_power):
+            res, start = warm, "neighbour"
     yaw = np.asarray(res.yaw_deg, float)
     if res.success and not res.gain > NO_GAIN:
         # a flat objective (e.g. at cut-in, where no turbine makes power) leaves IPOPT at its
@@ -373,8 +385,8 @@ def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
                  expected_power=res.baseline_power if zeroed else res.expected_power,
                  baseline_power=res.baseline_power,
                  expected_gain=0.0 if zeroed else res.gain, status=res.status,
-                 success=res.success, iterations=res.iterations, n_scenarios=sc.n,
-                 warm_start=yaw_init is not None)
+                 success=res.success, iterations=iterations, n_scenarios=sc.n,
+                 warm_start=yaw_init is not None, start=start)
             for j, name in enumerate(names)]
 
 
