@@ -308,7 +308,8 @@ def test_the_committed_results_count_as_their_commands_own():
     expected = {"demo": "demo", "validation": "validate", "closed_loop": "closed-loop",
                 "closed_loop_periods": "closed-loop", "steering": "steering-calibration",
                 "closed_loop_risk": "closed-loop-risk",
-                "la_haute_borne": "calibrate", "open_loop": "open-loop-case-studies"}
+                "la_haute_borne": "calibrate", "open_loop": "open-loop-case-studies",
+                "open_loop_posterior": "open-loop-case-studies"}
     for folder, command in expected.items():
         st = folder_state(ROOT / "results" / folder)
         assert st["kind"] in ("legacy", "finished") and st["command"] == command, (folder, st)
