@@ -238,8 +238,10 @@ def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None
         rev = (warm_meta or meta)["git_revision"]
         lines += ["", "## Warm starts (issue 24)", "",
                   f"The same 10x10 table ({c['bins']} bins) in-process, every bin started cold "
-                  f"(`table.warm_start = false`) and warm-started from the solved set-points of "
-                  f"the previous direction bin of its strategy and speed (the default; chains "
+                  f"(`table.warm_start = false`) and warm-started (the default: every bin solved "
+                  f"from the set-points of the previous direction bin of its strategy and speed "
+                  f"*and* from the default start, the better optimum kept, so a warm table "
+                  f"never loses to the cold one and pays the second solve; chains "
                   f"fixed by the configuration, so Dask and a resumed run give the same bins; "
                   f"git {rev}).", "",
                   "| start | wall time | IPOPT iterations (all bins) | bins warm-started | "
@@ -258,8 +260,9 @@ def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None
                   f"some of its rows); "
                   f"{ws['bins_gain_differs']} bins differ by more than 1e-6 points "
                   f"({ws['bins_warm_better']} better warm, {ws['bins_cold_better']} better "
-                  f"cold: a neighbour's optimum can lead to another local optimum of a "
-                  f"non-convex problem)."]
+                  f"cold). Where a neighbour's start alone is a trap: "
+                  f"`tests/test_tables.py::test_a_neighbours_start_alone_would_lose_where_the_"
+                  f"optimum_flips` (Cluster B, 265 deg: -9 % from the neighbour, +53 % cold)."]
     lines += ["", "Target " + ("met" if res["target_met"] else "MISSED") + f" (best "
               f"{best:.2f} s). A cold local cluster spends about a second starting worker "
               "processes and importing CasADi before the first bin; that start-up is paid once "
