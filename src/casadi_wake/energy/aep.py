@@ -116,8 +116,9 @@ def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
     ----------
     model : LiftingLineModel
     farm : WindFarm
-        A farm with turbine curves.
+        A farm with turbine curves (powers in kW).
     rose : WindRose
+        The bins to average over.
     yaw_dvn : array (D, V, N)
         Set-points per bin (deg).
     kw, sigma0 : float, array (N,) or (D, V, N)
@@ -197,8 +198,9 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
     ----------
     model : LiftingLineModel
     farm : WindFarm
-        A farm with turbine curves (powers in kW).
+        With turbine curves: the AEP is in MWh/yr.
     rose : WindRose
+        The wind rose the AEP is over (its frequencies, and its days for the bootstrap).
     setpoints : dict
         Strategy -> array (D, V, N) of set-points (deg) (:func:`setpoints_from_table`).
     kw, sigma0 : float, array (N,) or (D, V, N)
