@@ -90,6 +90,10 @@ def test_a_neighbours_start_alone_would_lose_where_the_optimum_flips(tmp_path):
                                      yaw_bounds_deg=(-30, 30), yaw_init_deg=at_260.yaw_deg)
     cold = solve_setpoints(model, farm, 265.0, 7.0, 0.03, 0.25, yaw_bounds_deg=(-30, 30))
     assert only_neighbour.gain < 0.0 < 0.5 < cold.gain          # the trap, measured
+    both = solve_setpoints(model, farm, 265.0, 7.0, 0.03, 0.25, yaw_bounds_deg=(-30, 30),
+                           yaw_init_deg=at_260.yaw_deg, also_default_start=True)
+    assert both.info["start"] == "default" and both.gain == pytest.approx(cold.gain, rel=1e-9)
+    assert both.iterations == cold.iterations + only_neighbour.iterations
     layout = {"x_m": farm.x_m.tolist(), "y_m": farm.y_m.tolist(),
               "diameter_m": float(farm.diameter_m), "names": list(farm.names)}
     cfg = {"farm": {"layout": layout}, "model": {"power_exponent": 2.0},

@@ -262,14 +262,18 @@ class SetpointOptimizer:
               yaw_bounds_deg=DEFAULT_BOUNDS_DEG, dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S,
               nacelle_deg=None, yaw_init_deg=None, yaw_prev_deg=None,
               travel_penalty=0.0, setpoint_step_limit_deg=None,
-              deflection_gain=None) -> SetpointResult:
+              deflection_gain=None, also_default_start: bool = False) -> SetpointResult:
         """Solve with new numbers; see :func:`solve_setpoints` for the arguments.
 
         ``setpoint_step_limit_deg`` (rate-limited optimizers only) bounds the change of the
         set-point itself between consecutive steps, ``|gamma_k - gamma_{k-1}| <= limit``,
         instead of the nacelle rate: the rate-aware lookup table uses it over neighbouring
         direction bins (the first step is free). ``deflection_gain``: the steering response
-        of this solve (default: the model's); it changes numbers only, not the NLP."""
+        of this solve (default: the model's); it changes numbers only, not the NLP.
+        ``also_default_start``: with a warm start (``yaw_init_deg`` / ``yaw_prev_deg``), solve
+        the same problem from the default start too and keep the better optimum (the warm
+        one only if strictly better); ``info["start"]`` says which (``"warm"`` /
+        ``"default"``), ``iterations`` counts both solves."""
         model = (self.model if deflection_gain is None
                  or float(deflection_gain) == self.model.deflection_gain
                  else self.model.with_options(deflection_gain=float(deflection_gain)))
@@ -307,12 +311,26 @@ class SetpointOptimizer:
         else:
             c = allowed = np.zeros((k, n))
             phi0 = None
-        x0 = self._initial(yaw_init_deg, yaw_prev_deg, k, n)
-        raw = nlp.solve(prob.steps, np.deg2rad(c), np.deg2rad(allowed), np.deg2rad(lo),
-                        np.deg2rad(hi), np.deg2rad(x0),
-                        float(travel_penalty) * 180.0 / np.pi / n)
-        self.n_solves += 1
-        return self._result(raw, prob, lo, hi, c, allowed, phi0, yaw_prev_deg)
+        def run(x0):
+            raw = nlp.solve(prob.steps, np.deg2rad(c), np.deg2rad(allowed), np.deg2rad(lo),
+                            np.deg2rad(hi), np.deg2rad(x0),
+                            float(travel_penalty) * 180.0 / np.pi / n)
+            self.n_solves += 1
+            return self._result(raw, prob, lo, hi, c, allowed, phi0, yaw_prev_deg)
+
+        warm_given = yaw_init_deg is not None or yaw_prev_deg is not None
+        if not (also_default_start and warm_given):
+            return run(self._initial(yaw_init_deg, yaw_prev_deg, k, n))
+        # one problem, two starts: a warm start alone can hold IPOPT in the branch it came
+        # from where the optimum flips (tests/test_tables.py)
+        default = run(self._initial(None, None, k, n))
+        warm = run(self._initial(yaw_init_deg, yaw_prev_deg, k, n))
+        keep_warm = warm.success and (not default.success
+                                      or warm.expected_power > default.expected_power)
+        res = warm if keep_warm else default
+        res.iterations = default.iterations + warm.iterations
+        res.info["start"] = "warm" if keep_warm else "default"
+        return res
 
     @staticmethod
     def _initial(yaw_init_deg, yaw_prev_deg, k, n):
@@ -396,7 +414,8 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
                     dt_s=None, rate_limit_deg_s=DEFAULT_RATE_DEG_S, nacelle_deg=None,
                     yaw_init_deg=None, yaw_prev_deg=None, travel_penalty=0.0,
                     soft_bounds=True, hessian="limited-memory",
-                    risk_alpha: float | None = None) -> SetpointResult:
+                    risk_alpha: float | None = None,
+                    also_default_start: bool = False) -> SetpointResult:
     """Maximise expected farm power over yaw set-points with IPOPT.
 
     Parameters
@@ -426,6 +445,9 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
         ``risk_alpha`` share of their gains over aligned operation) instead of the expected
         power: a risk-aware objective (:class:`~casadi_wake.graph.nlp.SetpointNLP`). None:
         the expected power.
+    also_default_start : bool
+        With a warm start, also solve from the default start and keep the better optimum
+        (:meth:`SetpointOptimizer.solve`); the lookup tables' chains use it.
 
     Returns
     -------
@@ -439,4 +461,5 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     opt = _optimizer_for(model, farm, s, k, rate_limited, soft_bounds, hessian, risk_alpha)
     return opt.solve(wind_direction_deg, wind_speed_ms, kw, sigma0, scenarios, yaw_bounds_deg,
                      dt_s, rate_limit_deg_s, nacelle_deg, yaw_init_deg, yaw_prev_deg,
-                     travel_penalty, deflection_gain=model.deflection_gain)
+                     travel_penalty, deflection_gain=model.deflection_gain,
+                     also_default_start=also_default_start)

@@ -363,18 +363,11 @@ def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
         return [dict(base, turbine=name, yaw_deg=0.0, expected_power=p0, baseline_power=p0,
                      expected_gain=0.0, status="no wake", success=True, iterations=0,
                      n_scenarios=sc.n) for name in names]
-    def solve(start):
-        return solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
-                               np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
-                               yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=start)
-
-    res = solve(None)
-    start, iterations = "default", res.iterations
-    if yaw_init is not None:
-        warm = solve(yaw_init)
-        iterations += warm.iterations
-        if warm.success and (not res.success or warm.expected_power > res.expected_power):
-            res, start = warm, "neighbour"
+    res = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
+                          np.asarray(t["kw"]), np.asarray(t["sigma0"]), scenarios=sc,
+                          yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=yaw_init,
+                          also_default_start=True)
+    start = "neighbour" if res.info.get("start") == "warm" else "default"
     yaw = np.asarray(res.yaw_deg, float)
     if res.success and not res.gain > NO_GAIN:
         # a flat objective (e.g. at cut-in, where no turbine makes power) leaves IPOPT at its
@@ -385,7 +378,7 @@ def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
                  expected_power=res.baseline_power if zeroed else res.expected_power,
                  baseline_power=res.baseline_power,
                  expected_gain=0.0 if zeroed else res.gain, status=res.status,
-                 success=res.success, iterations=iterations, n_scenarios=sc.n,
+                 success=res.success, iterations=res.iterations, n_scenarios=sc.n,
                  warm_start=yaw_init is not None, start=start)
             for j, name in enumerate(names)]
 
