@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import ast
 import sys
 from pathlib import Path
 
@@ -30,8 +31,6 @@ with mkdocs_gen_files.open("concepts/configuration.md", "w") as f:
     f.write(configuration_markdown())
 
 # ------------------------------------------------------------------ the module list
-import ast  # noqa: E402
-
 PKG = ROOT / "src" / "casadi_wake"
 mod_lines = ["# Modules", "", "Every module of `src/casadi_wake/` with the first line of its "
              "docstring (generated when the site is built).", "", "| module | lines | purpose |",

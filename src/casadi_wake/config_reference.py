@@ -9,6 +9,7 @@ that every key the parser accepts has a description and a row.
 
 from __future__ import annotations
 
+import types
 import typing
 from typing import Literal, Union
 
@@ -162,7 +163,7 @@ def type_text(ann) -> str:
         if len(args) == 1:
             return f'`"{args[0]}"`'
         return "one of " + ", ".join(f'`"{a}"`' for a in args)
-    if origin is Union or origin is getattr(__import__("types"), "UnionType", None):
+    if origin is Union or origin is types.UnionType:
         parts = [type_text(a) for a in args if a is not type(None)]
         return " or ".join(parts)
     if origin in (list, tuple):

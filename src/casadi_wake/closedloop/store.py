@@ -50,12 +50,11 @@ def task_name(plant: str, ti: float, seed: int) -> str:
 
 
 def _plain(x):
+    """A json value (NaN and infinities are json's own ``NaN`` / ``Infinity``, read back)."""
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):
         return x.item()
-    if isinstance(x, float) and not np.isfinite(x):
-        return repr(x)                      # json has no NaN; float("nan") reads it back
     return x
 
 
@@ -64,16 +63,8 @@ def _history_json(history: list) -> list:
 
 
 def _history_back(history: list) -> list:
-    out = []
-    for h in history:
-        h = dict(h)
-        for k, v in h.items():
-            if v in ("nan", "inf", "-inf"):
-                h[k] = float(v)
-        if "gamma" in h:
-            h["gamma"] = np.asarray(h["gamma"], float)
-        out.append(h)
-    return out
+    return [{**h, "gamma": np.asarray(h["gamma"], float)} if "gamma" in h else h
+            for h in history]
 
 
 def save_task(work: Path, name: str, runs: dict, fingerprint: str) -> None:
