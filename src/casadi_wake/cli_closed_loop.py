@@ -45,7 +45,7 @@ def run_closed_loop(args) -> int:
                     progress=not args.no_progress, floris_config=cl.floris,
                     overwrite=args.overwrite, restart=args.restart, resume=args.resume,
                     inputs={"--config": args.config, "--floris": cl.floris},
-                    workers=args.workers)
+                    workers=args.workers, peer_cache=args.peer_cache)
     _say(args, res["summary"])
     log.info("wrote %s (summary.md, runs.csv)", args.out)
     return 0
@@ -95,6 +95,11 @@ def add_closed_loop(sub, help_class, positive_int, resume_flags) -> None:
                     help="run the seeds in parallel on a Dask local cluster of this many "
                     "processes (2 uses both cores of a 2-core machine; the numbers are the "
                     "in-process ones)")
+    cl.add_argument("--peer-cache", default=None, metavar="DIR",
+                    help="store the runs of aligned, floris_table and oracle (which never use "
+                    "the package's controllers) in DIR and reuse them in later studies of the "
+                    "same set-up, keyed by everything that determines them (plant, TI, seed, "
+                    "hours, period, FLORIS input, versions, source); about 2.4 MB per 3-h run")
     cl.add_argument("--no-progress", action="store_true", help="no progress bars")
     resume_flags(cl, resumable=True)
     cl.set_defaults(func=run_closed_loop)

@@ -37,7 +37,7 @@ def summary_markdown(er, rob, runs, paired, setups, hours, seeds, wall, updates=
              f"plant and turbulence intensity, reference turbine R aligned under every "
              f"controller. Wall time {wall:.0f} s ({wall / 60:.1f} min) for "
              f"{len(combos)} plant x TI set-ups, {runs.controller.nunique()} controllers, "
-             f"{len(periods)} update period(s).", "",
+             f"{len(periods)} update period(s)" + _cache_note(runs) + ".", "",
              "## Set-up", ""]
     for (p, ti), st in setups.items():
         lines.append(f"- Plant `{p}` at TI {100 * ti:.0f} %: {st['plant']}.")
@@ -234,3 +234,14 @@ def changes(paired, previous) -> list[str]:
 #: with 2-4 seeds the t-test's normality is an assumption nothing checks, and one degree of
 #: freedom turns a lucky pair into "p = 0.049".
 MIN_SEEDS_FOR_SIGNIFICANCE = 5
+
+
+def _cache_note(runs) -> str:
+    """How many runs a peer cache gave the study (their time is not in its wall time)."""
+    n = int(runs.from_peer_cache.sum()) if "from_peer_cache" in runs else 0
+    if not n:
+        return ""
+    kinds = ", ".join(sorted(runs[runs.from_peer_cache].controller.unique()))
+    return (f"; {n} of {len(runs)} runs ({kinds}) reused from the peer cache, their "
+            f"original compute {runs[runs.from_peer_cache].wall_time_s.sum() / 60:.1f} "
+            "min not in this wall time (identical set-up, code and versions)")

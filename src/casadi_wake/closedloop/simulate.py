@@ -68,6 +68,7 @@ class LoopResult:
     reference: int
     wall_time_s: float
     history: list = field(default_factory=list)
+    from_cache: bool = False          # read from a peer cache (wall_time_s: the stored run's)
 
     def energy(self, start_s: int = 0, stop_s: int | None = None) -> float:
         """The headline metric: energy of the turbines other than the reference (power x s,

@@ -69,7 +69,19 @@ def _history_back(history: list) -> list:
 
 def save_task(work: Path, name: str, runs: dict, fingerprint: str) -> None:
     """Store one task's runs ``{(period_min, kind): LoopResult}``."""
-    folder = Path(work) / TASKS
+    save_runs(Path(work) / TASKS, name, runs, fingerprint)
+
+
+def load_task(work: Path, name: str, fingerprint: str) -> dict | None:
+    """A stored task's runs, or None when it is missing, incomplete or stored under another
+    fingerprint."""
+    return load_runs(Path(work) / TASKS, name, fingerprint)
+
+
+def save_runs(folder: Path, name: str, runs: dict, fingerprint: str) -> None:
+    """Store runs ``{(period_min, kind): LoopResult}`` as ``folder/name.npz`` and
+    ``folder/name.json`` (temporary names renamed, the json last)."""
+    folder = Path(folder)
     folder.mkdir(exist_ok=True)
     arrays, meta = {}, []
     for j, ((period, kind), res) in enumerate(runs.items()):
@@ -87,10 +99,10 @@ def save_task(work: Path, name: str, runs: dict, fingerprint: str) -> None:
     os.replace(tmp, folder / f"{name}.json")
 
 
-def load_task(work: Path, name: str, fingerprint: str) -> dict | None:
-    """A stored task's runs, or None when it is missing, incomplete or stored under another
-    fingerprint."""
-    folder = Path(work) / TASKS
+def load_runs(folder: Path, name: str, fingerprint: str) -> dict | None:
+    """Runs stored by :func:`save_runs`, or None when missing, incomplete or stored under
+    another fingerprint."""
+    folder = Path(folder)
     js, npz = folder / f"{name}.json", folder / f"{name}.npz"
     if not (js.is_file() and npz.is_file()):
         return None

@@ -10,113 +10,26 @@ time), ``setpoints_<controller>.png`` (set-point vs update step per T), ``inflow
 from __future__ import annotations
 
 import itertools
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ..farm import WindFarm
 from ..metadata import write_metadata
 from ..outputs import OutputSet
-from ..model import LiftingLineModel
-from .controllers import CONTROLLERS, PACKAGE_CONTROLLERS, Controller
-from .inflow import InflowSpec, generate_inflow
-from .plant import FlorisPlant, ModelPlant, floris_rotor_diameter
+from .budget import check_study_size
+from .controllers import CONTROLLERS, Controller
+from .inflow import generate_inflow
 from .pairing import paired_table
 from .report import summary_markdown
+from .setup import PLANTS, _seed_runs, _study_parts
+from .setup import make_controller, make_plant, window_direction_sd  # noqa: F401 (public here)
+from .simulate import setpoint_robustness
 from .store import drop_store, load_task, save_task, study_fingerprint, task_name
-from .simulate import setpoint_robustness, simulate
 
 PERIODS_MIN = (12.5, 18.75, 25.0)
 RATE_DEG_S = Controller.rate_deg_s     # the controllers' yaw drive (deg/s)
-
-#: Measured wall seconds per simulated hour of one run (one controller, one update period) on
-#: this 2-core machine with both cores busy (in-process, or two single-threaded Dask workers,
-#: whose per-worker times are twice these): the issue-20 sweep (git 1c517e5, 10 seeds x 3 h x
-#: 3 TI, T = 12.5 min, 2 workers; runs.csv / 2). The oracle's serial refine in the plant is
-#: the costliest controller. The own model's: a 1-h run, another study sharing the cores.
-#: The estimate before a long study is their sum over its runs.
-SECONDS_PER_RUN_HOUR = {
-    "floris": {"aligned": 2.2, "deterministic": 2.5, "stochastic_conditions": 2.4,
-               "stochastic_parameters": 2.8, "floris_table": 2.3, "oracle": 10.3},
-    "floris-cc": {"aligned": 3.1, "deterministic": 3.3, "stochastic_conditions": 3.3,
-                  "stochastic_parameters": 3.5, "floris_table": 3.0, "oracle": 13.1},
-    "model": {"aligned": 0.25, "deterministic": 0.5, "stochastic_conditions": 1.8,
-              "stochastic_parameters": 2.2, "floris_table": 0.2, "oracle": 0.4}}
-ESTIMATE_SAY_S = 600.0        # a study estimated longer than this says so before it starts
-
-
-def estimate_cost(hours: float, n_seeds: int, periods_min, controllers, plant: str,
-                  n_turbines: int = 9) -> tuple[float, float]:
-    """``(seconds, bytes)`` a study will take: wall time from :data:`SECONDS_PER_RUN_HOUR`
-    and the memory of the 1-s arrays it keeps (the inflow of one seed, three (T, N) series per
-    run of every seed, 8 bytes each) plus about 400 MB of libraries."""
-    rates = SECONDS_PER_RUN_HOUR.get(plant, SECONDS_PER_RUN_HOUR["floris"])
-    per_hour = sum(rates.get(c, 4.3) for c in controllers) * len(periods_min)
-    seconds = 5.0 + hours * n_seeds * per_hour
-    samples = hours * 3600.0 * n_turbines * 8.0
-    runs = n_seeds * len(periods_min) * len(controllers)
-    return seconds, 4.0e8 + samples * (2 + 3 * runs)
-
-
-def _memory_bytes() -> float | None:
-    try:
-        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
-def check_study_size(hours, seeds, periods_min, controllers, plant,
-                     n_turbulence: int = 1) -> tuple[float, float]:
-    """Refuse a study in which no controller ever updates, or whose arrays would not fit in
-    this machine's memory; say the estimate of one longer than :data:`ESTIMATE_SAY_S`."""
-    shortest = min(periods_min)
-    if hours * 60.0 < shortest:
-        raise ValueError(f"--hours {hours:g} ({hours * 60:g} min) is shorter than the shortest "
-                         f"update period ({shortest:g} min): no controller would ever update; "
-                         f"give at least {shortest / 60:.3g} h")
-    plants = _as_tuple(plant)
-    sec, mem = 0.0, 0.0
-    for p in plants:
-        s_p, m_p = estimate_cost(hours, len(seeds) * n_turbulence, periods_min, controllers, p)
-        sec, mem = sec + s_p, mem + m_p
-    total = _memory_bytes()
-    if total is not None and mem > 0.8 * total:
-        raise ValueError(f"this study would keep about {mem / 1e9:.1f} GB of 1-s series "
-                         f"({hours:g} h x {len(seeds)} seeds x {len(periods_min)} periods x "
-                         f"{len(controllers)} controllers); the machine has "
-                         f"{total / 1e9:.1f} GB: run fewer hours or seeds per study")
-    if sec > ESTIMATE_SAY_S:
-        from ..progress import log
-
-        log.warning("closed-loop: estimated %.0f min and %.1f GB for %g h x %d seeds x %d "
-                    "periods x %d controllers x %d turbulence intensities on %s (Ctrl-C stops "
-                    "it)",
-                    sec / 60, mem / 1e9, hours, len(seeds), len(periods_min), len(controllers),
-                    n_turbulence, " and ".join(plants))
-    return sec, mem
-
-
-PLANTS = ("floris", "floris-cc", "model")
-
-
-def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
-               sigma0: float = 0.25, floris_config="defaults"):
-    """The plant, set up like the inflow it is driven by (its turbulence intensity);
-    ``floris_config``: a FLORIS input YAML, a ``FlorisModel`` or ``"defaults"``. ``floris``
-    runs that configuration's wake model (FLORIS's defaults: GCH); ``floris-cc`` the same
-    configuration with FLORIS's cumulative-curl velocity model."""
-    if name in ("floris", "floris-cc"):
-        return FlorisPlant(farm, turbulence_intensity=spec.turbulence_intensity,
-                           config=floris_config,
-                           velocity_model="cc" if name == "floris-cc" else None)
-    if name == "model":
-        return ModelPlant(farm, LiftingLineModel(), kw=lambda t: kw * (1 + 0.2 * np.sin(
-            2 * np.pi * t / 5400.0)), sigma0=sigma0)
-    raise ValueError(f"unknown plant {name!r}; choose from {', '.join(PLANTS)}")
-
 
 def _as_tuple(x, kind=str) -> tuple:
     return (kind(x),) if isinstance(x, (str, int, float)) else tuple(kind(a) for a in x)
@@ -128,7 +41,7 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
               floris_config="defaults", overwrite: bool = False, restart: bool = False,
               inputs: dict | None = None, workers: int = 1,
               turbulence_intensity=0.15, controller_options: dict | None = None,
-              resume: bool = False) -> dict:
+              resume: bool = False, peer_cache=None) -> dict:
     """Run the study into ``out`` (an output set the command owns, committed at the end; an
     interrupted study leaves no result). Returns the tables and the summary text.
 
@@ -147,7 +60,9 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     ``{"tracking": TrackingSettings(...)}``), recorded in the metadata. ``resume``: continue
     an interrupted study in ``out`` with the same settings: every (plant, turbulence, seed)
     task it finished is stored as it finishes (:mod:`~casadi_wake.closedloop.store`) and
-    only the others run.
+    only the others run. ``peer_cache``: a folder in which the runs of ``aligned``,
+    ``floris_table`` and ``oracle`` are stored and from which a later study with the same set-up
+    reuses them (:mod:`~casadi_wake.closedloop.peer_cache`; default: none).
     """
     seeds = tuple(int(s) for s in seeds)
     plants = _as_tuple(plant)
@@ -178,11 +93,15 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
     outputs = OutputSet(out, "closed-loop", resume=resume, restart=restart,
                         overwrite=overwrite, resumable=True, fingerprint=fingerprint,
                         inputs=inputs)                          # refused before any work
+    if peer_cache is not None:
+        from .peer_cache import PeerCache
+
+        PeerCache(peer_cache)                                  # a bad folder refused here
     check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
     with outputs as work:
         return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plants,
                           progress, advection_delay, controller_power_exponent, floris_config,
-                          workers, tis, previous, controller_options, fingerprint)
+                          workers, tis, previous, controller_options, fingerprint, peer_cache)
 
 
 def _previous_run(out) -> dict | None:
@@ -230,89 +149,6 @@ def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
                       workers, tis, None, controller_options)
 
 
-def make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config="defaults",
-                    options: dict | None = None):
-    """One controller for one run; the peers get their plant (oracle) or their FLORIS table
-    (built once per set-up and cached in the process)."""
-    extra = {}
-    if kind in PACKAGE_CONTROLLERS:
-        extra.update(options or {})
-    if kind == "oracle":
-        extra["plant"] = plant_obj
-    elif kind == "floris_table":
-        from .peers import floris_table
-
-        # the FLORIS user's table: GCH defaults (of the plant's input file), the plant's TI,
-        # wd_std = the inflow's 10-min spread of the farm-mean direction, directions over the
-        # inflow's range
-        half = 2.0 * np.ceil(2.0 * np.hypot(spec.drift_sd_deg, spec.direction_sd_deg))
-        half = max(half, 20.0)
-        extra["table"] = floris_table(
-            farm, spec.turbulence_intensity, window_direction_sd(farm, spec), ref,
-            directions_deg=np.arange(spec.mean_direction_deg - half,
-                                     spec.mean_direction_deg + half + 1e-9, 2.0),
-            config=floris_config)
-    return Controller(kind, farm, model, ref, seed=seed, **extra)
-
-
-def window_direction_sd(farm, spec: InflowSpec, window_s: int = 600) -> float:
-    """The inflow's spread of the farm-mean direction within 10-min windows (deg, rms over the
-    windows of 3 h of inflow seed 0): what a FLORIS user passes as ``wd_std`` (the farm turns
-    together in ``UncertainFlorisModel``)."""
-    from ..angles import circular_mean_deg, wrap180
-
-    key = (farm.x_m.tobytes(), farm.y_m.tobytes(), spec, int(window_s))
-    if key in _WINDOW_SD:           # one per set-up, not one per run
-        return _WINDOW_SD[key]
-    sample = generate_inflow(farm, InflowSpec(**{**spec.__dict__, "duration_s": 3 * 3600}), 0)
-    fd = circular_mean_deg(sample.direction_deg_tn, 1)
-    var = [np.var(wrap180(fd[a:a + window_s] - circular_mean_deg(fd[a:a + window_s])))
-           for a in range(0, fd.size - window_s + 1, window_s)]
-    _WINDOW_SD[key] = float(np.sqrt(np.mean(var)))
-    return _WINDOW_SD[key]
-
-
-_WINDOW_SD: dict = {}
-
-
-def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers,
-               advection_delay, progress=False, bar=None, floris_config="defaults",
-               options=None) -> dict:
-    """Every (period, controller) run of one inflow seed: ``{(period, kind): LoopResult}``."""
-    from ..progress import bar as make_bar
-    from ..progress import log
-
-    inflow = generate_inflow(farm, spec, seed)
-    out = {}
-    for period, kind in itertools.product(periods_min, controllers):
-        ctl = make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config,
-                              options)
-        inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
-                         "s", enabled=progress, position=1)
-        res = simulate(inflow, plant_obj, ctl, period, advection_delay=advection_delay,
-                       progress=lambda k, n, b=inner: b.update(max(0, k - b.n)))
-        inner.close()
-        log.debug("closed loop %s, %g min, seed %d: energy ratio %.4f (%.1f s)", kind,
-                  period, seed, res.energy_ratio(), res.wall_time_s)
-        out[(period, kind)] = res
-        if bar is not None:
-            bar.update()
-    return out
-
-
-def _study_parts(hours, plant, floris_config, power_exponent=None, turbulence_intensity=0.15):
-    """The study's farm, inflow spec, plant, controllers' model and reference index."""
-    # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
-    farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant.startswith(
-        "floris") else 126.0)
-    spec = InflowSpec(duration_s=int(round(hours * 3600)),
-                      turbulence_intensity=float(turbulence_intensity))
-    plant_obj = make_plant(plant, farm, spec, floris_config=floris_config)
-    pp = (plant_obj.yaw_loss_exponent if power_exponent is None else float(power_exponent))
-    model = LiftingLineModel(negative_kw="allow", power_exponent=pp)
-    return farm, spec, plant_obj, model, farm.names.index("R"), pp
-
-
 def seed_task(job: dict, plant: str, ti: float, seed: int) -> dict:
     """One seed's runs on a worker (everything rebuilt there from plain arguments), on one
     thread: the workers share the machine's cores."""
@@ -320,9 +156,19 @@ def seed_task(job: dict, plant: str, ti: float, seed: int) -> dict:
     farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], plant,
                                                         job["floris_config"],
                                                         job["power_exponent"], ti)
+    peers = _peers(job["peer_cache"], plant)
     return _seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
                       job["controllers"], job["advection_delay"],
-                      floris_config=job["floris_config"], options=job["options"])
+                      floris_config=job["floris_config"], options=job["options"], peers=peers)
+
+
+def _peers(folder, plant: str):
+    """``(PeerCache, plant)`` for :func:`_seed_runs`, or None without a cache folder."""
+    if folder is None:
+        return None
+    from .peer_cache import PeerCache
+
+    return PeerCache(folder), plant
 
 
 def one_thread_per_worker() -> None:
@@ -367,7 +213,7 @@ def _on_workers(job: dict, tasks, workers: int, bar, done=None) -> dict:
 def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progress,
                advection_delay=False, controller_power_exponent=None,
                floris_config="defaults", workers: int = 1, tis=(0.15,), previous=None,
-               options=None, fingerprint: str = "") -> dict:
+               options=None, fingerprint: str = "", peer_cache=None) -> dict:
     from ..plotting import plot_inflow
     from ..progress import bar as make_bar
     from .analysis import update_table
@@ -392,7 +238,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
     plot_inflow(generate_inflow(farm0, spec0, seeds[0]), farm0, out / "inflow.png")
     job = dict(hours=hours, periods_min=periods_min, controllers=controllers,
                advection_delay=advection_delay, power_exponent=controller_power_exponent,
-               floris_config=floris_config, options=options)
+               floris_config=floris_config, options=options, peer_cache=peer_cache)
     from ..progress import log
 
     stored = {t: load_task(out, task_name(*t), fingerprint) for t in tasks}
@@ -413,7 +259,8 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
             farm, spec, plant_obj, model, ref, _ = parts[(p, ti)]
             fresh[(p, ti, s)] = _seed_runs(s, farm, spec, plant_obj, model, ref,
                                            periods_min, controllers, advection_delay,
-                                           progress, bar, floris_config, options)
+                                           progress, bar, floris_config, options,
+                                           _peers(peer_cache, p))
             done((p, ti, s), fresh[(p, ti, s)])
     per_task = {t: stored[t] if t in stored else fresh[t] for t in tasks}
     runs, results = [], {}
@@ -424,7 +271,8 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
                              controller=kind, energy=res.energy(),
                              energy_ratio=res.energy_ratio(), yaw_travel_deg=res.yaw_travel_deg(),
                              rate_saturation=res.saturation_fraction(RATE_DEG_S),
-                             updates=len(res.update_time_s), wall_time_s=res.wall_time_s))
+                             updates=len(res.update_time_s), wall_time_s=res.wall_time_s,
+                             from_peer_cache=res.from_cache))
     bar.close()
     drop_store(out)                 # the per-second arrays are not part of the result
     wall = time.perf_counter() - t_all
@@ -482,7 +330,9 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
                                                           in setups.items()},
                                     floris=str(floris_config),
                                     controller_options={k: repr(v) for k, v in
-                                                        (options or {}).items()}),
+                                                        (options or {}).items()},
+                                    peer_cache=None if peer_cache is None else str(peer_cache),
+                                    runs_from_peer_cache=int(runs.from_peer_cache.sum())),
                    seeds={"inflow": list(seeds), "filter": "the inflow seed of each run"},
                    command="closed-loop")
     summary = summary_markdown(er, rob, runs, paired, setups, hours, seeds, wall, updates,

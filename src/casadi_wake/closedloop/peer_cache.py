@@ -1,0 +1,111 @@
+"""A cache of the closed-loop runs that do not depend on the package's controllers
+(``aligned``, ``floris_table``, ``oracle``), reused across studies (issue 24).
+
+The clairvoyant oracle is the costliest run of a study (it optimises in the plant itself) and,
+like the aligned baseline and the FLORIS table peer, it computes the same thing in every study
+that shares its set-up: a study rerun after a change to the package's own controllers needs
+only the package controllers' runs. With ``peer_cache=DIR`` each such run is stored in ``DIR``
+as it finishes and reused when a later study asks for the same run.
+
+A run is keyed by **everything that determines it**: the plant, its turbulence intensity, the
+inflow seed and length, the update period, the controller, the wake-transport option, the
+controllers' yaw-loss exponent, the FLORIS input (by content), the package versions and the
+**source** of every module such a run executes (:data:`PEER_SOURCES`; for the model plant
+also the model and its graph). A changed file there makes a new key; entries of other keys are
+left alone (the cache never deletes or overwrites an entry: a key is written once, its file
+names are the key's digest). An interrupted run is never stored (an entry is stored only
+after its run returned, the json last, as in :mod:`~casadi_wake.closedloop.store`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from .store import load_runs, save_runs
+
+#: The controllers whose runs are cached: they never call the package's estimation or
+#: optimisation.
+CACHED = ("aligned", "floris_table", "oracle")
+
+#: Modules (relative to the package) whose source determines a cached run on a FLORIS plant.
+PEER_SOURCES = ("closedloop/simulate.py", "closedloop/controllers.py", "closedloop/peers.py",
+                "closedloop/plant.py", "closedloop/inflow.py", "closedloop/setup.py",
+                "angles.py", "farm.py", "floris.py", "geometry.py", "turbine.py",
+                "_validate.py", "messages.py")
+#: ... and on the model plant, whose powers come from the package's own model.
+MODEL_PLANT_SOURCES = ("model.py", "graph/wake.py", "graph/__init__.py", "deflection.py",
+                       "pairs.py")
+
+
+def _package_dir() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def source_digest(plant: str) -> str:
+    """sha256 over the source of the modules a cached run on ``plant`` executes."""
+    h = hashlib.sha256()
+    names = PEER_SOURCES + (MODEL_PLANT_SOURCES if plant == "model" else ())
+    for rel in names:
+        h.update(rel.encode())
+        h.update((_package_dir() / rel).read_bytes())
+    return h.hexdigest()
+
+
+def peer_key(plant: str, ti: float, seed: int, period_min: float, kind: str, hours: float,
+             advection_delay: bool, power_exponent, floris_config) -> str | None:
+    """The digest that names one cached run (see the module docstring); None for a FLORIS
+    input given as an in-memory ``FlorisModel`` (no content to key it by: not cached)."""
+    import os
+
+    from .store import study_fingerprint
+
+    if not isinstance(floris_config, (str, os.PathLike)):
+        return None
+
+    return study_fingerprint(plant=plant, ti=float(ti), seed=int(seed),
+                             period_min=float(period_min), kind=kind, hours=float(hours),
+                             advection_delay=bool(advection_delay),
+                             power_exponent=power_exponent, floris_config=floris_config,
+                             source=source_digest(plant))
+
+
+class PeerCache:
+    """Cached peer runs in ``folder`` (created on first store).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The cache's folder; only files it wrote there are ever read as entries.
+    """
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        if self.folder.exists() and not self.folder.is_dir():
+            raise ValueError(f"--peer-cache {self.folder}: is a file, not a folder")
+        self.hits = 0
+        self.stored = 0
+
+    def _name(self, key: str) -> str:
+        return f"run_{key[:40]}"
+
+    def load(self, key: str):
+        """The cached :class:`~casadi_wake.closedloop.simulate.LoopResult` of ``key``, or
+        None."""
+        runs = load_runs(self.folder, self._name(key), key)
+        if runs is None:
+            return None
+        self.hits += 1
+        return next(iter(runs.values()))
+
+    def store(self, key: str, result) -> None:
+        """Store one finished run under ``key`` (never replacing an entry)."""
+        name = self._name(key)
+        if (self.folder / f"{name}.json").exists():
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        save_runs(self.folder, name, {(result.period_min, result.controller): result}, key)
+        self.stored += 1
+
+    def describe(self) -> dict:
+        return dict(folder=str(self.folder), reused=self.hits, stored=self.stored)

@@ -1,0 +1,145 @@
+"""The peer cache (issue 24): a second study of the same set-up reuses the runs of aligned,
+floris_table and oracle instead of computing them, its numbers equal the first study's, a key
+changes with everything that determines a run, an entry is never replaced and an interrupted
+run is never stored."""
+
+import ast
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import casadi_wake.closedloop.setup as setup
+import casadi_wake.closedloop.study as study
+from casadi_wake.closedloop import peer_cache as pc
+
+ARGS = dict(hours=0.25, seeds=(0,), periods_min=(7.5,),
+            controllers=("aligned", "deterministic", "oracle"), plant="model", progress=False)
+
+
+def _count_simulations(monkeypatch):
+    real = setup.simulate
+    kinds = []
+
+    def counting(inflow, plant, ctl, *a, **k):
+        kinds.append(ctl.kind)
+        return real(inflow, plant, ctl, *a, **k)
+
+    monkeypatch.setattr(setup, "simulate", counting)
+    return kinds
+
+
+def test_a_second_study_reuses_the_peers_and_gives_the_same_numbers(tmp_path, monkeypatch):
+    cache = tmp_path / "peers"
+    kinds = _count_simulations(monkeypatch)
+    first = study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    assert sorted(kinds) == ["aligned", "deterministic", "oracle"]
+    assert len(list(cache.glob("run_*.json"))) == 2          # aligned and oracle stored
+    kinds.clear()
+    second = study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+    assert kinds == ["deterministic"]                        # the peers came from the cache
+    cols = ["seed", "period_min", "controller", "energy", "energy_ratio", "yaw_travel_deg",
+            "energy_gain_vs_aligned_pct"]
+    pd.testing.assert_frame_equal(second["runs"][cols], first["runs"][cols])
+    assert second["runs"].set_index("controller").from_peer_cache.to_dict() == {
+        "aligned": True, "deterministic": False, "oracle": True}
+    for name in ("updates.csv", "paired.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "b" / name),
+                                      pd.read_csv(tmp_path / "a" / name))
+    assert "2 of 3 runs (aligned, oracle) reused from the peer cache" in second["summary"]
+    assert "peer cache" not in first["summary"]
+
+
+def test_without_a_cache_folder_nothing_is_stored_or_reused(tmp_path, monkeypatch):
+    kinds = _count_simulations(monkeypatch)
+    study.run_study(tmp_path / "a", **ARGS)
+    study.run_study(tmp_path / "b", **ARGS)
+    assert sorted(kinds) == sorted(["aligned", "deterministic", "oracle"] * 2)
+
+
+def test_the_key_changes_with_everything_that_determines_a_run(tmp_path, monkeypatch):
+    base = dict(plant="floris", ti=0.1, seed=3, period_min=12.5, kind="oracle", hours=3.0,
+                advection_delay=False, power_exponent=None, floris_config="defaults")
+    k0 = pc.peer_key(**base)
+    assert pc.peer_key(**base) == k0
+    for name, value in (("plant", "floris-cc"), ("ti", 0.06), ("seed", 4), ("period_min", 25.0),
+                        ("kind", "aligned"), ("hours", 1.5), ("advection_delay", True),
+                        ("power_exponent", 2.0)):
+        assert pc.peer_key(**{**base, name: value}) != k0, name
+    yaml = tmp_path / "f.yaml"                                 # a FLORIS file by its content
+    yaml.write_text("a: 1\n")
+    ka = pc.peer_key(**{**base, "floris_config": str(yaml)})
+    yaml.write_text("a: 2\n")
+    assert pc.peer_key(**{**base, "floris_config": str(yaml)}) != ka
+    assert pc.peer_key(**{**base, "floris_config": object()}) is None   # not keyable
+    copy = tmp_path / "pkg"                                    # the source of a listed module
+    shutil.copytree(pc._package_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(pc, "_package_dir", lambda: copy)
+    assert pc.peer_key(**base) == k0
+    with open(copy / "closedloop" / "peers.py", "a") as fh:
+        fh.write("\n# changed\n")
+    assert pc.peer_key(**base) != k0
+    (copy / "graph" / "wake.py").write_text("# the FLORIS plant's runs do not run the model\n")
+    k1 = pc.peer_key(**base)
+    assert pc.peer_key(**{**base}) == k1
+    km = pc.peer_key(**{**base, "plant": "model"})
+    with open(copy / "graph" / "wake.py", "a") as fh:
+        fh.write("# but the model plant's do\n")
+    assert pc.peer_key(**{**base, "plant": "model"}) != km
+
+
+def test_an_entry_is_never_replaced_and_an_interrupted_run_never_stored(tmp_path,
+                                                                         monkeypatch):
+    cache = tmp_path / "peers"
+    study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    files = {p: p.stat().st_mtime_ns for p in cache.iterdir()}
+    (cache / "notes.txt").write_text("mine")                 # a user's file beside it
+    study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+    assert {p: p.stat().st_mtime_ns for p in cache.iterdir() if p.name != "notes.txt"} == files
+    assert (cache / "notes.txt").read_text() == "mine"
+
+    real = setup.simulate
+
+    def interrupted(inflow, plant, ctl, *a, **k):
+        if ctl.kind == "aligned":
+            raise KeyboardInterrupt
+        return real(inflow, plant, ctl, *a, **k)
+
+    fresh = tmp_path / "fresh"
+    monkeypatch.setattr(setup, "simulate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        study.run_study(tmp_path / "c", **{**ARGS, "seeds": (5,)}, peer_cache=fresh)
+    assert not fresh.exists() or not list(fresh.glob("run_*"))
+
+
+def test_a_file_named_as_the_cache_folder_is_refused_before_any_work(tmp_path):
+    f = tmp_path / "peers"
+    f.write_text("x")
+    with pytest.raises(ValueError, match=f"--peer-cache {f}: is a file"):
+        study.run_study(tmp_path / "a", **ARGS, peer_cache=f)
+    assert not (tmp_path / "a").exists()
+
+
+def test_the_listed_sources_hold_every_module_the_peer_modules_import():
+    """A new import in a module a cached run executes must join :data:`PEER_SOURCES`."""
+    pkg = pc._package_dir()
+    listed = set(pc.PEER_SOURCES) | set(pc.MODEL_PLANT_SOURCES)
+    # closed under import: every listed module's own imports are listed (controllers.py and
+    # setup.py also import the package controllers' estimation and optimisation, which no
+    # cached run calls)
+    for rel in sorted(listed - {"closedloop/controllers.py", "closedloop/setup.py"}):
+        tree = ast.parse((pkg / rel).read_text())
+        here = Path(rel).parent
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = here
+                for _ in range(node.level - 1):
+                    base = base.parent
+                mods = [node.module] if node.module else [a.name for a in node.names]
+                for mod in mods:
+                    target = (base / mod.replace(".", "/")).as_posix()
+                    if target in ("energy/aep", "energy/windrose"):
+                        continue  # floris.py's AEP helpers, which no closed-loop run calls
+                    cand = [f"{target}.py", f"{target}/__init__.py"]
+                    assert any(c in listed for c in cand), f"{rel} imports {target}"
