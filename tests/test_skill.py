@@ -160,6 +160,24 @@ def test_validate_in_a_stationary_world_beats_persistence(stationary_world):
     # the model is true here: the model methods' 90 % intervals cover most test cells
     assert sc.loc["per-turbine", "coverage_90"] > 0.7
     assert {"predictive_sd", "pit"} <= set(val.cells.columns)
+    assert (sc.fit_time_s > 0).all()              # every method's fit is timed
+
+
+def test_the_enkf_and_mcmc_calibrations_stand_in_one_table():
+    """The summary's side-by-side table: EnKF rows and the posterior with coverage, CRPS,
+    cross-validated CRPS and time; nothing when neither was run."""
+    from casadi_wake.skill.report import _enkf_vs_mcmc
+
+    cols = dict(coverage_50=[0.5, 0.4, 0.6], coverage_80=[0.8, 0.7, 0.9],
+                coverage_90=[0.9, 0.85, 0.95], crps=[0.04, 0.05, 0.06],
+                fit_time_s=[3.0, 9.0, 0.1])
+    allp = pd.DataFrame(cols, index=pd.Index(["per-bin EnKF", "posterior", "persistence"],
+                                             name="method"))
+    cv = pd.DataFrame(dict(crps=[0.05, 0.06, 0.07]), index=allp.index)
+    text = "\n".join(_enkf_vs_mcmc(allp, cv))
+    assert "| per-bin EnKF | 0.5000 | 0.8000 | 0.9000 | 0.0400 | 3.0000 | 0.0500 |" in text
+    assert "| posterior |" in text and "persistence" not in text
+    assert _enkf_vs_mcmc(allp.loc[["persistence"]], cv) == []
 
 
 def test_validate_refuses_bad_periods_and_methods(stationary_world):

@@ -96,7 +96,7 @@ def summary_markdown(val) -> str:
         md_table(table, "{:.4f}"), "",
         *([f"Not run: " + "; ".join(f"{k} ({v})" for k, v in c["not_run"].items()) + ".", ""]
           if c.get("not_run") else []),
-        "## Per pair (weighted RMSE on the test period)", "",
+        *_enkf_vs_mcmc(allp, cv), "## Per pair (weighted RMSE on the test period)", "",
         md_table(pp, "{:.4f}"), "",
         f"## Per pair: predictive scores of {chosen} and persistence on the test period", "",
         md_table(val.scores[val.scores.method.isin([chosen, "persistence"])
@@ -112,6 +112,20 @@ def summary_markdown(val) -> str:
         "Per-cell predictions of every method: `validation.csv`; cross-validation per fold: "
         "`cross_validation.csv`.", ""]
     return "\n".join(lines)
+
+
+def _enkf_vs_mcmc(allp, cv) -> list[str]:
+    """The ensemble Kalman filter's calibrations beside the MCMC posterior: coverage, CRPS
+    and the wall time of fitting on the training period and predicting the test period."""
+    rows = [m for m in allp.index if "EnKF" in m or m.startswith("posterior")]
+    if not rows or "fit_time_s" not in allp.columns:
+        return []
+    t = allp.loc[rows, ["coverage_50", "coverage_80", "coverage_90", "crps",
+                        "fit_time_s"]].join(cv[["crps"]].rename(columns={"crps": "cv_crps"}),
+                                            how="left").reset_index()
+    return ["## EnKF and MCMC side by side (test period; time: fit on the training period and "
+            "predictive distribution of the test cells, this machine)", "",
+            md_table(t, "{:.4f}"), ""]
 
 
 def _pooled_coverage(val, method) -> tuple[float, float]:

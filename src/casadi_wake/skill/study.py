@@ -92,9 +92,12 @@ def _shift(data: PeriodData, offset) -> PeriodData:
 
 
 def _predict_all(names, train: PeriodData, test: PeriodData, model, farm, seed,
-                 offset=None, describe=None, variances=None):
+                 offset=None, describe=None, variances=None, times=None):
+    """Every method fitted on ``train`` and predicting ``test``; ``times[name]``: the wall
+    seconds of its fit and predictive distribution."""
     out = {}
     for name in names:
+        t0 = time.perf_counter()
         base = name.removesuffix(MISALIGNMENT)
         tr, te = (train, test) if base == name else (_shift(train, offset), _shift(test, offset))
         m = make_method(base, seed).fit(tr, model, farm)
@@ -103,6 +106,8 @@ def _predict_all(names, train: PeriodData, test: PeriodData, model, farm, seed,
             describe[name] = m.describe()
         if variances is not None:
             variances[name] = m.predict_var(te, model, farm)
+        if times is not None:
+            times[name] = time.perf_counter() - t0
     return out
 
 
@@ -277,9 +282,10 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
         realisation = "shrunk EnKF k=" + best.split("=", 1)[1] + chosen[len(best):]
     names = methods + [variant] + ([realisation] if realisation else [])
     tvars: dict = {}
+    fit_s: dict = {}
     preds = _predict_all(names, data_tr, data_te, model, farm, seed,
                          offset=_offsets(mis_tr, farm.names), describe=descriptions,
-                         variances=tvars)
+                         variances=tvars, times=fit_s)
     mask, pairs = evaluation_cells(data_te.all, farm, eval_speeds_ms, window_deg)
     ok = _scored_mask(preds, data_te.all, mask)
     te = data_te.all
@@ -299,6 +305,7 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
                                                        te, ok)))
     scores = pd.DataFrame(rows)
     scores["discrepancy_sd"] = [np.sqrt(sig2[m]) for m in scores.method]
+    scores["fit_time_s"] = [fit_s[m] for m in scores.method]
     cells = _cells(preds, te, ok, pairs, tvars, sig2)
     timings["test_s"] = time.perf_counter() - t1
     timings["total_s"] = time.perf_counter() - t0
