@@ -41,6 +41,19 @@ def _elsewhere(module: str, name: str) -> str | None:
     return None
 
 
+def _inherited_options(obj) -> list[str]:
+    """mkdocstrings options listing the public methods a class takes from a base class of
+    the package (e.g. ``Controller`` from its ``Planning`` part), so its page shows them."""
+    if not isinstance(obj, type):
+        return []
+    names = [n for base in obj.__mro__[1:]
+             if base.__module__.startswith("casadi_wake") and base.__module__ != obj.__module__
+             for n, v in vars(base).items() if not n.startswith("_") and callable(v)]
+    if not names:
+        return []
+    return ["    options:", f"      inherited_members: [{', '.join(sorted(set(names)))}]"]
+
+
 def reference_markdown(module: str) -> str:
     """The Markdown of one package's reference page: its docstring, then every public name."""
     mod = importlib.import_module(module)
@@ -56,7 +69,7 @@ def reference_markdown(module: str) -> str:
             links.append(f"- [`{name}`]({page}.md#{path}): documented in "
                          f"`{REFERENCE_PAGES[page]}`")
         else:
-            lines += [f"::: {path}", ""]
+            lines += [f"::: {path}", *_inherited_options(getattr(mod, name)), ""]
     if links:
         lines += ["## Re-exported here", ""] + links + [""]
     return "\n".join(lines)

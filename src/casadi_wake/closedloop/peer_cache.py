@@ -12,7 +12,9 @@ inflow seed and length, the update period, the controller, the wake-transport op
 controllers' yaw-loss exponent, the FLORIS input (by content), the package versions and the
 **source** of every module such a run executes (:data:`PEER_SOURCES`; for the model plant
 also the model and its graph). A changed file there makes a new key; entries of other keys are
-left alone (the cache never deletes or overwrites an entry: a key is written once, its file
+left alone. The package controllers' planning lives in :mod:`~casadi_wake.closedloop.planning`,
+outside the key: a change to how they estimate or solve keeps the cached peers (the cache
+never deletes or overwrites an entry: a key is written once, its file
 names are the key's digest). An interrupted run is never stored (an entry is stored only
 after its run returned, the json last, as in :mod:`~casadi_wake.closedloop.store`).
 """
