@@ -246,3 +246,21 @@ def test_floris_farm_to_table_example_quick(tmp_path, capsys):
     df_opt = mod.load_df_opt(tmp_path / "o" / "table_floris.csv", "a0_det")
     assert len(df_opt) == 3 and df_opt.yaw_angles_opt.map(len).eq(6).all()
     assert "loaded in FLORIS" in capsys.readouterr().out
+
+
+def test_closed_loop_peer_cache_flag(tmp_path, capsys):
+    """--peer-cache DIR: a second study reads the aligned run from DIR (runs.csv says so); a
+    file in its place is refused in one line before any work."""
+    args = ["closed-loop", "--hours", "0.25", "--plant", "model", "--periods", "7.5",
+            "--controllers", "aligned", "deterministic", "--no-progress",
+            "--peer-cache", str(tmp_path / "peers")]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert main(args + ["--out", str(tmp_path / "b")]) == 0
+    runs = pd.read_csv(tmp_path / "b" / "runs.csv").set_index("controller")
+    assert runs.from_peer_cache.to_dict() == {"aligned": True, "deterministic": False}
+    capsys.readouterr()
+    (tmp_path / "file").write_text("x")
+    assert main(args[:-1] + [str(tmp_path / "file"), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert f"--peer-cache {tmp_path / 'file'}: is a file, not a folder" in err
+    assert "Traceback" not in err and not (tmp_path / "c").exists()
