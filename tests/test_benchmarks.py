@@ -84,3 +84,23 @@ def test_bench_oracle_smoke(tmp_path):
     assert all(c["call_s"] > c["set_s"] > 0 for c in data["plant_costs"])
     assert "stride (s)" in (tmp_path / "oracle.md").read_text()
 
+
+def test_bench_sweep_smoke(tmp_path):
+    """The sweep benchmark reruns a finished study's plant with its peer cache: the peers are
+    reused and every run's energy equals the reference's."""
+    from casadi_wake.closedloop.study import run_study
+
+    cache, ref = tmp_path / "peers", tmp_path / "ref"
+    run_study(ref, hours=0.25, seeds=(0,), periods_min=(7.5,),
+              controllers=("aligned", "deterministic"), plant="model", progress=False,
+              peer_cache=cache)
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_sweep.py"),
+                           "--peer-cache", str(cache), "--reference", str(ref), "--workers", "1",
+                           "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = json.loads((tmp_path / "out" / "sweep.json").read_text())["results"]
+    assert [(r["plant"], r["runs"], r["reused"], r["matched_runs"]) for r in rows] == [
+        ("model", 2, 1, 2)]
+    assert rows[0]["max_energy_rel_diff"] == 0.0
+    assert "yes, every run" in (tmp_path / "out" / "sweep.md").read_text()

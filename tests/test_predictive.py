@@ -43,4 +43,28 @@ def test_discrepancy_is_small_for_model_data_and_found_when_present():
     e2 = e + rng.standard_normal(n) * 0.05     # an extra model error of 0.05
     assert np.sqrt(discrepancy_var(e2, se ** 2, np.zeros(n), np.ones(n))) == pytest.approx(
         0.05, abs=0.008)
+    assert np.sqrt(discrepancy_var(e2, se ** 2, np.zeros(n), np.ones(n), fit="moment")) == \
+        pytest.approx(0.05, abs=0.008)
     assert np.isnan(discrepancy_var([], [], [], []))
+
+
+def test_a_few_heavy_tailed_errors_widen_the_moment_fit_but_not_the_crps_fit():
+    """95 % of cells with a 0.05 discrepancy and 5 % gross errors of 0.5: the moment estimate
+    swells past 0.1 and covers the bulk's 80 % intervals far above nominal; the minimum-CRPS
+    fit stays near the bulk's spread and its intervals cover the bulk near nominal."""
+    rng = np.random.default_rng(2)
+    n = 2000
+    se2 = np.full(n, 0.03 ** 2)
+    e = rng.standard_normal(n) * np.sqrt(se2 + 0.05 ** 2)
+    gross = rng.random(n) < 0.05
+    e[gross] = rng.choice([-0.5, 0.5], gross.sum())
+    w, v = np.ones(n), np.zeros(n)
+    mom = np.sqrt(discrepancy_var(e, se2, v, w, fit="moment"))
+    crps = np.sqrt(discrepancy_var(e, se2, v, w))
+    assert mom > 0.1 and 0.04 < crps < 0.07
+    bulk = ~gross
+    cov = [gaussian_scores(e[bulk], np.sqrt(se2[bulk] + s ** 2), w[bulk])["coverage_80"]
+           for s in (mom, crps)]
+    assert cov[0] > 0.97 and abs(cov[1] - 0.8) < 0.08
+    with pytest.raises(ValueError, match="fit must be one of crps, moment"):
+        discrepancy_var(e, se2, v, w, fit="median")

@@ -10,8 +10,11 @@ is Gaussian around its point prediction with the variance
 ``v_method`` the method's own predictive variance (persistence: the training bin's standard
 error squared; the model methods: 0, their parameter fit is a point); ``sigma_d`` an explicit
 **model-discrepancy** term of each method, fitted on the training period only: from the
-method's cross-validated errors ``e`` (held-out training blocks), the sample-weighted moment
-estimate ``sigma_d^2 = max(0, sum w (e^2 - se^2 - v) / sum w)``. A fold's own score uses the
+method's cross-validated errors ``e`` (held-out training blocks), the **minimum-CRPS**
+estimate: the ``sigma_d >= 0`` whose Gaussians have the least sample-weighted CRPS on those
+errors (Gneiting et al. 2005's EMOS fit of the spread; CRPS is proper, so for Gaussian errors
+it finds the same spread as the moment estimate ``max(0, sum w (e^2 - se^2 - v) / sum w)``,
+and a few heavy-tailed errors do not widen every interval as they do the moment estimate's). A fold's own score uses the
 discrepancy fitted on the *other* folds' errors (so it is cross-validated like the rest); the
 test period's uses all folds.
 
@@ -30,15 +33,37 @@ from scipy import stats
 LEVELS = (0.5, 0.8, 0.9)
 
 
-def discrepancy_var(err_k, se2_k, var_k, w_k) -> float:
-    """Moment estimate of the discrepancy variance from errors ``err_k`` (K,), the targets'
-    sampling variances ``se2_k``, the methods' own variances ``var_k`` and weights ``w_k``
-    (0 when the data show no excess spread; NaN without data)."""
+DISCREPANCY_FITS = ("crps", "moment")
+
+
+def discrepancy_var(err_k, se2_k, var_k, w_k, fit: str = "crps") -> float:
+    """The discrepancy variance from errors ``err_k`` (K,), the targets' sampling variances
+    ``se2_k``, the methods' own variances ``var_k`` and weights ``w_k``: the minimum-CRPS
+    estimate (``fit="crps"``) or the moment estimate (``fit="moment"``); 0 when the data show
+    no excess spread; NaN without data."""
+    from scipy.optimize import minimize_scalar
+
+    if fit not in DISCREPANCY_FITS:
+        raise ValueError(f"fit must be one of {', '.join(DISCREPANCY_FITS)}, got {fit!r}")
     e, se2, v, w = (np.asarray(a, float) for a in (err_k, se2_k, var_k, w_k))
     ok = np.isfinite(e) & np.isfinite(se2) & np.isfinite(v) & (w > 0)
     if not ok.any():
         return float("nan")
-    return float(max(0.0, np.sum(w[ok] * (e[ok] ** 2 - se2[ok] - v[ok])) / np.sum(w[ok])))
+    e, se2, v, w = e[ok], se2[ok], v[ok], w[ok]
+    moment = float(max(0.0, np.sum(w * (e ** 2 - se2 - v)) / np.sum(w)))
+    if fit == "moment":
+        return moment
+
+    def mean_crps(sd):
+        return gaussian_scores(e, np.sqrt(se2 + v + sd ** 2), w)["crps"]
+
+    top = 2.0 * np.sqrt(max(moment, float(np.average(e ** 2, weights=w)))) + 1e-9
+    best = minimize_scalar(mean_crps, bounds=(0.0, top), method="bounded",
+                           options=dict(xatol=1e-5))
+    sd = float(best.x)
+    if mean_crps(0.0) <= best.fun:        # the bounded search's end point
+        sd = 0.0
+    return sd ** 2
 
 
 def gaussian_scores(err_k, sd_k, w_k) -> dict:

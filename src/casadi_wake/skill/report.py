@@ -78,7 +78,8 @@ def summary_markdown(val) -> str:
         f"{val.noise_floor['unweighted']:.4f}): no forecast can be expected below it.", "",
         "Predictive distributions (`coverage_*`, `crps`, `pit.png`): every method's "
         "prediction with its own variance (persistence: the training bin's standard error), a "
-        "model-discrepancy term fitted on the training period's cross-validated errors "
+        "model-discrepancy term fitted on the training period's cross-validated errors by "
+        "minimum CRPS "
         "(`discrepancy_sd`) and the test bin's own sampling noise; coverage and CRPS are "
         "weighted by the test samples like the RMSE.", "",
         f"## Chosen by {c['folds']}-fold cross-validated CRPS over training months: **{chosen}**",
