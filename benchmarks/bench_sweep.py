@@ -11,7 +11,7 @@ package controllers are computed, the peers reused. Reports per plant the measur
 of the rerun against the 30-min target, the reference's first-run cost of that plant (its
 runs' compute over the workers: an estimate, the reference ran both plants in one study) and
 whether every run's energy equals the reference's (the cache gives the numbers of a fresh
-computation). Writes ``sweep.json`` and ``sweep.md``.
+computation). Writes ``sweep.json`` and ``sweep.md`` (``sweep_<plants>.*`` with ``--plants``).
 """
 
 from __future__ import annotations
@@ -39,6 +39,8 @@ def main(argv=None):
     ap.add_argument("--peer-cache", required=True, metavar="DIR")
     ap.add_argument("--reference", default="results/closed_loop")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--plants", nargs="+", default=None,
+                    help="rerun only these plants of the reference (default: all of them)")
     ap.add_argument("--out", default="results/benchmarks")
     args = ap.parse_args(argv)
     ref = Path(args.reference)
@@ -54,7 +56,13 @@ def main(argv=None):
     seeds = sorted(ref_runs.seed.unique().tolist())
     rows = []
     load = os.getloadavg()[0]
-    for plant in cfg["plants"]:
+    plants = args.plants or cfg["plants"]
+    unknown = sorted(set(plants) - set(cfg["plants"]))
+    if unknown:
+        print(f"bench_sweep: --plants {' '.join(unknown)}: not in the reference's plants "
+              f"({', '.join(cfg['plants'])})", file=sys.stderr)
+        return 2
+    for plant in plants:
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             res = run_study(Path(tmp) / plant, hours=cfg["hours"], seeds=seeds,
@@ -79,7 +87,8 @@ def main(argv=None):
     meta = run_metadata(config=dict(vars(args), reference_config=cfg))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(dict(results=rows, reference_wall_s=ref_wall,
+    stem = "sweep" if args.plants is None else "sweep_" + "_".join(plants)
+    (out / f"{stem}.json").write_text(json.dumps(dict(results=rows, reference_wall_s=ref_wall,
                                                     load_average_1min=load, metadata=meta),
                                                indent=2) + "\n")
     lines = ["# The closed-loop sweep's wall time, rerun with the peer cache", "",
@@ -105,7 +114,7 @@ def main(argv=None):
     lines += ["", "A first run computes every controller; only a rerun with the same set-up, "
               "code of the peers' modules and versions reuses the peers (the cache's key: "
               "`casadi_wake.closedloop.peer_cache`)."]
-    (out / "sweep.md").write_text("\n".join(lines) + "\n")
+    (out / f"{stem}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0 if all(r["matched_runs"] == r["runs"] for r in rows) else 1
 
