@@ -98,8 +98,9 @@ def main(argv=None):
              f"{', '.join(f'{100 * t:g}' for t in cfg['turbulence_intensities'])} % x "
              f"{len(cfg['controllers'])} controllers, T = "
              f"{', '.join(f'{p:g}' for p in cfg['periods_min'])} min) rerun as a study of its "
-             "own, the runs of aligned, floris_table and oracle read from the peer cache the "
-             f"reference filled. The reference's own wall time, both plants in one study: "
+             "own, the runs of aligned, floris_table and oracle read from the peer cache (filled "
+             "by an earlier run of those controllers on the same set-up and code). The "
+             f"reference's own wall time, both plants in one study: "
              f"{ref_wall:.0f} s ({ref_wall / 60:.1f} min).", "",
              "| plant | rerun wall time | target | runs (reused) | same energy as the reference "
              "| first run: compute / workers (estimate) |", "|---|---|---|---|---|---|"]
