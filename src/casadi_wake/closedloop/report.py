@@ -4,7 +4,6 @@ generated from the numbers, and the plant set-up they were measured on."""
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 
 PAPER_ALIGNED_EFFICIENCY = (0.84, 0.87)   # the paper's LES, aligned control (its Table 3)
 
