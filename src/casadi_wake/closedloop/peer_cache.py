@@ -85,8 +85,6 @@ class PeerCache:
         self.folder = Path(folder)
         if self.folder.exists() and not self.folder.is_dir():
             raise ValueError(f"--peer-cache {self.folder}: is a file, not a folder")
-        self.hits = 0
-        self.stored = 0
 
     def _name(self, key: str) -> str:
         return f"run_{key[:40]}"
@@ -97,7 +95,6 @@ class PeerCache:
         runs = load_runs(self.folder, self._name(key), key)
         if runs is None:
             return None
-        self.hits += 1
         return next(iter(runs.values()))
 
     def store(self, key: str, result) -> None:
@@ -107,7 +104,3 @@ class PeerCache:
             return
         self.folder.mkdir(parents=True, exist_ok=True)
         save_runs(self.folder, name, {(result.period_min, result.controller): result}, key)
-        self.stored += 1
-
-    def describe(self) -> dict:
-        return dict(folder=str(self.folder), reused=self.hits, stored=self.stored)
