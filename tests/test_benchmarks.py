@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,3 +105,35 @@ def test_bench_sweep_smoke(tmp_path):
         ("model", 2, 1, 2)]
     assert rows[0]["max_energy_rel_diff"] == 0.0
     assert "yes, every run" in (tmp_path / "out" / "sweep.md").read_text()
+
+
+def test_bench_bounds_smoke(tmp_path):
+    """The oracle's decomposition on a finished study's set-up: the aligned rerun must equal the
+    reference (else it refuses, exit 1), the new controllers' gains are written per seed, and a
+    second run resumes from the finished parts without computing anything."""
+    from casadi_wake.closedloop.study import run_study
+
+    ref = tmp_path / "ref"
+    run_study(ref, hours=0.25, seeds=(0,), periods_min=(7.5,),
+              controllers=("aligned", "oracle"), plant="model", progress=False)
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_bounds.py"), "--reference",
+           str(ref), "--workers", "1", "--out", str(tmp_path / "out")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    import pandas as pd
+
+    rows = pd.read_csv(tmp_path / "out" / "bounds.csv")
+    assert len(rows) == 1 and rows.seed.tolist() == [0]
+    for c in ("oracle_aligned", "causal_plant", "oracle"):
+        assert np.isfinite(rows[f"gain_{c}_pct"]).all()
+    assert rows.gain_floris_table_pct.isna().all()          # not in the reference: blank
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "1 already done" in again.stdout
+    assert "seed 0: done" not in again.stdout
+    # a reference whose aligned energy is not this set-up's is refused
+    runs = pd.read_csv(ref / "runs.csv")
+    runs.loc[runs.controller == "aligned", "energy"] *= 1.01
+    runs.to_csv(ref / "runs.csv", index=False)
+    bad = subprocess.run(cmd[:-2] + ["--out", str(tmp_path / "out2")], capture_output=True,
+                         text=True, timeout=600)
+    assert bad.returncode == 1 and "aligned energies differ" in bad.stderr

@@ -1,0 +1,269 @@
+"""How much of the clairvoyant oracle's gain a causal controller can reach (issue 20): the
+oracle's gain over aligned split into what it knows and what it steers.
+
+    python benchmarks/bench_bounds.py [--reference results/closed_loop] [--peer-cache DIR]
+                                      [--plants ...] [--seeds N] [--workers 2]
+                                      [--out results/closed_loop_bounds]
+
+The closed-loop study's ``oracle`` (`casadi_wake.closedloop.peers.oracle_offsets`) sets each
+nacelle at the *coming* window's mean direction and optimises the offsets in the plant over the
+coming window's 1-s inflow. A causal controller knows neither. On the reference study's set-up
+(same inflow seeds, plant, TI, period, actuation) two more controllers run here:
+
+- ``oracle_aligned``: nacelle at the coming window's mean, no offsets: the part of the oracle's
+  gain that is alignment knowledge of the future, which no steering can earn;
+- ``causal_plant``: the oracle's search, in the plant itself (a perfect model), over what the
+  package's stochastic controllers know when they plan: the last window's per-turbine mean
+  directions, its 1-s farm-direction deviations widened by the persistence error of the
+  window-mean direction, and its speeds (the same 9 x 3 quantile nodes), nacelle at the last
+  window's mean. What a controller without model error reaches with causal information.
+
+``aligned`` is rerun (or read from ``--peer-cache``) and must equal the reference's energy,
+which proves the set-up is the reference's; ``oracle``, ``floris_table`` and
+``stochastic_parameters`` are read from the reference's ``runs.csv`` (blank where it did not
+run them). Paired over seeds: every
+gain over aligned (95 % Student-t), and the shares ``stochastic_parameters / oracle``,
+``stochastic_parameters / (oracle - oracle_aligned)`` and ``causal_plant / oracle``.
+
+Writes ``bounds.csv`` (one row per plant, TI, seed), ``summary.md`` and ``metadata.json``.
+Each finished (plant, TI, seed) is kept in ``parts/`` (keyed by the reference's revision and
+the code): an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from casadi_wake.angles import circular_mean_deg
+from casadi_wake.closedloop import Controller, generate_inflow, simulate
+from casadi_wake.closedloop.peers import oracle_offsets
+from casadi_wake.closedloop.planning import quantile_nodes
+from casadi_wake.closedloop.setup import _study_parts
+from casadi_wake.metadata import run_metadata
+
+NEW = ("aligned", "oracle_aligned", "causal_plant")
+FROM_REFERENCE = ("oracle", "floris_table", "stochastic_parameters")
+
+
+@dataclass
+class OracleAligned(Controller):
+    """Nacelle at the coming window's per-turbine mean direction, zero offsets."""
+
+    def update(self, st, nacelle_deg, period_s, step, future=None):
+        self._last_gamma = np.zeros(self.farm.n_turbines)
+        self.history.append(dict(step=step, gamma=self._last_gamma.copy(),
+                                 status="oracle_aligned", kw=np.nan))
+        return circular_mean_deg(future["direction_deg_tn"], 0) % 360.0
+
+
+@dataclass
+class CausalPlant(Controller):
+    """The oracle's search in the plant over the package's planning nodes of the last window."""
+
+    def update(self, st, nacelle_deg, period_s, step, future=None):
+        self._window_means.append(st.mean_direction_deg)
+        dev = np.asarray(st.direction_dev_deg, float)
+        s = self.persistence_sd_deg()           # as the package's stochastic controllers
+        dev = np.concatenate([dev - np.sqrt(3.0) * s] + [dev] * 4 + [dev + np.sqrt(3.0) * s])
+        d_k = quantile_nodes(dev, self.n_direction_nodes)
+        u_j = quantile_nodes(st.speed_samples_ms, self.n_speed_nodes)
+        d_c, u_c = np.repeat(d_k, u_j.size), np.tile(u_j, d_k.size)
+        n = self.farm.n_turbines
+        wd_cn = st.direction_deg[None, :] + d_c[:, None]
+        ws_cn = np.repeat(u_c[:, None], n, 1)
+        gamma = oracle_offsets(self.plant, self.farm, self.reference, np.arange(d_c.size),
+                               wd_cn, ws_cn, self.bounds_deg, stride_s=1)
+        self._last_gamma = gamma
+        self.history.append(dict(step=step, gamma=gamma.copy(), status="causal_plant",
+                                 kw=np.nan))
+        return (st.direction_deg - gamma) % 360.0
+
+
+_PARTS: dict = {}
+
+
+def _parts(hours, plant, ti):
+    key = (hours, plant, ti)
+    if key not in _PARTS:
+        _PARTS[key] = _study_parts(hours, plant, "defaults", None, ti)
+    return _PARTS[key]
+
+
+def run_task(task: dict) -> dict:
+    """The three new runs of one (plant, TI, seed): energies (non-reference turbines)."""
+    farm, spec, plant_obj, model, ref, pp = _parts(task["hours"], task["plant"], task["ti"])
+    inflow = generate_inflow(farm, spec, task["seed"])
+    out = dict(plant=task["plant"], turbulence_intensity=task["ti"], seed=task["seed"])
+    period = task["period_min"]
+    for kind in NEW:
+        t0 = time.perf_counter()
+        res = None
+        if kind == "aligned" and task.get("peer_cache"):
+            from casadi_wake.closedloop.peer_cache import PeerCache, peer_key
+
+            key = peer_key(task["plant"], task["ti"], task["seed"], period, "aligned",
+                           task["hours"], False, pp, "defaults")
+            res = PeerCache(task["peer_cache"]).load(key)
+        if res is None:
+            if kind == "aligned":
+                ctl = Controller("aligned", farm, model, ref, seed=task["seed"])
+            elif kind == "oracle_aligned":
+                ctl = OracleAligned("oracle", farm, model, ref, seed=task["seed"],
+                                    plant=plant_obj)
+            else:
+                ctl = CausalPlant("stochastic_conditions", farm, model, ref,
+                                  seed=task["seed"], plant=plant_obj)
+            res = simulate(inflow, plant_obj, ctl, period, advection_delay=False)
+        out[f"energy_{kind}"] = res.energy()
+        out[f"wall_s_{kind}"] = time.perf_counter() - t0
+    return out
+
+
+def _code_digest() -> str:
+    import casadi_wake.closedloop as cl
+
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    for name in ("peers.py", "controllers.py", "planning.py", "simulate.py", "plant.py",
+                 "inflow.py", "setup.py"):
+        h.update((Path(cl.__file__).parent / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _ci(x) -> tuple[float, float, float]:
+    x = np.asarray(x, float)
+    m = float(x.mean())
+    if x.size < 2:
+        return m, float("nan"), float("nan")
+    h = float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+    return m, m - h, m + h
+
+
+def _fmt(ci) -> str:
+    return f"{ci[0]:+.3f} [{ci[1]:+.3f}, {ci[2]:+.3f}]"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", default="results/closed_loop")
+    ap.add_argument("--peer-cache", default=None, metavar="DIR",
+                    help="read the aligned runs from this peer cache where it has them")
+    ap.add_argument("--plants", nargs="+", default=None)
+    ap.add_argument("--seeds", type=int, default=None, help="the first N seeds of the reference")
+    ap.add_argument("--hours", type=float, default=None,
+                    help="shorter runs than the reference's (smoke tests; then only the "
+                         "controllers run here are compared)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="results/closed_loop_bounds")
+    args = ap.parse_args(argv)
+    ref = Path(args.reference)
+    for name in ("metadata.json", "runs.csv"):
+        if not (ref / name).is_file():
+            print(f"bench_bounds: --reference {ref}: no {name}", file=sys.stderr)
+            return 2
+    ref_meta = json.loads((ref / "metadata.json").read_text())
+    cfg = ref_meta["config"]
+    if cfg.get("floris", "defaults") != "defaults" or len(cfg["periods_min"]) != 1:
+        print(f"bench_bounds: --reference {ref}: needs FLORIS's defaults and one period",
+              file=sys.stderr)
+        return 2
+    plants = args.plants or cfg["plants"]
+    unknown = sorted(set(plants) - set(cfg["plants"]))
+    if unknown:
+        print(f"bench_bounds: --plants {' '.join(unknown)}: not in the reference's plants "
+              f"({', '.join(cfg['plants'])})", file=sys.stderr)
+        return 2
+    ref_runs = pd.read_csv(ref / "runs.csv")
+    seeds = sorted(ref_runs.seed.unique().tolist())[: args.seeds]
+    hours = float(args.hours or cfg["hours"])
+    full = hours == float(cfg["hours"])
+    out = Path(args.out)
+    parts = out / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    tag = hashlib.sha256(json.dumps([ref_meta.get("git_revision"), _code_digest(), hours],
+                                    sort_keys=True).encode()).hexdigest()[:12]
+    tasks = [dict(plant=p, ti=float(t), seed=int(s), hours=hours,
+                  period_min=float(cfg["periods_min"][0]), peer_cache=args.peer_cache)
+             for p in plants for t in cfg["turbulence_intensities"] for s in seeds]
+
+    def part_path(t):
+        return parts / f"{t['plant']}_ti{t['ti']:g}_seed{t['seed']}_{tag}.json"
+
+    todo = [t for t in tasks if not part_path(t).is_file()]
+    t0 = time.perf_counter()
+    print(f"bench_bounds: {len(tasks)} set-ups x seeds, {len(tasks) - len(todo)} already "
+          f"done in {parts}", flush=True)
+    with ProcessPoolExecutor(max(1, args.workers)) as pool:
+        for task, row in zip(todo, pool.map(run_task, todo)):
+            part_path(task).write_text(json.dumps(row) + "\n")   # written only when finished
+            print(f"  {task['plant']} TI {task['ti']:g} seed {task['seed']}: done", flush=True)
+    wall = time.perf_counter() - t0
+    df = pd.DataFrame([json.loads(part_path(t).read_text()) for t in tasks])
+    pivot = ref_runs.pivot_table(index=["plant", "turbulence_intensity", "seed"],
+                                 columns="controller", values="energy").reset_index()
+    pivot.columns = [c if c in ("plant", "turbulence_intensity", "seed") else f"ref_{c}"
+                     for c in pivot.columns]
+    df = df.merge(pivot, on=["plant", "turbulence_intensity", "seed"], how="left")
+    if full:
+        rel = np.abs(df.energy_aligned / df.ref_aligned - 1)
+        if not np.all(rel < 1e-6):
+            print(f"bench_bounds: aligned energies differ from {ref} by up to "
+                  f"{rel.max():.1e}: not the reference's set-up or code", file=sys.stderr)
+            return 1
+    gains = {"oracle_aligned": df.energy_oracle_aligned, "causal_plant": df.energy_causal_plant}
+    if full:
+        for c in FROM_REFERENCE:
+            gains[c] = df.get(f"ref_{c}", pd.Series(np.nan, index=df.index))
+    for c, e in gains.items():
+        df[f"gain_{c}_pct"] = 100 * (e / df.energy_aligned - 1)
+    df.to_csv(out / "bounds.csv", index=False)
+    meta = run_metadata(config=dict(vars(args), reference_revision=ref_meta.get("git_revision"),
+                                    reference_config=cfg, seeds=seeds, hours=hours),
+                        seeds=dict(inflow=seeds))
+    (out / "metadata.json").write_text(json.dumps(meta, indent=2) + "\n")
+    lines = [
+        "# How much of the oracle's gain a causal controller can reach", "",
+        f"`python benchmarks/bench_bounds.py` (git {meta['git_revision']}; reference "
+        f"`{ref}` at git {ref_meta.get('git_revision')}), {hours:g} h x {len(seeds)} seeds per "
+        f"plant and TI, T = {cfg['periods_min'][0]:g} min; wall time {wall:.0f} s for the "
+        f"{len(todo)} set-up x seed(s) computed in this run. Gains over aligned, % of the "
+        "non-reference energy, 95 % Student-t over seeds (paired on the same inflow).", "",
+        "- `oracle_aligned`: nacelle at the coming window's mean, no offsets (the oracle's "
+        "knowledge of the future mean alone);",
+        "- `oracle - oracle_aligned`: the oracle's steering part;",
+        "- `causal_plant`: the oracle's search in the plant itself over what the package's "
+        "stochastic controllers know when they plan (the last window, widened by the "
+        "persistence error): no model error, causal information.", ""]
+    if full:
+        lines += ["| plant | TI | oracle | oracle_aligned | oracle steering part | causal_plant "
+                  "| floris_table | stochastic_parameters | sp / oracle | sp / steering part | "
+                  "causal_plant / oracle |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    else:
+        lines += ["| plant | TI | oracle_aligned | causal_plant |", "|---|---|---|---|"]
+    for (p, ti), g in df.groupby(["plant", "turbulence_intensity"], sort=False):
+        oa, cp = _ci(g.gain_oracle_aligned_pct), _ci(g.gain_causal_plant_pct)
+        if not full:
+            lines.append(f"| {p} | {100 * ti:g} % | {_fmt(oa)} | {_fmt(cp)} |")
+            continue
+        orc, ft, sp = (_ci(g[f"gain_{c}_pct"]) for c in FROM_REFERENCE)
+        steer = _ci(g.gain_oracle_pct - g.gain_oracle_aligned_pct)
+        lines.append(f"| {p} | {100 * ti:g} % | {_fmt(orc)} | {_fmt(oa)} | {_fmt(steer)} | "
+                     f"{_fmt(cp)} | {_fmt(ft)} | {_fmt(sp)} | {sp[0] / orc[0]:.0%} | "
+                     f"{sp[0] / steer[0]:.0%} | {cp[0] / orc[0]:.0%} |")
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
