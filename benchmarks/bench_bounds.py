@@ -23,11 +23,12 @@ which proves the set-up is the reference's; ``oracle``, ``floris_table`` and
 ``stochastic_parameters`` are read from the reference's ``runs.csv`` (blank where it did not
 run them). Paired over seeds: every
 gain over aligned (95 % Student-t), and the shares ``stochastic_parameters / oracle``,
-``stochastic_parameters / (oracle - oracle_aligned)`` and ``causal_plant / oracle``.
+``stochastic_parameters / (oracle - oracle_aligned)``, ``causal_plant / oracle`` and
+``stochastic_parameters / causal_plant``.
 
 Writes ``bounds.csv`` (one row per plant, TI, seed), ``summary.md`` and ``metadata.json``.
-Each finished (plant, TI, seed) is kept in ``parts/`` (keyed by the reference's revision and
-the code): an interrupted run resumes where it stopped.
+Each finished (plant, TI, seed) is kept in ``parts/`` (keyed by the reference's revision, the
+hours and the source of what computes it): an interrupted run resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -131,9 +132,15 @@ def run_task(task: dict) -> dict:
 
 
 def _code_digest() -> str:
+    """The source of what computes a part (this file's controllers and task, the loop's
+    modules); the report's code is left out, so changing the report keeps the parts."""
+    import inspect
+
     import casadi_wake.closedloop as cl
 
-    h = hashlib.sha256(Path(__file__).read_bytes())
+    h = hashlib.sha256()
+    for obj in (OracleAligned, CausalPlant, _parts, run_task):
+        h.update(inspect.getsource(obj).encode())
     for name in ("peers.py", "controllers.py", "planning.py", "simulate.py", "plant.py",
                  "inflow.py", "setup.py"):
         h.update((Path(cl.__file__).parent / name).read_bytes())
@@ -247,7 +254,8 @@ def main(argv=None) -> int:
     if full:
         lines += ["| plant | TI | oracle | oracle_aligned | oracle steering part | causal_plant "
                   "| floris_table | stochastic_parameters | sp / oracle | sp / steering part | "
-                  "causal_plant / oracle |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "causal_plant / oracle | sp / causal_plant |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     else:
         lines += ["| plant | TI | oracle_aligned | causal_plant |", "|---|---|---|---|"]
     for (p, ti), g in df.groupby(["plant", "turbulence_intensity"], sort=False):
@@ -259,7 +267,7 @@ def main(argv=None) -> int:
         steer = _ci(g.gain_oracle_pct - g.gain_oracle_aligned_pct)
         lines.append(f"| {p} | {100 * ti:g} % | {_fmt(orc)} | {_fmt(oa)} | {_fmt(steer)} | "
                      f"{_fmt(cp)} | {_fmt(ft)} | {_fmt(sp)} | {sp[0] / orc[0]:.0%} | "
-                     f"{sp[0] / steer[0]:.0%} | {cp[0] / orc[0]:.0%} |")
+                     f"{sp[0] / steer[0]:.0%} | {cp[0] / orc[0]:.0%} | {sp[0] / cp[0]:.0%} |")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
