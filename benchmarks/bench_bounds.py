@@ -268,6 +268,16 @@ def main(argv=None) -> int:
         lines.append(f"| {p} | {100 * ti:g} % | {_fmt(orc)} | {_fmt(oa)} | {_fmt(steer)} | "
                      f"{_fmt(cp)} | {_fmt(ft)} | {_fmt(sp)} | {sp[0] / orc[0]:.0%} | "
                      f"{sp[0] / steer[0]:.0%} | {cp[0] / orc[0]:.0%} | {sp[0] / cp[0]:.0%} |")
+    if full and df["ref_floris_table"].notna().all():
+        lines += ["", "Paired against the FLORIS table controller (% of `floris_table`'s "
+                  "non-reference energy; issue 20 asks of `stochastic_parameters` a 95 % "
+                  "interval whose lower end is above -0.1 point):", "",
+                  "| plant | TI | causal_plant vs floris_table | stochastic_parameters vs "
+                  "floris_table |", "|---|---|---|---|"]
+        for (p, ti), g in df.groupby(["plant", "turbulence_intensity"], sort=False):
+            cp = _ci(100 * (g.energy_causal_plant / g.ref_floris_table - 1))
+            sp = _ci(100 * (g.ref_stochastic_parameters / g.ref_floris_table - 1))
+            lines.append(f"| {p} | {100 * ti:g} % | {_fmt(cp)} | {_fmt(sp)} |")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
