@@ -26,7 +26,8 @@ gain over aligned (95 % Student-t), and the shares ``stochastic_parameters / ora
 ``stochastic_parameters / (oracle - oracle_aligned)``, ``causal_plant / oracle`` and
 ``stochastic_parameters / causal_plant``.
 
-Writes ``bounds.csv`` (one row per plant, TI, seed), ``summary.md`` and ``metadata.json``.
+Writes ``bounds.csv`` (one row per plant, TI, seed), ``summary.md`` and ``metadata.json``
+(refusing a folder whose files of those names it did not write).
 Each finished (plant, TI, seed) is kept in ``parts/`` (keyed by the reference's revision, the
 hours and the source of what computes it): an interrupted run resumes where it stopped.
 """
@@ -55,6 +56,7 @@ from casadi_wake.metadata import run_metadata
 
 NEW = ("aligned", "oracle_aligned", "causal_plant")
 FROM_REFERENCE = ("oracle", "floris_table", "stochastic_parameters")
+COMMAND = "bench-bounds"
 
 
 @dataclass
@@ -195,6 +197,17 @@ def main(argv=None) -> int:
     hours = float(args.hours or cfg["hours"])
     full = hours == float(cfg["hours"])
     out = Path(args.out)
+    mine = ("bounds.csv", "summary.md", "metadata.json")
+    if any((out / n).exists() for n in mine):
+        try:
+            ours = json.loads((out / "metadata.json").read_text()).get("command") == COMMAND
+        except (OSError, ValueError):
+            ours = False
+        if not ours:
+            held = ", ".join(n for n in mine if (out / n).exists())
+            print(f"bench_bounds: --out {out}: holds {held} not written by bench_bounds; "
+                  "choose another folder", file=sys.stderr)
+            return 2
     parts = out / "parts"
     parts.mkdir(parents=True, exist_ok=True)
     tag = hashlib.sha256(json.dumps([ref_meta.get("git_revision"), _code_digest(), hours],
@@ -221,6 +234,9 @@ def main(argv=None) -> int:
     pivot.columns = [c if c in ("plant", "turbulence_intensity", "seed") else f"ref_{c}"
                      for c in pivot.columns]
     df = df.merge(pivot, on=["plant", "turbulence_intensity", "seed"], how="left")
+    for c in FROM_REFERENCE:                  # blank where the reference did not run it
+        if f"ref_{c}" not in df:
+            df[f"ref_{c}"] = np.nan
     if full:
         rel = np.abs(df.energy_aligned / df.ref_aligned - 1)
         if not np.all(rel < 1e-6):
@@ -230,13 +246,13 @@ def main(argv=None) -> int:
     gains = {"oracle_aligned": df.energy_oracle_aligned, "causal_plant": df.energy_causal_plant}
     if full:
         for c in FROM_REFERENCE:
-            gains[c] = df.get(f"ref_{c}", pd.Series(np.nan, index=df.index))
+            gains[c] = df[f"ref_{c}"]
     for c, e in gains.items():
         df[f"gain_{c}_pct"] = 100 * (e / df.energy_aligned - 1)
     df.to_csv(out / "bounds.csv", index=False)
     meta = run_metadata(config=dict(vars(args), reference_revision=ref_meta.get("git_revision"),
                                     reference_config=cfg, seeds=seeds, hours=hours),
-                        seeds=dict(inflow=seeds))
+                        seeds=dict(inflow=seeds), command=COMMAND)
     (out / "metadata.json").write_text(json.dumps(meta, indent=2) + "\n")
     lines = [
         "# How much of the oracle's gain a causal controller can reach", "",

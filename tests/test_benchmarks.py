@@ -137,3 +137,12 @@ def test_bench_bounds_smoke(tmp_path):
     bad = subprocess.run(cmd[:-2] + ["--out", str(tmp_path / "out2")], capture_output=True,
                          text=True, timeout=600)
     assert bad.returncode == 1 and "aligned energies differ" in bad.stderr
+    # a folder holding a user's summary.md is refused before any work, the file kept
+    mine = tmp_path / "user"
+    mine.mkdir()
+    (mine / "summary.md").write_text("my notes\n")
+    refused = subprocess.run(cmd[:-2] + ["--out", str(mine)], capture_output=True, text=True,
+                             timeout=600)
+    assert refused.returncode == 2 and "not written by bench_bounds" in refused.stderr
+    assert (mine / "summary.md").read_text() == "my notes\n"
+    assert not (mine / "parts").exists()
