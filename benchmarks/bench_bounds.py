@@ -258,8 +258,11 @@ def main(argv=None) -> int:
         "# How much of the oracle's gain a causal controller can reach", "",
         f"`python benchmarks/bench_bounds.py` (git {meta['git_revision']}; reference "
         f"`{ref}` at git {ref_meta.get('git_revision')}), {hours:g} h x {len(seeds)} seeds per "
-        f"plant and TI, T = {cfg['periods_min'][0]:g} min; wall time {wall:.0f} s for the "
-        f"{len(todo)} set-up x seed(s) computed in this run. Gains over aligned, % of the "
+        f"plant and TI, T = {cfg['periods_min'][0]:g} min. Compute per run (mean over the "
+        f"parts, {args.workers} worker(s)): oracle_aligned {df.wall_s_oracle_aligned.mean():.0f}"
+        f" s, causal_plant {df.wall_s_causal_plant.mean():.0f} s; this run computed "
+        f"{len(todo)} of the {len(tasks)} (plant, TI, seed) parts in {wall:.0f} s, the others "
+        "were finished parts (keyed by the code that computes them). Gains over aligned, % of the "
         "non-reference energy, 95 % Student-t over seeds (paired on the same inflow).", "",
         "- `oracle_aligned`: nacelle at the coming window's mean, no offsets (the oracle's "
         "knowledge of the future mean alone);",
