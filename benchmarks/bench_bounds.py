@@ -52,6 +52,7 @@ from casadi_wake.closedloop import Controller, generate_inflow, simulate
 from casadi_wake.closedloop.peers import oracle_offsets
 from casadi_wake.closedloop.planning import quantile_nodes
 from casadi_wake.closedloop.setup import _study_parts
+from _reference import chosen_plants
 from casadi_wake.metadata import run_metadata
 
 NEW = ("aligned", "oracle_aligned", "causal_plant")
@@ -186,11 +187,8 @@ def main(argv=None) -> int:
         print(f"bench_bounds: --reference {ref}: needs FLORIS's defaults and one period",
               file=sys.stderr)
         return 2
-    plants = args.plants or cfg["plants"]
-    unknown = sorted(set(plants) - set(cfg["plants"]))
-    if unknown:
-        print(f"bench_bounds: --plants {' '.join(unknown)}: not in the reference's plants "
-              f"({', '.join(cfg['plants'])})", file=sys.stderr)
+    plants = chosen_plants("bench_bounds", args.plants, cfg)
+    if plants is None:
         return 2
     ref_runs = pd.read_csv(ref / "runs.csv")
     seeds = sorted(ref_runs.seed.unique().tolist())[: args.seeds]

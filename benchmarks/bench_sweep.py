@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from casadi_wake.closedloop.study import run_study
+from _reference import chosen_plants
 from casadi_wake.metadata import run_metadata
 
 TARGET_S = 1800.0
@@ -56,11 +57,8 @@ def main(argv=None):
     seeds = sorted(ref_runs.seed.unique().tolist())
     rows = []
     load = os.getloadavg()[0]
-    plants = args.plants or cfg["plants"]
-    unknown = sorted(set(plants) - set(cfg["plants"]))
-    if unknown:
-        print(f"bench_sweep: --plants {' '.join(unknown)}: not in the reference's plants "
-              f"({', '.join(cfg['plants'])})", file=sys.stderr)
+    plants = chosen_plants("bench_sweep", args.plants, cfg)
+    if plants is None:
         return 2
     for plant in plants:
         with tempfile.TemporaryDirectory() as tmp:

@@ -198,7 +198,7 @@ def write_report(res: dict, meta: dict, out: Path, warm_meta: dict | None = None
              f"{res['grid_local_cold_s']:.2f} s | |",
              f"| same, Dask local cluster, 2 workers, warm | {res['grid_local_warm_s']:.2f} s | "
              "|",
-             f"| FLORIS uncertain SR, 72 directions | "
+             "| FLORIS uncertain SR, 72 directions | "
              + (f"{f:.1f} s ({f / best:.0f}x ours) |" if f else "not installed |") + " |"]
     if "lhb_table_s" in res:
         lines.append(f"| La Haute Borne full table: {res['lhb_bins']} bins (3 speeds x 72 "
