@@ -176,7 +176,7 @@ def test_offline_steering_fit_recovers_the_response_of_a_perfect_model_campaign(
     blocks = steering_campaign(plant, FARM, inflow, REF, seed=1)
     assert blocks.steered.sum() == len(blocks) // 2          # toggled blocks
     steered = blocks[blocks.steered]
-    assert (steered[[f"setpoint_{i}" for i in range(9)]].abs().sum(1) > 0).all()
+    assert (steered[[f"setpoint_{i}" for i in range(9)]].abs().sum(axis=1) > 0).all()
     assert (steered[f"setpoint_{REF}"] == 0).all()
     cut = 2 * len(blocks) // 3
     fit = fit_steering(MODEL, FARM, blocks.iloc[:cut], REF)
