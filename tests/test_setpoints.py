@@ -324,3 +324,60 @@ def test_cvar_objective_is_no_better_in_the_mean_and_no_worse_in_the_tail():
     assert cvar(out[0.3], 0.3) >= -1e-6             # aligned (gain 0) is feasible
     with pytest.raises(ValueError, match="risk_alpha"):
         solve_setpoints(model, farm, 272.0, 8.0, 0.06, 0.25, scenarios=sc, risk_alpha=1.0)
+
+
+def test_a_per_scenario_steering_response_is_a_mixture_of_models(m):
+    """Two steering responses with masses 0.3 / 0.7: the solve's per-scenario and expected
+    powers equal two separate models, each built with its own deflection gain and evaluated
+    on its own, at the solve's set-points; on a pruned pair graph (a 5 x 5 grid) too. A
+    product with direction nodes carries each node's gain."""
+    gains, w = np.array([0.5, 1.8]), np.array([0.3, 0.7])
+    sc = ScenarioSet.parameters([0.05, 0.05], [0.25, 0.25], w, deflection_gain=gains)
+    for farm, pruned in ((ROW3, False), (WindFarm.grid(5, 5, 5.0, D), True)):
+        res = solve_setpoints(m, farm, 272.0, 8.0, 0.05, 0.25, scenarios=sc)
+        assert res.success and res.info["pruned"] is pruned
+        per = [np.asarray(m.with_options(deflection_gain=g).turbine_powers(
+            farm, 272.0, 8.0, res.yaw_deg, 0.05, 0.25)).sum() for g in gains]
+        np.testing.assert_allclose(res.scenario_power, per, rtol=1e-9)
+        assert res.expected_power == pytest.approx(float(np.dot(w, per)), rel=1e-9)
+    prod = ScenarioSet.uniform_direction(3.0, 3) * sc
+    np.testing.assert_array_equal(prod.deflection_gain, np.tile(gains, 3))
+    assert prod.shape_key == (ScenarioSet.uniform_direction(3.0, 3)
+                              * ScenarioSet.parameters([0.05, 0.05], [0.25, 0.25])).shape_key
+
+
+def test_one_steering_response_node_is_the_model_with_that_gain(m):
+    """A one-node set with deflection gain 0.4 solves the problem of a model whose own gain is
+    0.4 (same set-points and power), starting from a model of gain 1 and of gain 0."""
+    ref = solve_setpoints(m.with_options(deflection_gain=0.4), ROW3, 275.0, 8.0, 0.05, 0.25)
+    assert np.max(np.abs(ref.yaw_deg)) > 5.0                 # it steers
+    one = ScenarioSet.parameters([0.05], [0.25], deflection_gain=[0.4])
+    for base in (m, m.with_options(deflection_gain=0.0)):
+        res = solve_setpoints(base, ROW3, 275.0, 8.0, 0.05, 0.25, scenarios=one)
+        np.testing.assert_allclose(res.yaw_deg, ref.yaw_deg, atol=1e-6)
+        assert res.expected_power == pytest.approx(ref.expected_power, rel=1e-10)
+
+
+def test_a_stronger_steering_response_steers_no_less_and_gains_more(m):
+    """Monotone physics: planning with a stronger deflection (gain 1.5 vs 0.5) promises a
+    larger steering gain over aligned operation."""
+    out = []
+    for g in (0.5, 1.5):
+        res = solve_setpoints(m, ROW3, 270.0, 8.0, 0.05, 0.25, scenarios=ScenarioSet.parameters(
+            [0.05], [0.25], deflection_gain=[g]))
+        out.append(res.expected_power / res.baseline_power - 1.0)
+    assert out[1] > out[0] > 0.0
+
+
+@pytest.mark.parametrize("gain, words", [([-0.2], "deflection_gain must be >= 0, got -0.2"),
+                                         ([1.0, 1.0], "deflection_gain has shape (2,)"),
+                                         ([float("nan")], "deflection_gain")])
+def test_bad_steering_response_scenarios(gain, words):
+    with pytest.raises(ValueError, match=re_escape(words)):
+        ScenarioSet(np.array([1.0]), deflection_gain=np.array(gain))
+
+
+def re_escape(s):
+    import re
+
+    return re.escape(s)

@@ -7,6 +7,8 @@ A :class:`ScenarioSet` holds S nodes with weights summing to one. Each node may 
 ``yaw_error_deg``         (S, 1) common to all turbines, or (S, N) per turbine (deg), added to
                                     the set-points
 ``kw``, ``sigma0``        (S, 1) or (S, N)  wake parameters (replace the nominal ones)
+``deflection_gain``       (S,)      steering response: the yawed wake's deflection scaled by
+                                    it (dimensionless, >= 0; replaces the model's own)
 
 A field left ``None`` takes the nominal value given to the solver. Builders make one-factor
 sets; ``a * b`` (or :meth:`ScenarioSet.product`) forms the tensor product of sets that set
@@ -23,7 +25,8 @@ from scipy import stats
 from . import _validate as v
 
 WEIGHT_TOL = 1e-9
-_FIELDS = ("direction_offset_deg", "wind_speed_ms", "yaw_error_deg", "kw", "sigma0")
+_FIELDS = ("direction_offset_deg", "wind_speed_ms", "yaw_error_deg", "kw", "sigma0",
+           "deflection_gain")
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,7 @@ class ScenarioSet:
     yaw_error_deg: np.ndarray | None = None
     kw: np.ndarray | None = None
     sigma0: np.ndarray | None = None
+    deflection_gain: np.ndarray | None = None
 
     def __post_init__(self):
         w = v.finite_array("weights", self.weights, ndim=(1,))
@@ -45,7 +49,7 @@ class ScenarioSet:
             raise ValueError(f"weights must sum to one, got sum {w.sum()!r}")
         object.__setattr__(self, "weights", w)
         s = w.size
-        for name in ("direction_offset_deg", "wind_speed_ms"):
+        for name in ("direction_offset_deg", "wind_speed_ms", "deflection_gain"):
             val = getattr(self, name)
             if val is not None:
                 arr = v.finite_array(name, val, ndim=(1,))
@@ -55,6 +59,9 @@ class ScenarioSet:
                 object.__setattr__(self, name, arr)
         if self.wind_speed_ms is not None:
             v.positive("wind_speed_ms", self.wind_speed_ms)
+        if self.deflection_gain is not None and np.any(self.deflection_gain < 0):
+            bad = self.deflection_gain[self.deflection_gain < 0][0]
+            raise ValueError(f"deflection_gain must be >= 0, got {bad:g}")
         for name in ("yaw_error_deg", "kw", "sigma0"):
             val = getattr(self, name)
             if val is not None:
@@ -88,9 +95,10 @@ class ScenarioSet:
 
     @property
     def shape_key(self) -> tuple:
-        """What a solver built for this set depends on (its size and per-turbine widths)."""
+        """What a solver built for this set depends on (its size and per-turbine widths; the
+        steering response enters the numbers only)."""
         return (self.n,) + tuple(None if getattr(self, f) is None else getattr(self, f).shape
-                                 for f in _FIELDS)
+                                 for f in _FIELDS if f != "deflection_gain")
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -167,9 +175,10 @@ class ScenarioSet:
         return cls(np.full(n, 1.0 / n), yaw_error_deg=mu + sd * stats.norm.ppf(u))
 
     @classmethod
-    def parameters(cls, kw, sigma0, weights=None) -> "ScenarioSet":
+    def parameters(cls, kw, sigma0, weights=None, deflection_gain=None) -> "ScenarioSet":
         """Wake-parameter scenarios: ``kw``, ``sigma0`` of shape (P,) (one value for every
-        turbine) or (P, N), with masses ``weights`` (P,) (default equal)."""
+        turbine) or (P, N), with masses ``weights`` (P,) (default equal) and optionally each
+        scenario's steering response ``deflection_gain`` (P,)."""
         kw = v.finite_array("kw", kw, ndim=(1, 2))
         sigma0 = v.finite_array("sigma0", sigma0, ndim=(1, 2))
         if kw.shape[0] != sigma0.shape[0]:
@@ -177,7 +186,7 @@ class ScenarioSet:
                              f"{kw.shape[0]} and {sigma0.shape[0]}")
         p = kw.shape[0]
         w = np.full(p, 1.0 / p) if weights is None else weights
-        return cls(w, kw=kw, sigma0=sigma0)
+        return cls(w, kw=kw, sigma0=sigma0, deflection_gain=deflection_gain)
 
     @classmethod
     def from_samples(cls, weights=None, **samples) -> "ScenarioSet":
@@ -220,9 +229,9 @@ class ScenarioSet:
         """Concrete per-scenario inputs for a farm of ``n_turbines``.
 
         Returns ``wind_direction_deg`` (S,), ``wind_speed_ms`` (S,), ``yaw_error_deg`` (S, N),
-        ``kw`` (S, N), ``sigma0`` (S, N), ``weights`` (S,) and ``speed_weight`` (S,) =
+        ``kw`` (S, N), ``sigma0`` (S, N), ``weights`` (S,), ``speed_weight`` (S,) =
         ``(U_s / U)^3``, which converts a scenario's normalised power into units of the nominal
-        free-stream power.
+        free-stream power, and ``deflection_gain`` (S,) or None (the model's own).
         """
         s, n = self.n, n_turbines
         for f in ("yaw_error_deg", "kw", "sigma0"):
@@ -245,7 +254,9 @@ class ScenarioSet:
         return dict(wind_direction_deg=np.broadcast_to(wd, (s,)).copy(), wind_speed_ms=ws.copy(),
                     yaw_error_deg=per("yaw_error_deg", 0.0), kw=per("kw", kw),
                     sigma0=per("sigma0", sigma0), weights=self.weights.copy(),
-                    speed_weight=(ws / u0) ** 3)
+                    speed_weight=(ws / u0) ** 3,
+                    deflection_gain=None if self.deflection_gain is None
+                    else self.deflection_gain.copy())
 
 
 def _count(name: str, n) -> int:
