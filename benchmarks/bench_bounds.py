@@ -29,7 +29,9 @@ gain over aligned (95 % Student-t), and the shares ``stochastic_parameters / ora
 Writes ``bounds.csv`` (one row per plant, TI, seed), ``summary.md`` and ``metadata.json``
 (refusing a folder whose files of those names it did not write).
 Each finished (plant, TI, seed) is kept in ``parts/`` (keyed by the reference's revision, the
-hours and the source of what computes it): an interrupted run resumes where it stopped.
+hours, the period and the source of what computes it): an interrupted run resumes where it
+stopped. A reference whose inflow, wake transport or controllers' yaw-loss exponent is not the
+default is refused before any work.
 """
 
 from __future__ import annotations
@@ -150,6 +152,25 @@ def _code_digest() -> str:
     return h.hexdigest()[:16]
 
 
+def _non_default_setup(cfg: dict) -> str:
+    """What in a study's set-up differs from the one this benchmark reruns ('' if nothing):
+    the inflow apart from its length and TI, the wake transport, the controllers' exponent."""
+    from casadi_wake.closedloop.inflow import InflowSpec
+
+    base = InflowSpec().__dict__
+    for key, val in cfg.get("inflow", {}).items():
+        if key not in ("duration_s", "turbulence_intensity") and base.get(key) != val:
+            return f"inflow {key} = {val} (default {base.get(key)})"
+    for name, setup in cfg.get("setups", {}).items():
+        if setup.get("advection_delay"):
+            return f"set-up {name}: advection delay on"
+        if setup.get("controller_power_exponent") != setup.get("plant_yaw_loss_exponent"):
+            return (f"set-up {name}: controller yaw-loss exponent "
+                    f"{setup.get('controller_power_exponent')} (the plant's is "
+                    f"{setup.get('plant_yaw_loss_exponent')})")
+    return ""
+
+
 def _ci(x) -> tuple[float, float, float]:
     x = np.asarray(x, float)
     m = float(x.mean())
@@ -187,6 +208,11 @@ def main(argv=None) -> int:
         print(f"bench_bounds: --reference {ref}: needs FLORIS's defaults and one period",
               file=sys.stderr)
         return 2
+    odd = _non_default_setup(cfg)
+    if odd:
+        print(f"bench_bounds: --reference {ref}: {odd}; this benchmark reruns the default "
+              "inflow, wake transport and yaw-loss exponent only", file=sys.stderr)
+        return 2
     plants = chosen_plants("bench_bounds", args.plants, cfg)
     if plants is None:
         return 2
@@ -208,7 +234,8 @@ def main(argv=None) -> int:
             return 2
     parts = out / "parts"
     parts.mkdir(parents=True, exist_ok=True)
-    tag = hashlib.sha256(json.dumps([ref_meta.get("git_revision"), _code_digest(), hours],
+    tag = hashlib.sha256(json.dumps([ref_meta.get("git_revision"), _code_digest(), hours,
+                                     float(cfg["periods_min"][0])],
                                     sort_keys=True).encode()).hexdigest()[:12]
     tasks = [dict(plant=p, ti=float(t), seed=int(s), hours=hours,
                   period_min=float(cfg["periods_min"][0]), peer_cache=args.peer_cache)

@@ -137,6 +137,16 @@ def test_bench_bounds_smoke(tmp_path):
     bad = subprocess.run(cmd[:-2] + ["--out", str(tmp_path / "out2")], capture_output=True,
                          text=True, timeout=600)
     assert bad.returncode == 1 and "aligned energies differ" in bad.stderr
+    # a reference with another inflow is refused before any work
+    original = (ref / "metadata.json").read_text()
+    meta = json.loads(original)
+    meta["config"]["inflow"]["mean_direction_deg"] = 250.0
+    (ref / "metadata.json").write_text(json.dumps(meta))
+    other = subprocess.run(cmd[:-2] + ["--out", str(tmp_path / "out3")], capture_output=True,
+                           text=True, timeout=600)
+    assert other.returncode == 2 and "inflow mean_direction_deg = 250.0" in other.stderr
+    assert not (tmp_path / "out3").exists()
+    (ref / "metadata.json").write_text(original)
     # a folder holding a user's summary.md is refused before any work, the file kept
     mine = tmp_path / "user"
     mine.mkdir()
