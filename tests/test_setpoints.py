@@ -381,3 +381,16 @@ def re_escape(s):
     import re
 
     return re.escape(s)
+
+
+@pytest.mark.parametrize("own", [0.0, 0.6, 1.0])
+def test_a_per_scenario_gain_replaces_the_models_own_even_zero(m, own):
+    """``turbine_powers(deflection_gain=g)`` of a model whose own gain is 0, 0.6 or 1 equals
+    the model built with gain g (a gain-0 model does not swallow the per-scenario gain)."""
+    yaw = np.array([25.0, 10.0, 0.0])
+    for g in (0.4, 1.7):
+        got = m.with_options(deflection_gain=own).turbine_powers(
+            ROW3, 271.0, 8.0, yaw, 0.05, 0.25, deflection_gain=[g])
+        want = m.with_options(deflection_gain=g).turbine_powers(ROW3, 271.0, 8.0, yaw, 0.05,
+                                                                0.25)
+        np.testing.assert_allclose(np.ravel(got), np.ravel(want), rtol=1e-12)

@@ -263,16 +263,30 @@ class LiftingLineModel:
         sig = v.positive("sigma0", v.per_turbine("sigma0", sigma0, s, n))
         return Conditions(wd, ws, np.deg2rad(yaw), kw_sn, sig, single)
 
-    def pair_terms(self, farm: WindFarm, cond: Conditions) -> PairTerms:
-        """The yaw-independent part of the model for validated conditions."""
+    def pair_terms(self, farm: WindFarm, cond: Conditions, deflection_gain=None) -> PairTerms:
+        """The yaw-independent part of the model for validated conditions; the deflection
+        integrals scaled by the steering response (``deflection_gain`` (S,) per scenario, or
+        the model's own)."""
         floor = DW_FLOOR if self.negative_kw == "allow" else None
         terms = pair_terms(farm.x_m, farm.y_m, farm.diameter_m,
                            np.deg2rad(cond.wind_direction_deg_s), cond.kw_sn, cond.sigma0_sn,
                            footprint=self.footprint, quadrature=self.quadrature, dw_floor=floor,
                            diameter_n=farm.diameter_n if farm.mixed_diameters else None)
-        if self.deflection_gain != 1.0:
-            terms = replace(terms, integral_sp=terms.integral_sp * self.deflection_gain)
+        scale = self.deflection_scale(deflection_gain, cond.yaw_rad_sn.shape[0])
+        if not (np.isscalar(scale) and scale == 1.0):
+            terms = replace(terms, integral_sp=terms.integral_sp * scale)
         return terms
+
+    def deflection_scale(self, deflection_gain, n_scenarios: int):
+        """The factor on the deflection integrals: the model's own gain (float), or the
+        per-scenario ``deflection_gain`` (S,) as an (S, 1) column. The deflection is linear in
+        the integral, so the graph and any NLP built on it serve every gain."""
+        if deflection_gain is None:
+            return self.deflection_gain
+        g = v.per_scenario("deflection_gain", deflection_gain, n_scenarios)
+        if np.any(g < 0):
+            raise ValueError(f"deflection_gain must be >= 0, got {g[g < 0][0]!r}")
+        return g[:, None]
 
     # ------------------------------------------------------------------ evaluation
     def _graph_call(self, farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0,
@@ -284,7 +298,7 @@ class LiftingLineModel:
         cond = self.conditions(farm, wind_direction_deg, wind_speed_ms, yaw_deg, kw, sigma0)
         st = self.batch_structure(farm, cond)
         if st is None:
-            terms = self.pair_terms(farm, cond)
+            terms = self.pair_terms(farm, cond, deflection_gain)
             order_sn = terms.order_sn
             pairs = (terms.amp_sp, terms.inv_width_sp, terms.integral_sp, terms.y_sp)
         else:        # a large batch in one sector: only the pairs its wakes can reach
@@ -293,13 +307,8 @@ class LiftingLineModel:
                                  cond.sigma0_sn, st, quadrature=self.quadrature,
                                  dw_floor=DW_FLOOR if self.negative_kw == "allow" else None)
             order_sn = np.broadcast_to(st.order_n, cond.yaw_rad_sn.shape)
-            pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq * self.deflection_gain, q.y_sq)
-        if deflection_gain is not None:
-            g = v.per_scenario("deflection_gain", deflection_gain, cond.yaw_rad_sn.shape[0])
-            if np.any(g < 0):
-                raise ValueError(f"deflection_gain must be >= 0, got {g[g < 0][0]!r}")
-            own = self.deflection_gain if self.deflection_gain else 1.0
-            pairs = (pairs[0], pairs[1], pairs[2] * (g / own)[:, None], pairs[3])
+            scale = self.deflection_scale(deflection_gain, cond.yaw_rad_sn.shape[0])
+            pairs = (q.amp_sq, q.inv_width_sq, q.integral_sq * scale, q.y_sq)
         gamma = np.take_along_axis(cond.yaw_rad_sn, order_sn, 1)
         args = (gamma, *pairs, cond.wind_speed_ms_s, self.sorted_kinds(farm, order_sn))
         return cond, order_sn, self.graph(farm.n_turbines, farm, st), args

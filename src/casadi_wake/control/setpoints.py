@@ -13,7 +13,7 @@ grows) therefore sees its misalignment grow; a SCADA vane reading ``alpha - phi`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -106,7 +106,7 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
         r = sets[i].resolve(n, wd_k[i], wind_speed_ms, kw, sigma0)
         cond = model.conditions(farm, r["wind_direction_deg"], r["wind_speed_ms"],
                                 np.zeros((sets[i].n, n)), r["kw"], r["sigma0"])
-        all_terms.append(_pair_terms(model, farm, cond, r["deflection_gain"]))
+        all_terms.append(model.pair_terms(farm, cond, r["deflection_gain"]))
         resolved.append(r)
     structure = None
     if pick_structure is not None:
@@ -138,19 +138,6 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
                                      g.y_sq, weight, r["wind_speed_ms"],
                                      model.sorted_kinds(farm, order)))
     return Problem(steps, tw, wd_k, resolved, n, structure)
-
-
-def _pair_terms(model, farm, cond, gain_s):
-    """The model's pair numbers of ``cond``; with a per-scenario steering response
-    ``gain_s`` (S,), each scenario's deflection integral scaled to it (the deflection is
-    linear in the integral: the graph and its NLP stay the same)."""
-    if gain_s is None:
-        return model.pair_terms(farm, cond)
-    if model.deflection_gain == 0.0:
-        model = model.with_options(deflection_gain=1.0)
-    terms = model.pair_terms(farm, cond)
-    scale = np.asarray(gain_s, float)[:, None] / model.deflection_gain
-    return replace(terms, integral_sp=terms.integral_sp * scale)
 
 
 def speed_factor(farm: WindFarm, resolved: dict) -> np.ndarray:
