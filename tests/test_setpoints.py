@@ -1,5 +1,7 @@
 """IPOPT set-point solves: bounds, rate limits, sign convention, expectation, brute force."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -373,14 +375,8 @@ def test_a_stronger_steering_response_steers_no_less_and_gains_more(m):
                                          ([1.0, 1.0], "deflection_gain has shape (2,)"),
                                          ([float("nan")], "deflection_gain")])
 def test_bad_steering_response_scenarios(gain, words):
-    with pytest.raises(ValueError, match=re_escape(words)):
+    with pytest.raises(ValueError, match=re.escape(words)):
         ScenarioSet(np.array([1.0]), deflection_gain=np.array(gain))
-
-
-def re_escape(s):
-    import re
-
-    return re.escape(s)
 
 
 @pytest.mark.parametrize("own", [0.0, 0.6, 1.0])
