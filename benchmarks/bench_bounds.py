@@ -52,7 +52,6 @@ from scipy import stats
 from casadi_wake.angles import circular_mean_deg
 from casadi_wake.closedloop import Controller, generate_inflow, simulate
 from casadi_wake.closedloop.peers import oracle_offsets
-from casadi_wake.closedloop.planning import quantile_nodes
 from casadi_wake.closedloop.setup import _study_parts
 from _reference import chosen_plants
 from casadi_wake.metadata import run_metadata
@@ -79,12 +78,9 @@ class CausalPlant(Controller):
 
     def update(self, st, nacelle_deg, period_s, step, future=None):
         self._window_means.append(st.mean_direction_deg)
-        dev = np.asarray(st.direction_dev_deg, float)
-        s = self.persistence_sd_deg()           # as the package's stochastic controllers
-        dev = np.concatenate([dev - np.sqrt(3.0) * s] + [dev] * 4 + [dev + np.sqrt(3.0) * s])
-        d_k = quantile_nodes(dev, self.n_direction_nodes)
-        u_j = quantile_nodes(st.speed_samples_ms, self.n_speed_nodes)
-        d_c, u_c = np.repeat(d_k, u_j.size), np.tile(u_j, d_k.size)
+        # the package's own planning nodes (persistence widening, direction x speed quantiles)
+        cond = self.conditions(st)
+        d_c, u_c = cond.direction_offset_deg, cond.wind_speed_ms
         n = self.farm.n_turbines
         wd_cn = st.direction_deg[None, :] + d_c[:, None]
         ws_cn = np.repeat(u_c[:, None], n, 1)
