@@ -37,19 +37,88 @@ MODEL_OPTS = {"power_exponent": 2.0, "negative_kw": "allow"}
 RATE_AWARE = {"rate_aware_step_limit_deg": 5.0, "rate_aware_strategies": ["a0_det", "a0_param"]}
 
 
+def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: int) -> dict:
+    """The cluster's steering response from a toggled yawed campaign in FLORIS (issue 21):
+    10-min blocks alternately aligned and steered (the upstream turbines at +-10, 20 or 25 deg,
+    nacelle held) on the closed loop's turbulent 1-s inflow around the sector centre at 7 m/s
+    (the bins' speed), ``hours / 3`` at each of the low, middle and high TI of the cluster's
+    range. The table's model fits ``kw`` and ``deflection_gain`` to the first two thirds of each
+    TI's blocks (their power ratios, as the SCADA path sees them); the last third scores the
+    predicted against FLORIS's realised steering gain. The gain's sd for the ``*_param``
+    strategies is the fit's parameter sd and the training blocks' gain discrepancy, expressed
+    in gain units (divided by the predicted gain's rms sensitivity to the gain). Writes
+    ``steering/{blocks,gains,fit}.csv`` in ``case_dir``."""
+    from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
+    from casadi_wake.closedloop.plant import FlorisPlant
+    from casadi_wake.estimation.steering import (fit_steering, steering_campaign,
+                                                 steering_gains, steering_skill)
+
+    model = LiftingLineModel(**MODEL_OPTS)
+    parts = []
+    for k, ti in enumerate(np.linspace(ti_range[0], ti_range[1], 3)):
+        spec = InflowSpec(duration_s=int(round(hours * 3600 / 3)), mean_direction_deg=centre,
+                          mean_speed_ms=7.0, turbulence_intensity=float(ti))
+        b = steering_campaign(FlorisPlant(farm, float(ti)), farm,
+                              generate_inflow(farm, spec, seed + 11 * k + 7), None,
+                              seed=seed + k)
+        cut = int(round(2 * len(b) / 3))
+        parts.append(b.assign(turbulence_intensity=float(ti),
+                              part=np.where(b.index < cut, "train", "test")))
+    blocks = pd.concat(parts, ignore_index=True)
+    train, test = blocks[blocks.part == "train"], blocks[blocks.part == "test"]
+    rows, gains = [], []
+    for label, fit_gain in (("before", False), ("after", True)):
+        fit = fit_steering(model, farm, train, None, fit_gain=fit_gain)
+        g = steering_gains(model, farm, test, None, fit)
+        gains.append(g.assign(fit=label))
+        rows.append(dict(fit=label, kw=fit.kw, deflection_gain=fit.deflection_gain,
+                         gain_sd=float(np.sqrt(max(fit.covariance[1, 1], 0.0))),
+                         gain_discrepancy_sd_pct=fit.gain_discrepancy_sd,
+                         **steering_skill(g, fit.gain_discrepancy_sd)))
+    # the discrepancy in gain units: the training blocks' gain residual over the predicted
+    # gain's sensitivity to the gain
+    h = 0.1
+    lo, hi = (steering_gains(model, farm, train, None, _with_gain(fit, fit.deflection_gain + d),
+                             n_draws=2).predicted_pct.to_numpy() for d in (0.0, h))
+    slope = float(np.sqrt(np.mean(((hi - lo) / h) ** 2)))
+    sd = float(np.hypot(rows[-1]["gain_sd"], fit.gain_discrepancy_sd / max(slope, 1e-6)))
+    rows[-1].update(gain_sensitivity_pct=slope, planning_sd=sd)
+    d = case_dir / "steering"
+    d.mkdir(parents=True, exist_ok=True)
+    blocks.to_csv(d / "blocks.csv", index=False)
+    pd.concat(gains, ignore_index=True).to_csv(d / "gains.csv", index=False)
+    table = pd.DataFrame(rows)
+    table.to_csv(d / "fit.csv", index=False)
+    return dict(deflection_gain=min(fit.deflection_gain, 5.0), deflection_gain_sd=min(sd, 5.0),
+                table=table)
+
+
+def _with_gain(fit, gain):
+    from dataclasses import replace
+
+    return replace(fit, deflection_gain=float(gain), covariance=np.zeros((2, 2)))
+
+
 def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, scheduler, seed,
-                   plant="model", ti=(0.06, 0.09), resume=False, scenarios="enkf"):
+                   plant="model", ti=(0.06, 0.09), resume=False, scenarios="enkf",
+                   steering_hours=0.0):
     """``plant="model"``: SCADA from the controller's own model with a time-varying true kw (the
     control: no structural error); ``"floris"``: SCADA from FLORIS (GCH/Gauss, NREL 5 MW rotor)
     with the turbulence intensity drawn per sample from ``ti`` (the cluster's), so the lifting-
-    line model calibrated on it carries real structural error."""
+    line model calibrated on it carries real structural error. ``steering_hours > 0`` (FLORIS
+    clusters): the tables' model takes the steering response of a yawed campaign of that
+    length (:func:`steering_case`), and the ``*_param`` strategies plan over its sd too."""
     model = LiftingLineModel(**MODEL_OPTS)
     extra = {}
+    model_opts, steer = dict(MODEL_OPTS), None
     if plant == "floris":
         from casadi_wake.closedloop.plant import floris_rotor_diameter, floris_scada_plant
 
         farm = cluster(floris_rotor_diameter())
         extra = dict(plant=floris_scada_plant(farm), turbulence_intensity=ti)
+        if steering_hours > 0:
+            steer = steering_case(farm, centre, ti, Path(out) / name, steering_hours, seed)
+            model_opts["deflection_gain"] = steer["deflection_gain"]
     else:
         farm = cluster()
     layout = write_layout(farm, Path(out) / name / "turbines.csv")
@@ -66,9 +135,10 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
     scada = pd.concat([train, test], ignore_index=True)
     grid = np.arange(0.0, 360.0, 5.0)   # the calibration's direction bin centres
     dirs = grid[np.abs((grid - centre + 180.0) % 360.0 - 180.0) <= 30.0].tolist()
-    cfg = {"farm": {"layout": str(layout)}, "model": MODEL_OPTS,
+    cfg = {"farm": {"layout": str(layout)}, "model": model_opts,
            "data": {"source": "calibration", "northing": False,
-                    "parameter_scenarios": scenarios},
+                    "parameter_scenarios": scenarios,
+                    "deflection_gain_sd": steer["deflection_gain_sd"] if steer else 0.0},
            "bins": {"speeds_ms": [7.0], "directions_deg": dirs}, "seed": seed,
            "table": RATE_AWARE,
            "case_study": {"name": name, "train": ["2014-01-01", "2015-01-01"],
@@ -79,6 +149,7 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
         res.truth = evaluate_in_truth(res, Path(out) / name, test, test_truth, farm,
                                       extra["plant"], seed)
         res.truth.to_csv(Path(out) / name / "truth_evaluation.csv", index=False)
+    res.steering = steer
     return res
 
 
@@ -171,6 +242,35 @@ def truth_markdown(results) -> list[str]:
     return lines
 
 
+def steering_markdown(results, hours: float) -> list[str]:
+    """The FLORIS clusters' steering calibration: fit and held-out skill, before and after."""
+    cases = [r for r in results if getattr(r, "steering", None)]
+    if not cases:
+        return []
+    lines = ["## The FLORIS clusters' steering response (a toggled yawed campaign in FLORIS)",
+             "", f"{hours:g} h per cluster of 10-min blocks toggled between aligned and steered "
+             "(upstream turbines at +-10, 20 or 25 deg, nacelle held) in FLORIS at the low, "
+             "middle and high TI of the cluster's range, around its sector centre at 7 m/s; the "
+             "table's model fitted on the first two thirds of each TI's blocks, scored on the "
+             "last third. `before`: `kw` only (the model's response, 1); `after`: with the "
+             "steering response, which the tables then use (`model.deflection_gain`), the "
+             "`*_param` strategies planning over 3 Gauss-Hermite nodes of its planning sd "
+             "(`data.deflection_gain_sd`: the fit's sd and the gain discrepancy of the training "
+             "blocks, in gain units).", "",
+             "| case | fit | kw | deflection gain | planning sd | test blocks | predicted (%) | "
+             "realised (%) | predicted / realised | 90 % coverage |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in cases:
+        for t in r.steering["table"].itertuples():
+            psd = getattr(t, "planning_sd", float("nan"))
+            lines.append(f"| {r.name} | {t.fit} | {t.kw:.3f} | {t.deflection_gain:.2f} ± "
+                         f"{t.gain_sd:.2f} | {'-' if psd != psd else f'{psd:.2f}'} | "
+                         f"{t.n_blocks} | {t.predicted_mean_pct:+.2f} | "
+                         f"{t.realised_mean_pct:+.2f} | {t.ratio:.2f} | "
+                         f"{100 * t.coverage:.0f} % |")
+    return lines + [""]
+
+
 def lhb_case(out, scheduler, seed, max_test, resume=False, scenarios="enkf"):
     cs = {"name": "la_haute_borne", "train": ["2014-01-01", "2014-09-01"],
           "test": ["2014-09-01", "2015-01-01"]}
@@ -250,6 +350,9 @@ def main(argv=None):
     ap.add_argument("--parameter-scenarios", choices=("enkf", "posterior"), default="enkf",
                     help="what the *_param strategies plan over: the per-bin EnKF's scenarios "
                     "or draws of the MCMC posterior (with its model-inadequacy term)")
+    ap.add_argument("--steering-hours", type=float, default=0.0,
+                    help="calibrate the FLORIS clusters' steering response on a toggled yawed "
+                    "campaign of this many hours in FLORIS (0: the model's response, 1)")
     ap.add_argument("--compare", default=None,
                     help="a finished run of this study to compare with (default: the run "
                     "in --out this one replaces)")
@@ -284,7 +387,8 @@ def study(args, final: Path, out: Path):
                   ("cluster_a_floris", cluster_a, 0.04, a, 357.5, "floris", (0.06, 0.10))]
     results = [synthetic_case(name, cl, kw, sec, c, out, n_train, n_test, args.scheduler,
                               args.seed + (i % 3), plant=pl, ti=ti, resume=args.resume,
-                              scenarios=args.parameter_scenarios)
+                              scenarios=args.parameter_scenarios,
+                              steering_hours=args.steering_hours)
                for i, (name, cl, kw, sec, c, pl, ti) in enumerate(cases)]
     if not args.quick:
         results.append(lhb_case(out, args.scheduler, args.seed, None, resume=args.resume,
@@ -301,6 +405,7 @@ def study(args, final: Path, out: Path):
             "are correlated in time), the sign-flip p over days, and the paper's two-sample KS "
             "p on waked samples.", "",
             table1_markdown(results), "", *truth_markdown(results), "",
+            *steering_markdown(results, args.steering_hours),
             "## Reading (generated from the numbers)", "",
             *reading(pd.concat([r.summary for r in results], ignore_index=True)),
             *truth_reading(results), "",
@@ -318,13 +423,15 @@ def study(args, final: Path, out: Path):
             *changes(previous, summary, previous_meta, label), "",
             f"`*_param` strategies plan over `{args.parameter_scenarios}` parameter scenarios. "
             f"`python examples/open_loop_case_studies.py{' --quick' if args.quick else ''}"
-            f"{' --parameter-scenarios posterior' if args.parameter_scenarios == 'posterior' else ''}`; "
+            f"{' --parameter-scenarios posterior' if args.parameter_scenarios == 'posterior' else ''}"
+            f"{f' --steering-hours {args.steering_hours:g}' if args.steering_hours else ''}`; "
             "per-case folders hold the calibration, the tables, the per-sample powers and the "
             "time-averaged power figure."]
     (out / "table1.md").write_text("\n".join(text) + "\n")
     write_metadata(out, config={"study": "open_loop_case_studies", "quick": args.quick,
                                 "model": MODEL_OPTS,
                                 "parameter_scenarios": args.parameter_scenarios,
+                                "steering_hours": args.steering_hours,
                                 "compare": args.compare}, seeds={"base": args.seed},
                    command="open-loop-case-studies")
     print("\n".join(text))

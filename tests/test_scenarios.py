@@ -94,3 +94,17 @@ def test_bad_scenarios(make, words):
         make()
     for w in words:
         assert w in str(err.value)
+
+
+def test_steering_response_nodes_moments_and_limits():
+    s = ScenarioSet.steering_response(2.0, 0.5)
+    assert s.weights @ s.deflection_gain == pytest.approx(2.0)
+    assert s.weights @ (s.deflection_gain - 2.0) ** 2 == pytest.approx(0.25)
+    one = ScenarioSet.steering_response(1.5, 0.0)
+    assert one.n == 1 and one.deflection_gain[0] == 1.5
+    # a node below zero deflection is held at zero with its mass
+    low = ScenarioSet.steering_response(0.2, 1.0)
+    assert low.deflection_gain.min() == 0.0 and low.weights.sum() == pytest.approx(1.0)
+    for mean, sd in ((-0.1, 0.2), (1.0, -0.2)):
+        with pytest.raises(ValueError, match="mean >= 0 and sd >= 0"):
+            ScenarioSet.steering_response(mean, sd)

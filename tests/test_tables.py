@@ -129,6 +129,7 @@ def test_one_node_preset_is_the_deterministic_solve(tmp_path):
     ({"table": {"yaw_bounds_deg": [10.0, -10.0]}}, ["yaw_bounds_deg"]),
     ({"data": {"source": "prescribed"}, "table": {"strategies": ["a0_param"]}},
      ["parameter scenarios"]),
+    ({"data": {"deflection_gain_sd": -0.5}}, ["data.deflection_gain_sd", "-0.5"]),
 ])
 def test_bad_config_fails_before_work(tmp_path, cfg, words):
     with pytest.raises(ValueError) as err:
@@ -147,6 +148,40 @@ def test_toml_config_file(tmp_path):
     path.write_text('[data]\nsourse = "x"\n')
     with pytest.raises(ValueError, match="data.sourse"):
         load_config(path)
+
+
+def test_param_strategies_plan_over_the_steering_response_sd():
+    """data.deflection_gain_sd: a *_param bin plans over 3 Gauss-Hermite nodes of the steering
+    response around model.deflection_gain (masses 1/6, 2/3, 1/6 at -+sqrt(3) sd); its expected
+    power at the solved set-points is that of three separately built models; a *_det bin of
+    the same config keeps the one response."""
+    from casadi_wake.tables.synthesis import solve_task, task_scenarios
+
+    cfg = load_config(dict(PRESCRIBED, model={"power_exponent": 2.0, "deflection_gain": 2.0},
+                           data=dict(PRESCRIBED["data"], deflection_gain_sd=0.5)))
+    t = next(t for t in build_tasks(cfg) if t["wind_direction_deg"] == 265.0
+             and t["strategy"] == "a0_det")
+    assert t["deflection_gain_sd"] == 0.5 and task_scenarios(t).deflection_gain is None
+    kw_p = np.array([[0.04] * 3, [0.07] * 3])
+    t = dict(t, use_parameters=True, kw_scen=kw_p.tolist(), sigma0_scen=[[0.25] * 3] * 2,
+             weights_scen=[0.3, 0.7], yaw_error_nodes=1)
+    sc = task_scenarios(t)
+    gains = 2.0 + 0.5 * np.sqrt(3.0) * np.array([-1.0, 0.0, 1.0])
+    np.testing.assert_allclose(np.unique(sc.deflection_gain), gains)
+    rows = solve_task(t)
+    yaw = np.array([r["yaw_deg"] for r in rows])
+    assert rows[0]["success"] and np.abs(yaw).max() > 5.0
+    farm = WindFarm([0.0, 500.0, 1000.0], [0.0, 0.0, 0.0], 100.0)
+    total = 0.0
+    for g, w_g in zip(gains, (1 / 6, 2 / 3, 1 / 6)):
+        m = LiftingLineModel(power_exponent=2.0, deflection_gain=float(g))
+        for kw, w_p in zip(kw_p, (0.3, 0.7)):
+            total += w_g * w_p * m.turbine_powers(farm, 265.0, 8.0, yaw, kw, 0.25).sum()
+    assert rows[0]["expected_power"] == pytest.approx(total, rel=1e-9)
+    one = LiftingLineModel(power_exponent=2.0, deflection_gain=2.0)
+    mean_model = sum(w_p * one.turbine_powers(farm, 265.0, 8.0, yaw, kw, 0.25).sum()
+                     for kw, w_p in zip(kw_p, (0.3, 0.7)))
+    assert abs(total - mean_model) > 1e-6 * total      # the gain's spread is planned over
 
 
 def test_empty_bins_are_reported_not_filled():

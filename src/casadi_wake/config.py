@@ -224,6 +224,9 @@ class DataConfig(Section):
     shrinkage_samples: Union[NonNegative, Literal["none"]] = 30.0
     # the *_param strategies' scenarios: the per-bin EnKF's, or draws of the MCMC posterior
     parameter_scenarios: Literal["enkf", "posterior"] = "enkf"
+    # the steering response's uncertainty (sd of model.deflection_gain, e.g. a yawed
+    # campaign's fit): the *_param strategies also plan over 3 Gauss-Hermite nodes of it
+    deflection_gain_sd: Annotated[FiniteFloat, Field(ge=0.0, le=5.0)] = 0.0
     # the vane means of turbines with a significant static misalignment shifted by it
     static_misalignment: Literal["significant", "none"] = "significant"
     kw: Annotated[FiniteFloat, Field(gt=0.0, lt=1.0)] = 0.05       # prescribed only

@@ -175,6 +175,23 @@ class ScenarioSet:
         return cls(np.full(n, 1.0 / n), yaw_error_deg=mu + sd * stats.norm.ppf(u))
 
     @classmethod
+    def steering_response(cls, mean: float, sd: float, n: int = 3) -> "ScenarioSet":
+        """An uncertain steering response (dimensionless deflection gain): ``n`` Gauss-Hermite
+        nodes of N(``mean``, ``sd``^2), exact for polynomials of degree ``2n - 1``; nodes below
+        zero (no deflection) are moved to zero, keeping their masses. ``sd = 0`` or ``n = 1``:
+        one node at ``mean``."""
+        mu = float(v.finite_array("deflection gain mean", mean, ndim=(0,)))
+        sd = float(v.finite_array("deflection gain sd", sd, ndim=(0,)))
+        if mu < 0 or sd < 0:
+            raise ValueError(f"a steering response needs mean >= 0 and sd >= 0, got mean "
+                             f"{mu:g}, sd {sd:g}")
+        n = _count("n", n)
+        if n == 1 or sd == 0:
+            return cls(np.ones(1), deflection_gain=np.full(1, mu))
+        x, w = np.polynomial.hermite_e.hermegauss(n)
+        return cls(w / w.sum(), deflection_gain=np.maximum(mu + sd * x, 0.0))
+
+    @classmethod
     def parameters(cls, kw, sigma0, weights=None, deflection_gain=None) -> "ScenarioSet":
         """Wake-parameter scenarios: ``kw``, ``sigma0`` of shape (P,) (one value for every
         turbine) or (P, N), with masses ``weights`` (P,) (default equal) and optionally each

@@ -206,7 +206,8 @@ def build_tasks(cfg, calibration=None) -> list[dict]:
                   turbines=[t.to_dict() for t in farm.turbine_types],
                   turbine_index=farm.type_index.tolist() if farm.has_turbines else [],
                   yaw_bounds_deg=list(cfg.table.yaw_bounds_deg),
-                  yaw_error_nodes=cfg.table.yaw_error_nodes)
+                  yaw_error_nodes=cfg.table.yaw_error_nodes,
+                  deflection_gain_sd=cfg.data.deflection_gain_sd)
     for st in strategies:
         for ws in speed_centres(cfg, farm):
             for wd in directions(cfg):
@@ -252,6 +253,9 @@ def task_scenarios(t: dict) -> ScenarioSet:
     if t.get("use_parameters"):
         sc = sc * ScenarioSet.parameters(np.asarray(t["kw_scen"]), np.asarray(t["sigma0_scen"]),
                                          np.asarray(t["weights_scen"]))
+        if t.get("deflection_gain_sd", 0.0) > 0:
+            sc = sc * ScenarioSet.steering_response(t["model"].get("deflection_gain", 1.0),
+                                                    t["deflection_gain_sd"])
     ye = t.get("yaw_error")
     if ye and t["yaw_error_nodes"] > 1 and ye["sd_deg"] > 0:
         sc = sc * ScenarioSet.gaussian_yaw_error(ye["mean_deg"], ye["sd_deg"],
