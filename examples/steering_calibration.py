@@ -1,6 +1,6 @@
 """Calibrate the model's steering response on FLORIS-generated yawed data (issue 21).
 
-    python examples/steering_calibration.py [--hours 12] [--out results/steering] [--overwrite]
+    python examples/steering_calibration.py [--hours 96] [--out results/steering] [--overwrite]
 
 A field campaign with toggled 10-min blocks (steering off / upstream turbines at 10, 20 or
 25 deg, nacelle held) on the LES layout, run in FLORIS GCH at TI 6, 10 and 15 % on the
@@ -33,7 +33,8 @@ TIS = (0.06, 0.10, 0.15)
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--hours", type=float, default=12.0)
+    ap.add_argument("--hours", type=float, default=96.0,
+                    help="campaign length per TI (h); 12 h left the fit to block noise")
     ap.add_argument("--out", default="results/steering")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--overwrite", action="store_true")
@@ -74,8 +75,8 @@ def main(argv=None):
         gains.to_csv(work / "gains.csv", index=False)
         pd.concat(blocks_all, ignore_index=True).to_csv(work / "blocks.csv", index=False)
         _figure(gains, work / "steering_gain.png")
-        pooled = {lab: steering_skill(gains[gains.fit == lab], 0.0)["ratio"]
-                  for lab in ("before", "after")}
+        skill = {lab: steering_skill(gains[gains.fit == lab], 0.0) for lab in ("before", "after")}
+        pooled = {lab: skill[lab]["ratio"] for lab in skill}
         cover = {lab: float(np.average(table[table.fit == lab].coverage,
                                        weights=table[table.fit == lab].n_blocks))
                  for lab in ("before", "after")}
@@ -85,25 +86,32 @@ def main(argv=None):
                  "blocks toggled between aligned and steering (upstream turbines at 10, 20 or "
                  "25 deg, nacelle held), every steered block also run aligned on the same "
                  "seconds. Train: the first two thirds of the blocks; test: the last third "
-                 "(blocks the fit never saw). `python examples/steering_calibration.py`.", "",
+                 "(blocks the fit never saw). `python examples/steering_calibration.py"
+                 f"{'' if args.hours == 96 else f' --hours {args.hours:g}'}"
+                 f"{'' if args.seed == 0 else f' --seed {args.seed}'}`.", "",
                  "| TI | fit | kw | deflection gain | test blocks | predicted (%) | "
-                 "realised (%) | predicted / realised | 90 % coverage |",
-                 "|---|---|---|---|---|---|---|---|---|"]
+                 "realised (%) | predicted / realised | slope | 90 % coverage |",
+                 "|---|---|---|---|---|---|---|---|---|---|"]
         for r in table.itertuples():
             lines.append(f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | {r.kw:.3f} | "
                          f"{r.deflection_gain:.2f} ± {r.gain_sd:.2f} | {r.n_blocks} | "
                          f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | "
-                         f"{r.ratio:.2f} | {100 * r.coverage:.0f} % |")
+                         f"{r.ratio:.2f} | {r.slope:.2f} | {100 * r.coverage:.0f} % |")
         lines += ["", f"Pooled over the TIs, predicted / realised steering gain: before "
                   f"{pooled['before']:.2f}, after {pooled['after']:.2f} (target [0.8, 1.25]); "
                   f"90 % interval coverage of the steered test blocks: before "
                   f"{100 * cover['before']:.0f} %, after {100 * cover['after']:.0f} % (target "
-                  "≥ 85 %).", "",
+                  "≥ 85 %). The least-squares slope of predicted on realised gain over the "
+                  f"steered test blocks (through the origin; gains of opposite sign at low and "
+                  f"high turbulence do not cancel in it): before {skill['before']['slope']:.2f}, "
+                  f"after {skill['after']['slope']:.2f}.", "",
                   "Reading: `before` is the lifting-line model with only its wake growth fitted "
                   "to the same blocks; `after` adds the steering response. The predictive "
                   "interval is Gaussian: the spread of the predicted gain over draws of the "
                   "fit's (kw, gain) covariance plus the rms gain residual of the training "
-                  "blocks.", ""]
+                  "blocks. That residual uses each training block's realised gain against "
+                  "its aligned run on the same seconds, which a simulated campaign has and a "
+                  "field campaign does not (it would estimate it from toggled neighbours).", ""]
         (work / "summary.md").write_text("\n".join(lines))
         write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(tis),
                                          offsets_deg=[10, 20, 25], block_min=10),

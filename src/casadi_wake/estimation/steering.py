@@ -259,10 +259,12 @@ def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: Steer
 
 
 def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float = 0.9) -> dict:
-    """Pooled ratio of predicted to realised gain (sum over blocks), and the coverage of the
-    ``level`` predictive interval (parameter spread and the training discrepancy)."""
+    """Pooled ratio of predicted to realised gain (sum over blocks), the least-squares slope of
+    predicted on realised through the origin (a factor that gains of opposite sign do not
+    cancel in), and the coverage of the ``level`` predictive interval (parameter spread and the
+    training discrepancy)."""
     if gains.empty:
-        return dict(n_blocks=0, ratio=np.nan, coverage=np.nan)
+        return dict(n_blocks=0, ratio=np.nan, slope=np.nan, coverage=np.nan)
     sd = np.sqrt(gains.predicted_sd_pct ** 2 + discrepancy_sd_pct ** 2)
     half = stats.norm.ppf(0.5 + level / 2) * sd
     inside = np.abs(gains.predicted_pct - gains.realised_pct) <= half
@@ -270,4 +272,7 @@ def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float 
     return dict(n_blocks=int(len(gains)), predicted_mean_pct=float(gains.predicted_pct.mean()),
                 realised_mean_pct=float(gains.realised_pct.mean()),
                 ratio=float(gains.predicted_pct.sum() / real) if real != 0 else np.nan,
+                slope=float(np.dot(gains.predicted_pct, gains.realised_pct)
+                            / np.dot(gains.realised_pct, gains.realised_pct))
+                if np.any(gains.realised_pct != 0) else np.nan,
                 coverage=float(inside.mean()))
