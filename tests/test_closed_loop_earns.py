@@ -1,6 +1,7 @@
 """Issue 20: the filter over time, the steering response, the peers, the headline metric."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
@@ -201,3 +202,25 @@ def test_steering_calibration_example_quick(tmp_path):
     for name in ("summary.md", "gains.csv", "blocks.csv", "steering_gain.png",
                  "metadata.json"):
         assert (tmp_path / "s" / name).exists()
+
+
+def test_open_loop_cluster_steering_campaign_smoke(tmp_path):
+    """The open-loop study's per-cluster steering calibration (--steering-hours): a short
+    toggled campaign in FLORIS, before/after fits, the planning sd and the files it writes."""
+    from helpers import load_example
+
+    pytest.importorskip("floris")
+    from casadi_wake.closedloop.plant import floris_rotor_diameter
+    from casadi_wake.tables.case_study import cluster_b
+
+    mod = load_example("open_loop_case_studies")
+    out = mod.steering_case(cluster_b(floris_rotor_diameter()), 260.0, (0.05, 0.08), tmp_path,
+                            1.5, 0)
+    table = out["table"].set_index("fit")
+    assert table.loc["before", "deflection_gain"] == 1.0
+    assert 0.0 <= out["deflection_gain"] <= 5.0 and out["deflection_gain_sd"] > 0.0
+    assert table.loc["after", "planning_sd"] >= table.loc["after", "gain_sd"]
+    blocks = pd.read_csv(tmp_path / "steering" / "blocks.csv")
+    assert sorted(blocks.turbulence_intensity.unique()) == pytest.approx([0.05, 0.065, 0.08])
+    assert set(blocks.part) == {"train", "test"}
+    assert (tmp_path / "steering" / "gains.csv").exists()
