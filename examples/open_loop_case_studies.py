@@ -101,7 +101,7 @@ def _with_gain(fit, gain):
 
 def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, scheduler, seed,
                    plant="model", ti=(0.06, 0.09), resume=False, scenarios="enkf",
-                   steering_hours=0.0):
+                   steering_hours=0.0, reference=None):
     """``plant="model"``: SCADA from the controller's own model with a time-varying true kw (the
     control: no structural error); ``"floris"``: SCADA from FLORIS (GCH/Gauss, NREL 5 MW rotor)
     with the turbulence intensity drawn per sample from ``ti`` (the cluster's), so the lifting-
@@ -147,17 +147,20 @@ def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, sche
     res = run_case(name, cfg, out, scada=scada, scheduler=scheduler, resume=resume)
     if plant == "floris":
         res.truth = evaluate_in_truth(res, Path(out) / name, test, test_truth, farm,
-                                      extra["plant"], seed)
+                                      extra["plant"], seed,
+                                      None if reference is None else Path(reference) / name)
         res.truth.to_csv(Path(out) / name / "truth_evaluation.csv", index=False)
     res.steering = steer
     return res
 
 
-def evaluate_in_truth(res, case_dir, test, truth, farm, plant, seed):
+def evaluate_in_truth(res, case_dir, test, truth, farm, plant, seed, reference=None):
     """Each strategy's set-points, read from its table at the measured direction and speed of
     every test sample, applied in the plant that generated the data (FLORIS) at the sample's
     true direction, speed and turbulence, with the sample's yaw error on top; power change vs
-    aligned and the paired day-block comparison with a0_det, in the truth."""
+    aligned and the paired day-block comparison with a0_det, in the truth. ``reference``: the
+    same case's folder in a run compared with; its ``a0_det`` and ``a0_param`` tables are
+    applied to the same samples and each is paired with this run's (``res.vs_reference``)."""
     from casadi_wake.statistics import block_bootstrap
     from casadi_wake.tables import LookupTable
 
@@ -189,6 +192,20 @@ def evaluate_in_truth(res, case_dir, test, truth, farm, plant, seed):
             row.update(truth_diff_vs_det_pct=b["mean"], truth_diff_ci_low_pct=b["ci_low"],
                        truth_diff_ci_high_pct=b["ci_high"], truth_diff_pvalue=b["pvalue"])
         rows.append(row)
+    res.vs_reference = None
+    ref_table = None if reference is None else Path(reference) / "table" / "table.csv"
+    if ref_table is not None and ref_table.exists():
+        old = pd.read_csv(ref_table)
+        ref_rows = []
+        for st in ("a0_det", "a0_param"):
+            p_old = farm_power(LookupTable(old, st, farm.names).setpoints(
+                per.wind_direction_deg.to_numpy(), per.wind_speed_ms.to_numpy()))
+            b = block_bootstrap(powers[st] - p_old, day, seed=seed, scale=100 / base.mean())
+            ref_rows.append(dict(case=res.name, strategy=st, diff_pct=b["mean"],
+                                 ci_low_pct=b["ci_low"], ci_high_pct=b["ci_high"],
+                                 pvalue=b["pvalue"]))
+        res.vs_reference = pd.DataFrame(ref_rows)
+        res.vs_reference.to_csv(case_dir / "truth_vs_reference.csv", index=False)
     return pd.DataFrame(rows)
 
 
@@ -268,6 +285,25 @@ def steering_markdown(results, hours: float) -> list[str]:
                          f"{t.n_blocks} | {t.predicted_mean_pct:+.2f} | "
                          f"{t.realised_mean_pct:+.2f} | {t.ratio:.2f} | "
                          f"{100 * t.coverage:.0f} % |")
+    after = [r.steering["table"].set_index("fit").loc["after"] for r in cases]
+    real = sum(a.realised_mean_pct * a.n_blocks for a in after)
+    pred = sum(a.predicted_mean_pct * a.n_blocks for a in after)
+    cover = sum(a.coverage * a.n_blocks for a in after) / sum(a.n_blocks for a in after)
+    lines += ["", f"Pooled over the clusters' test blocks (`after`): predicted / realised "
+              f"steering gain {pred / real:.2f} (issue 21's target [0.8, 1.25]), 90 % interval "
+              f"coverage {100 * cover:.0f} % (target >= 85 %)."]
+    paired = [r for r in cases if getattr(r, "vs_reference", None) is not None]
+    if paired:
+        lines += ["", "Against the compared run's tables (the model's steering response, 1), "
+                  "applied in FLORIS to the same test samples: paired difference (points of "
+                  "aligned power), day-block 95 % interval, sign-flip p.", "",
+                  "| case | a0_det | a0_param |", "|---|---|---|"]
+        for r in paired:
+            v = r.vs_reference.set_index("strategy")
+            lines.append(f"| {r.name} | " + " | ".join(
+                f"{v.loc[st, 'diff_pct']:+.2f} [{v.loc[st, 'ci_low_pct']:+.2f}, "
+                f"{v.loc[st, 'ci_high_pct']:+.2f}] p={v.loc[st, 'pvalue']:.2g}"
+                for st in ("a0_det", "a0_param")) + " |")
     return lines + [""]
 
 
@@ -324,10 +360,14 @@ def changes(previous, summary, previous_meta: dict | None, label: str) -> list[s
         return []
     meta = previous_meta or {}
     was = (meta.get("config") or {}).get("parameter_scenarios", "enkf")
+    hours = (meta.get("config") or {}).get("steering_hours") or 0
+    steer = (f"the FLORIS clusters' steering response from a {hours:g}-h yawed campaign"
+             if hours else "the model's steering response (1)")
     lines = [f"## What changed against {label}", "",
              f"That run: git {meta.get('git_revision', 'unknown')}, made "
              f"{meta.get('created_utc', 'at an unknown time')}, `*_param` strategies over "
-             f"`{was}` parameter scenarios. Power change vs aligned, %; the `*_det` rows change "
+             f"`{was}` parameter scenarios, {steer}. Power change vs aligned, %; the `*_det` "
+             f"rows change "
              f"only where the code or the data path did:", "",
              "| case | strategy | before | now |", "|---|---|---|---|"]
     lines += [f"| {c} | {s} | {old[(c, s)]:+.2f} | {new[(c, s)]:+.2f} |" for c, s in both]
@@ -388,7 +428,7 @@ def study(args, final: Path, out: Path):
     results = [synthetic_case(name, cl, kw, sec, c, out, n_train, n_test, args.scheduler,
                               args.seed + (i % 3), plant=pl, ti=ti, resume=args.resume,
                               scenarios=args.parameter_scenarios,
-                              steering_hours=args.steering_hours)
+                              steering_hours=args.steering_hours, reference=args.compare)
                for i, (name, cl, kw, sec, c, pl, ti) in enumerate(cases)]
     if not args.quick:
         results.append(lhb_case(out, args.scheduler, args.seed, None, resume=args.resume,
