@@ -43,7 +43,7 @@ def test_gradient_single_condition(model, seed):
 
 @pytest.mark.parametrize("options", [
     dict(superposition="linear"), dict(secondary_steering=False), dict(footprint=False),
-    dict(yaw_mode="ct-prime"), dict(quadrature="paper"),
+    dict(yaw_mode="ct-prime"), dict(quadrature="paper"), dict(deflection_gain=2.5),
 ])
 def test_gradient_options(options):
     from casadi_wake import LiftingLineModel
