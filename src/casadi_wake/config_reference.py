@@ -75,6 +75,9 @@ DESCRIPTIONS = {
                               "pooled fit, weight n / (n + k) (samples); `\"none\"`: raw means.",
     "data.parameter_scenarios": "The `*_param` strategies' scenarios: the per-bin EnKF's "
                                 "(`enkf`) or draws of the MCMC posterior (`posterior`).",
+    "data.deflection_gain_sd": "Uncertainty (sd) of the steering response "
+                               "`model.deflection_gain`: with it > 0 the `*_param` strategies "
+                               "also plan over 3 Gauss-Hermite nodes of it (0 = one response).",
     "data.static_misalignment": "Shift the vane means of turbines with a significant static "
                                 "misalignment by it (`significant`) or not (`none`).",
     "data.kw": "Wake expansion rate (prescribed source only; dimensionless).",
