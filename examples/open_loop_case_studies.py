@@ -50,7 +50,7 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
     ``steering/{blocks,gains,fit}.csv`` in ``case_dir``."""
     from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
     from casadi_wake.closedloop.plant import FlorisPlant
-    from casadi_wake.estimation.steering import (fit_steering, steering_campaign,
+    from casadi_wake.estimation.steering import (fit_steering, planning_sd, steering_campaign,
                                                  steering_gains, steering_skill)
 
     model = LiftingLineModel(**MODEL_OPTS)
@@ -75,13 +75,7 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
                          gain_sd=float(np.sqrt(max(fit.covariance[1, 1], 0.0))),
                          gain_discrepancy_sd_pct=fit.gain_discrepancy_sd,
                          **steering_skill(g, fit.gain_discrepancy_sd)))
-    # the discrepancy in gain units: the training blocks' gain residual over the predicted
-    # gain's sensitivity to the gain
-    h = 0.1
-    lo, hi = (steering_gains(model, farm, train, None, _with_gain(fit, fit.deflection_gain + d),
-                             n_draws=2).predicted_pct.to_numpy() for d in (0.0, h))
-    slope = float(np.sqrt(np.mean(((hi - lo) / h) ** 2)))
-    sd = float(np.hypot(rows[-1]["gain_sd"], fit.gain_discrepancy_sd / max(slope, 1e-6)))
+    sd, slope = planning_sd(model, farm, train, None, fit)
     rows[-1].update(gain_sensitivity_pct=slope, planning_sd=sd)
     d = case_dir / "steering"
     d.mkdir(parents=True, exist_ok=True)
@@ -91,12 +85,6 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
     table.to_csv(d / "fit.csv", index=False)
     return dict(deflection_gain=min(fit.deflection_gain, 5.0), deflection_gain_sd=min(sd, 5.0),
                 table=table)
-
-
-def _with_gain(fit, gain):
-    from dataclasses import replace
-
-    return replace(fit, deflection_gain=float(gain), covariance=np.zeros((2, 2)))
 
 
 def synthetic_case(name, cluster, kw, sector, centre, out, n_train, n_test, scheduler, seed,

@@ -242,10 +242,7 @@ def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: Steer
     real = 100 * (p[:, others].sum(1) / p0[:, others].sum(1) - 1)
 
     def gain_of(kw, g):
-        on = model_block_powers(model, farm, wd, ws, nodes, sp, kw, fit.sigma0, g)
-        off = model_block_powers(model, farm, wd, ws, nodes, np.zeros_like(sp), kw, fit.sigma0,
-                                 g)
-        return 100 * (on[:, others].sum(1) / off[:, others].sum(1) - 1)
+        return _predicted(model, farm, (wd, ws, nodes, sp), others, kw, fit.sigma0, g)
 
     pred = gain_of(fit.kw, fit.deflection_gain)
     rng = np.random.default_rng(seed)
@@ -256,6 +253,30 @@ def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: Steer
     return pd.DataFrame(dict(block=st.block.to_numpy(), direction_deg=wd,
                              offset_deg=st.offset_deg.to_numpy(), predicted_pct=pred,
                              realised_pct=real, predicted_sd_pct=spread))
+
+
+def _predicted(model, farm, arrays, others, kw, sigma0, gain) -> np.ndarray:
+    wd, ws, nodes, sp = arrays
+    on = model_block_powers(model, farm, wd, ws, nodes, sp, kw, sigma0, gain)
+    off = model_block_powers(model, farm, wd, ws, nodes, np.zeros_like(sp), kw, sigma0, gain)
+    return 100 * (on[:, others].sum(1) / off[:, others].sum(1) - 1)
+
+
+def planning_sd(model, farm, blocks: pd.DataFrame, reference, fit: SteeringFit,
+                step: float = 0.1) -> tuple[float, float]:
+    """The steering response's sd to plan over: the fit's parameter sd and its gain
+    discrepancy (% points) in gain units, i.e. divided by the rms sensitivity of the steered
+    ``blocks``' predicted gain to the response (% per unit, a forward difference of ``step``).
+    Returns ``(sd, sensitivity_pct)``."""
+    n = farm.n_turbines
+    st = blocks[blocks.steered]
+    wd, ws, nodes, sp, _, _ = _block_arrays(st, n)
+    others = np.arange(n) != reference
+    lo, hi = (_predicted(model, farm, (wd, ws, nodes, sp), others, fit.kw, fit.sigma0,
+                         fit.deflection_gain + d) for d in (0.0, step))
+    slope = float(np.sqrt(np.mean(((hi - lo) / step) ** 2)))
+    param_sd = float(np.sqrt(max(fit.covariance[1, 1], 0.0)))
+    return float(np.hypot(param_sd, fit.gain_discrepancy_sd / max(slope, 1e-6))), slope
 
 
 def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float = 0.9) -> dict:
