@@ -10,8 +10,11 @@ Two fits per TI: **before** (``kw`` only, the steering response held at the mode
 **after** (``kw`` and ``deflection_gain``). On the test blocks: the model-predicted against
 FLORIS's realised steering gain, pooled (the ratio of their sums) and per block, and the
 coverage of the 90 % predictive interval (the fit's parameter spread and the gain discrepancy
-of its training blocks). Writes ``summary.md``, ``gains.csv``, ``blocks.csv``,
-``steering_gain.png`` and ``metadata.json``.
+of its training blocks). The same steered test blocks are then run again at the set-points
+each fit's model picks for them (``own_setpoints.csv``, ``own_setpoint_gains.csv``,
+``own_setpoint_blocks.csv``): the gain a controller built on the fit promises against the gain
+FLORIS gives. Writes ``summary.md``, ``gains.csv``, ``blocks.csv``, ``steering_gain.png`` and
+``metadata.json`` besides.
 """
 
 import argparse
@@ -23,12 +26,33 @@ import pandas as pd
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
 from casadi_wake.closedloop.plant import FlorisPlant, floris_rotor_diameter
-from casadi_wake.estimation.steering import (fit_steering, steering_campaign, steering_gains,
-                                             steering_skill)
+from casadi_wake.control.setpoints import solve_setpoints
+from casadi_wake.estimation.steering import (N_NODES, fit_steering, replay_blocks,
+                                             steering_campaign, steering_gains, steering_skill)
 from casadi_wake.metadata import write_metadata
 from casadi_wake.outputs import OutputSet
+from casadi_wake.scenarios import ScenarioSet
 
 TIS = (0.06, 0.10, 0.15)
+BOUND_DEG = 25.0
+
+
+def model_setpoints(model, farm, blocks, reference, fit, bound_deg=BOUND_DEG):
+    """(B, N) set-points (deg) the fitted model's IPOPT solve picks for each block: expected
+    power over the block's direction nodes, nacelle held (each node also a misalignment), the
+    reference turbine aligned, the others within +-``bound_deg``."""
+    m = model.with_options(deflection_gain=fit.deflection_gain)
+    bounds = np.tile([-bound_deg, bound_deg], (farm.n_turbines, 1))
+    bounds[reference] = 0.0
+    out = []
+    for blk in blocks.itertuples():
+        nodes = np.array([getattr(blk, f"node_{k}") for k in range(N_NODES)])
+        sc = ScenarioSet.from_samples(direction_offset_deg=nodes, yaw_error_deg=nodes[:, None])
+        res = solve_setpoints(m, farm, blk.direction_deg, blk.speed_ms, kw=fit.kw,
+                              sigma0=fit.sigma0, scenarios=sc, yaw_bounds_deg=bounds)
+        out.append(np.clip(res.yaw_deg, bounds[:, 0], bounds[:, 1]) if res.success
+                   else np.zeros(farm.n_turbines))
+    return np.array(out)
 
 
 def main(argv=None):
@@ -45,7 +69,7 @@ def main(argv=None):
         args.hours = 1.5
     farm = WindFarm.les_layout(floris_rotor_diameter())
     ref = farm.names.index("R")
-    rows, gains_all, blocks_all = [], [], []
+    rows, gains_all, blocks_all, own_rows, own_all, own_blocks = [], [], [], [], [], []
     with OutputSet(Path(args.out), "steering-calibration", overwrite=args.overwrite,
                    resumable=False) as work:
         for ti in tis:
@@ -69,10 +93,27 @@ def main(argv=None):
                                  gain_sd=float(np.sqrt(max(fit.covariance[1, 1], 0.0))),
                                  ratio_residual_sd=fit.residual_sd,
                                  gain_discrepancy_sd_pct=fit.gain_discrepancy_sd, **sk))
+                # the same held-out blocks steered at the set-points this fit's model picks
+                st = test[test.steered]
+                replay = replay_blocks(plant, farm, inflow, st,
+                                       model_setpoints(model, farm, st, ref, fit))
+                own_blocks.append(replay.assign(turbulence_intensity=ti, fit=label))
+                g = steering_gains(model, farm, replay, ref, fit)
+                sk = steering_skill(g, fit.gain_discrepancy_sd)
+                own_all.append(g.assign(turbulence_intensity=ti, fit=label))
+                own_rows.append(dict(turbulence_intensity=ti, fit=label,
+                                     mean_abs_setpoint_deg=float(replay.offset_deg.mean()),
+                                     **sk))
         table = pd.DataFrame(rows)
         gains = pd.concat(gains_all, ignore_index=True)
         table.to_csv(work / "summary.csv", index=False)
         gains.to_csv(work / "gains.csv", index=False)
+        own = pd.DataFrame(own_rows)
+        own_gains = pd.concat(own_all, ignore_index=True)
+        own.to_csv(work / "own_setpoints.csv", index=False)
+        own_gains.to_csv(work / "own_setpoint_gains.csv", index=False)
+        pd.concat(own_blocks, ignore_index=True).to_csv(work / "own_setpoint_blocks.csv",
+                                                        index=False)
         pd.concat(blocks_all, ignore_index=True).to_csv(work / "blocks.csv", index=False)
         _figure(gains, work / "steering_gain.png")
         skill = {lab: steering_skill(gains[gains.fit == lab], 0.0) for lab in ("before", "after")}
@@ -80,6 +121,11 @@ def main(argv=None):
         cover = {lab: float(np.average(table[table.fit == lab].coverage,
                                        weights=table[table.fit == lab].n_blocks))
                  for lab in ("before", "after")}
+        own_skill = {lab: steering_skill(own_gains[own_gains.fit == lab], 0.0)
+                     for lab in ("before", "after")}
+        own_cover = {lab: float(np.average(own[own.fit == lab].coverage,
+                                           weights=own[own.fit == lab].n_blocks))
+                     for lab in ("before", "after")}
         lines = ["# Steering response calibrated on FLORIS-generated yawed data", "",
                  f"LES layout, FLORIS GCH at TI {', '.join(f'{100 * t:.0f}' for t in tis)} %, "
                  f"{args.hours:g} h of the closed loop's 1-s inflow per TI cut into 10-min "
@@ -111,10 +157,33 @@ def main(argv=None):
                   "fit's (kw, gain) covariance plus the rms gain residual of the training "
                   "blocks. That residual uses each training block's realised gain against "
                   "its aligned run on the same seconds, which a simulated campaign has and a "
-                  "field campaign does not (it would estimate it from toggled neighbours).", ""]
+                  "field campaign does not (it would estimate it from toggled neighbours).", "",
+                  "## At the model's own set-points", "",
+                  "The same held-out steered blocks run again in FLORIS on their own seconds, "
+                  "steered at the set-points each fit's model picks for them (IPOPT, expected "
+                  "power over the block's direction nodes, nacelle held, the reference aligned, "
+                  f"the others within ±{BOUND_DEG:g} deg): what a controller built on the fit "
+                  "would promise and what it would get. The campaign's fixed offsets identify "
+                  "the response; these blocks test the gain the model plans with.", "",
+                  "| TI | fit | mean max \|set-point\| (deg) | test blocks | predicted (%) | "
+                  "realised (%) | predicted / realised | slope | 90 % coverage |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for r in own.itertuples():
+            lines.append(f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | "
+                         f"{r.mean_abs_setpoint_deg:.1f} | {r.n_blocks} | "
+                         f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | "
+                         f"{r.ratio:.2f} | {r.slope:.2f} | {100 * r.coverage:.0f} % |")
+        lines += ["", f"Pooled over the TIs at the model's own set-points, predicted / realised "
+                  f"steering gain: before {own_skill['before']['ratio']:.2f}, after "
+                  f"{own_skill['after']['ratio']:.2f} (target [0.8, 1.25]); 90 % coverage: "
+                  f"before {100 * own_cover['before']:.0f} %, after "
+                  f"{100 * own_cover['after']:.0f} %; slope: before "
+                  f"{own_skill['before']['slope']:.2f}, after "
+                  f"{own_skill['after']['slope']:.2f}.", ""]
         (work / "summary.md").write_text("\n".join(lines))
         write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(tis),
-                                         offsets_deg=[10, 20, 25], block_min=10),
+                                         offsets_deg=[10, 20, 25], block_min=10,
+                                         own_setpoint_bound_deg=BOUND_DEG),
                        seeds={"inflow": args.seed}, command="steering-calibration")
     print("\n".join(lines))
     return table

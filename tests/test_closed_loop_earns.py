@@ -192,6 +192,29 @@ def test_offline_steering_fit_recovers_the_response_of_a_perfect_model_campaign(
     assert np.mean(np.abs(gains.predicted_pct - gains.realised_pct)) < 1.0
 
 
+def test_replayed_campaign_blocks_reproduce_their_powers_and_counterfactuals():
+    """Replaying steered blocks on their own seconds: at the campaign's set-points the powers
+    are the campaign's, at zero set-points they are the aligned counterfactual; a wrong shape
+    is refused before any plant call."""
+    from casadi_wake.estimation.steering import replay_blocks, steering_campaign
+
+    plant = ModelPlant(FARM, MODEL, kw=0.07, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=3600, turbulence_intensity=0.08), 2)
+    st = steering_campaign(plant, FARM, inflow, REF, seed=3).query("steered")
+    cols = [f"setpoint_{i}" for i in range(9)]
+    same = replay_blocks(plant, FARM, inflow, st, st[cols].to_numpy())
+    for i in range(9):
+        np.testing.assert_allclose(same[f"power_{i}"], st[f"power_{i}"], rtol=1e-12)
+        np.testing.assert_allclose(same[f"aligned_power_{i}"], st[f"aligned_power_{i}"],
+                                   rtol=1e-12)
+    zero = replay_blocks(plant, FARM, inflow, st, np.zeros((len(st), 9)))
+    for i in range(9):
+        np.testing.assert_allclose(zero[f"power_{i}"], st[f"aligned_power_{i}"], rtol=1e-12)
+    assert (zero.offset_deg == 0).all() and (same.offset_deg == st.offset_deg).all()
+    with pytest.raises(ValueError, match=r"\(3, 9\) array of degrees"):
+        replay_blocks(plant, FARM, inflow, st, np.zeros((2, 9)))
+
+
 def test_steering_calibration_example_quick(tmp_path):
     from helpers import load_example
 
@@ -200,8 +223,12 @@ def test_steering_calibration_example_quick(tmp_path):
     assert set(table.fit) == {"before", "after"}
     assert (table[table.fit == "before"].deflection_gain == 1.0).all()
     for name in ("summary.md", "gains.csv", "blocks.csv", "steering_gain.png",
-                 "metadata.json"):
+                 "metadata.json", "own_setpoints.csv", "own_setpoint_gains.csv"):
         assert (tmp_path / "s" / name).exists()
+    own = pd.read_csv(tmp_path / "s" / "own_setpoint_blocks.csv")
+    sp = own[[f"setpoint_{i}" for i in range(9)]].to_numpy()
+    assert (own[f"setpoint_{REF}"] == 0).all() and np.all(np.abs(sp) <= 25.0 + 1e-6)
+    assert set(own.fit) == {"before", "after"} and (np.abs(sp).max(1) > 1.0).all()
 
 
 def test_open_loop_cluster_steering_campaign_smoke(tmp_path):

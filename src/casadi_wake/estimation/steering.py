@@ -95,19 +95,68 @@ def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=(10.0, 20
                 if i != reference and hit[i].any():
                     side = np.sign(np.mean(dy[i][hit[i]])) or 1.0
                     g[i] = off * side
-        gam = g[None, :] + wrap180(wd_tn - mean_n[None, :])
-        p = plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl], gam)
-        p0 = (plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl],
-                           wrap180(wd_tn - mean_n[None, :])) if steered else p)
         row = dict(block=b, steered=steered, offset_deg=off, direction_deg=mean,
                    speed_ms=float(inflow.speed_ms_tn[sl].mean()))
         row.update({f"node_{k}": v for k, v in enumerate(_nodes(dev))})
-        row.update({f"setpoint_{i}": g[i] for i in range(n)})
-        row.update({f"gamma_{i}": float(np.mean(gam[:, i])) for i in range(n)})
-        row.update({f"power_{i}": float(p[:, i].mean()) for i in range(n)})
-        row.update({f"aligned_power_{i}": float(p0[:, i].mean()) for i in range(n)})
+        row.update(_run_block(plant, inflow, sl, g, mean_n, aligned=steered))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _run_block(plant, inflow, sl, setpoint_n, mean_n, aligned=True) -> dict:
+    """One block's SCADA means at set-points ``setpoint_n`` (deg, nacelle held at the block's
+    mean direction per turbine ``mean_n``), and (``aligned``) the same seconds run aligned."""
+    wd_tn = inflow.direction_deg_tn[sl]
+    n = setpoint_n.size
+    vane = wrap180(wd_tn - mean_n[None, :])
+    gam = setpoint_n[None, :] + vane
+    p = plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl], gam)
+    p0 = plant.powers(inflow.time_s[sl], wd_tn, inflow.speed_ms_tn[sl], vane) if aligned else p
+    row = {f"setpoint_{i}": float(setpoint_n[i]) for i in range(n)}
+    row.update({f"gamma_{i}": float(np.mean(gam[:, i])) for i in range(n)})
+    row.update({f"power_{i}": float(p[:, i].mean()) for i in range(n)})
+    row.update({f"aligned_power_{i}": float(p0[:, i].mean()) for i in range(n)})
+    return row
+
+
+def replay_blocks(plant, farm, inflow, blocks: pd.DataFrame, setpoint_bn,
+                  block_min: float = 10.0) -> pd.DataFrame:
+    """The steered ``blocks`` of a campaign run again on their own seconds at other set-points
+    (e.g. the ones a model's optimiser picks for them), with their aligned counterfactuals.
+
+    Parameters
+    ----------
+    plant : FlorisPlant or ModelPlant
+    farm : WindFarm
+    inflow : Inflow
+        The campaign's 1-s inflow (the one :func:`steering_campaign` cut the blocks from).
+    blocks : pandas.DataFrame
+        Steered campaign blocks (:func:`steering_campaign` rows with ``steered`` true).
+    setpoint_bn : array (B, N)
+        Set-points of each block (deg, relative to the block's mean direction, nacelle held).
+    block_min : float
+        The campaign's block length (min).
+
+    Returns
+    -------
+    pandas.DataFrame
+        The blocks' rows with ``setpoint_<i>``, ``gamma_<i>``, ``power_<i>`` and
+        ``aligned_power_<i>`` of the new set-points; ``offset_deg`` is the largest |set-point|.
+    """
+    sp = np.asarray(setpoint_bn, float)
+    if sp.shape != (len(blocks), farm.n_turbines) or not np.all(np.isfinite(sp)):
+        raise ValueError(f"setpoint_bn must be a finite ({len(blocks)}, {farm.n_turbines}) "
+                         f"array of degrees, got shape {sp.shape}")
+    length = int(round(block_min * 60))
+    rows = []
+    for (_, blk), g in zip(blocks.iterrows(), sp):
+        sl = slice(int(blk.block) * length, (int(blk.block) + 1) * length)
+        mean_n = circular_mean_deg(inflow.direction_deg_tn[sl], 0)
+        row = blk.to_dict()
+        row.update(offset_deg=float(np.abs(g).max()), steered=True)
+        row.update(_run_block(plant, inflow, sl, g, mean_n))
+        rows.append(row)
+    return pd.DataFrame(rows, columns=blocks.columns, index=blocks.index)
 
 
 def _block_arrays(blocks: pd.DataFrame, n: int):
