@@ -26,33 +26,14 @@ import pandas as pd
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
 from casadi_wake.closedloop.plant import FlorisPlant, floris_rotor_diameter
-from casadi_wake.control.setpoints import solve_setpoints
-from casadi_wake.estimation.steering import (N_NODES, fit_steering, replay_blocks,
+from casadi_wake.control.campaign import block_setpoints
+from casadi_wake.estimation.steering import (fit_steering, replay_blocks,
                                              steering_campaign, steering_gains, steering_skill)
 from casadi_wake.metadata import write_metadata
 from casadi_wake.outputs import OutputSet
-from casadi_wake.scenarios import ScenarioSet
 
 TIS = (0.06, 0.10, 0.15)
 BOUND_DEG = 25.0
-
-
-def model_setpoints(model, farm, blocks, reference, fit, bound_deg=BOUND_DEG):
-    """(B, N) set-points (deg) the fitted model's IPOPT solve picks for each block: expected
-    power over the block's direction nodes, nacelle held (each node also a misalignment), the
-    reference turbine aligned, the others within +-``bound_deg``."""
-    m = model.with_options(deflection_gain=fit.deflection_gain)
-    bounds = np.tile([-bound_deg, bound_deg], (farm.n_turbines, 1))
-    bounds[reference] = 0.0
-    out = []
-    for blk in blocks.itertuples():
-        nodes = np.array([getattr(blk, f"node_{k}") for k in range(N_NODES)])
-        sc = ScenarioSet.from_samples(direction_offset_deg=nodes, yaw_error_deg=nodes[:, None])
-        res = solve_setpoints(m, farm, blk.direction_deg, blk.speed_ms, kw=fit.kw,
-                              sigma0=fit.sigma0, scenarios=sc, yaw_bounds_deg=bounds)
-        out.append(np.clip(res.yaw_deg, bounds[:, 0], bounds[:, 1]) if res.success
-                   else np.zeros(farm.n_turbines))
-    return np.array(out)
 
 
 def main(argv=None):
@@ -95,8 +76,9 @@ def main(argv=None):
                                  gain_discrepancy_sd_pct=fit.gain_discrepancy_sd, **sk))
                 # the same held-out blocks steered at the set-points this fit's model picks
                 st = test[test.steered]
-                replay = replay_blocks(plant, farm, inflow, st,
-                                       model_setpoints(model, farm, st, ref, fit))
+                sp = block_setpoints(model.with_options(deflection_gain=fit.deflection_gain),
+                                     farm, st, ref, fit.kw, fit.sigma0, BOUND_DEG)
+                replay = replay_blocks(plant, farm, inflow, st, sp)
                 own_blocks.append(replay.assign(turbulence_intensity=ti, fit=label))
                 g = steering_gains(model, farm, replay, ref, fit)
                 sk = steering_skill(g, fit.gain_discrepancy_sd)

@@ -215,6 +215,42 @@ def test_replayed_campaign_blocks_reproduce_their_powers_and_counterfactuals():
         replay_blocks(plant, FARM, inflow, st, np.zeros((2, 9)))
 
 
+def test_campaign_block_setpoints_are_the_models_held_nacelle_optimum():
+    """block_setpoints: the reference aligned, the bounds met, and no single turbine's
+    set-point 2 deg away (within the bounds) or aligned operation does better in the model's
+    expected power over the block's direction nodes with the nacelle held (evaluated directly,
+    not by the solver)."""
+    from casadi_wake.control.campaign import block_setpoints
+    from casadi_wake.estimation.steering import N_NODES, steering_campaign
+
+    model = MODEL.with_options(deflection_gain=1.5)
+    plant = ModelPlant(FARM, model, kw=0.07, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=2400, turbulence_intensity=0.06), 4)
+    st = steering_campaign(plant, FARM, inflow, REF, seed=0).query("steered")
+    sp = block_setpoints(model, FARM, st, REF, 0.07, 0.25, bound_deg=20.0)
+    assert len(st) == 2 and sp.shape == (2, 9) and np.all(sp[:, REF] == 0)
+    assert np.all(np.abs(sp) <= 20.0 + 1e-9) and np.abs(sp).max() > 5.0
+
+    for blk, g in zip(st.itertuples(), sp):
+        nodes = np.array([getattr(blk, f"node_{k}") for k in range(N_NODES)])
+
+        def expected(h):
+            p = model.turbine_powers(FARM, blk.direction_deg + nodes,
+                                     np.full(N_NODES, blk.speed_ms), h[None, :] + nodes[:, None],
+                                     0.07, 0.25)
+            return p.sum(1).mean()
+
+        best = expected(g)
+        assert best >= expected(np.zeros(9)) - 1e-9
+        for i in set(range(9)) - {REF}:
+            for d in (-2.0, 2.0):
+                h = g.copy()
+                h[i] = np.clip(h[i] + d, -20.0, 20.0)
+                assert expected(h) <= best + 1e-6 * abs(best)
+    with pytest.raises(ValueError, match="bound_deg must be a positive number of degrees"):
+        block_setpoints(model, FARM, st, REF, 0.07, 0.25, bound_deg=0.0)
+
+
 def test_steering_calibration_example_quick(tmp_path):
     from helpers import load_example
 

@@ -1,0 +1,58 @@
+"""Set-points for the blocks of a steering campaign (:mod:`casadi_wake.estimation.steering`):
+what a controller built on a fitted model would run in each block."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..estimation.steering import N_NODES
+from ..scenarios import ScenarioSet
+from .setpoints import solve_setpoints
+
+
+def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sigma0: float,
+                    bound_deg: float = 25.0) -> np.ndarray:
+    """The set-points an IPOPT solve of ``model`` picks for each campaign block.
+
+    The objective is the expected farm power over the block's direction nodes, nacelle held
+    (each node ``d`` shifts the direction and adds ``d`` to every misalignment, as the block's
+    SCADA means see it); the reference turbine stays aligned, the others within
+    ``+-bound_deg``.
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+        With the steering response to plan with (``model.deflection_gain``).
+    farm : WindFarm
+    blocks : pandas.DataFrame
+        Campaign blocks (:func:`~casadi_wake.estimation.steering.steering_campaign` rows):
+        ``direction_deg`` (deg), ``speed_ms`` (m/s) and ``node_k`` (deg).
+    reference : int or None
+        Index of the reference turbine kept aligned (None: every turbine may yaw).
+    kw, sigma0 : float
+        Wake growth rate and initial width (rotor diameters) of the fit.
+    bound_deg : float
+        Yaw bound (deg) of the non-reference turbines.
+
+    Returns
+    -------
+    numpy.ndarray
+        (B, N) set-points (deg, relative to each block's mean direction); a block whose solve
+        fails stays aligned (zeros).
+    """
+    b = float(bound_deg)
+    if not np.isfinite(b) or b <= 0:
+        raise ValueError(f"bound_deg must be a positive number of degrees, got {bound_deg}")
+    bounds = np.tile([-b, b], (farm.n_turbines, 1))
+    if reference is not None:
+        bounds[reference] = 0.0
+    out = []
+    for blk in blocks.itertuples():
+        nodes = np.array([getattr(blk, f"node_{k}") for k in range(N_NODES)])
+        sc = ScenarioSet.from_samples(direction_offset_deg=nodes, yaw_error_deg=nodes[:, None])
+        res = solve_setpoints(model, farm, blk.direction_deg, blk.speed_ms, kw=kw,
+                              sigma0=sigma0, scenarios=sc, yaw_bounds_deg=bounds)
+        out.append(np.clip(res.yaw_deg, bounds[:, 0], bounds[:, 1]) if res.success
+                   else np.zeros(farm.n_turbines))
+    return np.array(out).reshape(len(blocks), farm.n_turbines)
