@@ -34,6 +34,7 @@ from casadi_wake.tables.case_study import (cluster_a, cluster_b, run_case, signi
 MODEL_OPTS = {"power_exponent": 2.0, "negative_kw": "allow"}
 # rate-aware variants of the deterministic and the parameter-scenario tables: neighbouring
 # 5-deg bins may differ by at most 5 deg of set-point
+OWN_BOUND_DEG = 25.0   # the steering test at the fit's own set-points: the campaign's range
 RATE_AWARE = {"rate_aware_step_limit_deg": 5.0, "rate_aware_strategies": ["a0_det", "a0_param"]}
 
 
@@ -44,43 +45,57 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
     (the bins' speed), ``hours / 3`` at each of the low, middle and high TI of the cluster's
     range. The table's model fits ``kw`` and ``deflection_gain`` to the first two thirds of each
     TI's blocks (their power ratios, as the SCADA path sees them); the last third scores the
-    predicted against FLORIS's realised steering gain. The gain's sd for the ``*_param``
-    strategies is the fit's parameter sd and the training blocks' gain discrepancy, expressed
-    in gain units (divided by the predicted gain's rms sensitivity to the gain). Writes
-    ``steering/{blocks,gains,fit}.csv`` in ``case_dir``."""
+    predicted against FLORIS's realised steering gain, at the campaign's offsets and again at
+    the set-points each fit's model picks for those blocks (``own_*`` columns). The gain's sd
+    for the ``*_param`` strategies is the fit's parameter sd and the training blocks' gain
+    discrepancy, expressed in gain units (divided by the predicted gain's rms sensitivity to the gain). Writes
+    ``steering/{blocks,gains,own_setpoint_gains,fit}.csv`` in ``case_dir``."""
     from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
     from casadi_wake.closedloop.plant import FlorisPlant
-    from casadi_wake.estimation.steering import (fit_steering, planning_sd, steering_campaign,
-                                                 steering_gains, steering_skill)
+    from casadi_wake.control.campaign import block_setpoints
+    from casadi_wake.estimation.steering import (fit_steering, planning_sd, replay_blocks,
+                                                 steering_campaign, steering_gains,
+                                                 steering_skill)
 
     model = LiftingLineModel(**MODEL_OPTS)
-    parts = []
+    parts, runs = [], []
     for k, ti in enumerate(np.linspace(ti_range[0], ti_range[1], 3)):
         spec = InflowSpec(duration_s=int(round(hours * 3600 / 3)), mean_direction_deg=centre,
                           mean_speed_ms=7.0, turbulence_intensity=float(ti))
-        b = steering_campaign(FlorisPlant(farm, float(ti)), farm,
-                              generate_inflow(farm, spec, seed + 11 * k + 7), None,
-                              seed=seed + k)
+        plant = FlorisPlant(farm, float(ti))
+        inflow = generate_inflow(farm, spec, seed + 11 * k + 7)
+        b = steering_campaign(plant, farm, inflow, None, seed=seed + k)
         cut = int(round(2 * len(b) / 3))
+        runs.append((plant, inflow, b.iloc[cut:].query("steered")))
         parts.append(b.assign(turbulence_intensity=float(ti),
                               part=np.where(b.index < cut, "train", "test")))
     blocks = pd.concat(parts, ignore_index=True)
     train, test = blocks[blocks.part == "train"], blocks[blocks.part == "test"]
-    rows, gains = [], []
+    rows, gains, own_gains = [], [], []
     for label, fit_gain in (("before", False), ("after", True)):
         fit = fit_steering(model, farm, train, None, fit_gain=fit_gain)
         g = steering_gains(model, farm, test, None, fit)
         gains.append(g.assign(fit=label))
+        # the same held-out steered blocks at the set-points this fit's model picks for them
+        planner = model.with_options(deflection_gain=fit.deflection_gain)
+        own = pd.concat([steering_gains(model, farm, replay_blocks(
+            plant, farm, inflow, st, block_setpoints(planner, farm, st, None, fit.kw,
+                                                     fit.sigma0, OWN_BOUND_DEG)), None, fit)
+            for plant, inflow, st in runs], ignore_index=True)
+        own_gains.append(own.assign(fit=label))
+        own_skill = steering_skill(own, fit.gain_discrepancy_sd)
         rows.append(dict(fit=label, kw=fit.kw, deflection_gain=fit.deflection_gain,
                          gain_sd=float(np.sqrt(max(fit.covariance[1, 1], 0.0))),
                          gain_discrepancy_sd_pct=fit.gain_discrepancy_sd,
-                         **steering_skill(g, fit.gain_discrepancy_sd)))
+                         **steering_skill(g, fit.gain_discrepancy_sd),
+                         **{f"own_{k}": v for k, v in own_skill.items()}))
     sd, slope = planning_sd(model, farm, train, None, fit)
     rows[-1].update(gain_sensitivity_pct=slope, planning_sd=sd)
     d = case_dir / "steering"
     d.mkdir(parents=True, exist_ok=True)
     blocks.to_csv(d / "blocks.csv", index=False)
     pd.concat(gains, ignore_index=True).to_csv(d / "gains.csv", index=False)
+    pd.concat(own_gains, ignore_index=True).to_csv(d / "own_setpoint_gains.csv", index=False)
     table = pd.DataFrame(rows)
     table.to_csv(d / "fit.csv", index=False)
     return dict(deflection_gain=min(fit.deflection_gain, 5.0), deflection_gain_sd=min(sd, 5.0),
@@ -279,7 +294,25 @@ def steering_markdown(results, hours: float) -> list[str]:
     cover = sum(a.coverage * a.n_blocks for a in after) / sum(a.n_blocks for a in after)
     lines += ["", f"Pooled over the clusters' test blocks (`after`): predicted / realised "
               f"steering gain {pred / real:.2f} (issue 21's target [0.8, 1.25]), 90 % interval "
-              f"coverage {100 * cover:.0f} % (target >= 85 %)."]
+              f"coverage {100 * cover:.0f} % (target >= 85 %).", "",
+              "The same steered test blocks run again in FLORIS at the set-points each fit's "
+              "model picks for them (IPOPT, expected power over the block's direction nodes, "
+              f"nacelle held, within ±{OWN_BOUND_DEG:g} deg): the gain a table built on the fit "
+              "promises and the gain FLORIS gives.", "",
+              "| case | fit | predicted (%) | realised (%) | predicted / realised | slope | "
+              "90 % coverage |", "|---|---|---|---|---|---|---|"]
+    for r in cases:
+        for t in r.steering["table"].itertuples():
+            lines.append(f"| {r.name} | {t.fit} | {t.own_predicted_mean_pct:+.2f} | "
+                         f"{t.own_realised_mean_pct:+.2f} | {t.own_ratio:.2f} | "
+                         f"{t.own_slope:.2f} | {100 * t.own_coverage:.0f} % |")
+    n_own = sum(a.own_n_blocks for a in after)
+    own_pred = sum(a.own_predicted_mean_pct * a.own_n_blocks for a in after)
+    own_real = sum(a.own_realised_mean_pct * a.own_n_blocks for a in after)
+    own_cover = sum(a.own_coverage * a.own_n_blocks for a in after) / n_own
+    lines += ["", "Pooled over the clusters at the fits' own set-points (`after`): predicted / "
+              f"realised steering gain {own_pred / own_real:.2f}, 90 % coverage "
+              f"{100 * own_cover:.0f} %."]
     paired = [r for r in cases if getattr(r, "vs_reference", None) is not None]
     if paired:
         lines += ["", "Against the compared run's tables (the model's steering response, 1), "

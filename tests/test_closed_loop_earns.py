@@ -278,7 +278,7 @@ def test_open_loop_cluster_steering_campaign_smoke(tmp_path):
 
     mod = load_example("open_loop_case_studies")
     out = mod.steering_case(cluster_b(floris_rotor_diameter()), 260.0, (0.05, 0.08), tmp_path,
-                            1.5, 0)
+                            3.0, 0)
     table = out["table"].set_index("fit")
     assert table.loc["before", "deflection_gain"] == 1.0
     assert 0.0 <= out["deflection_gain"] <= 5.0 and out["deflection_gain_sd"] > 0.0
@@ -287,3 +287,6 @@ def test_open_loop_cluster_steering_campaign_smoke(tmp_path):
     assert sorted(blocks.turbulence_intensity.unique()) == pytest.approx([0.05, 0.065, 0.08])
     assert set(blocks.part) == {"train", "test"}
     assert (tmp_path / "steering" / "gains.csv").exists()
+    own = pd.read_csv(tmp_path / "steering" / "own_setpoint_gains.csv")
+    assert set(own.fit) == {"before", "after"}
+    assert table.loc["after", "own_n_blocks"] == (own.fit == "after").sum() > 0
