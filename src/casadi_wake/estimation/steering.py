@@ -17,7 +17,10 @@ turbines the model sees unwaked, the filter's observation of :mod:`casadi_wake.e
 tracking`), at each block's direction nodes. :func:`steering_skill` scores a fit on blocks it
 did not see: the model-predicted gain of every steered block against the realised one, pooled
 and per direction bin, with a predictive interval from the fit's parameter uncertainty and a
-discrepancy fitted on the training blocks' gain residuals.
+discrepancy fitted on the training blocks' gain residuals. :func:`replay_blocks` runs held-out
+blocks again on their own seconds at other set-points (those a fitted model's optimiser picks,
+:func:`casadi_wake.control.campaign.block_setpoints`), so the gain a controller built on the fit
+promises can be scored against the gain the plant gives.
 """
 
 from __future__ import annotations
@@ -187,6 +190,13 @@ def _ratios(p_bn, free_n, setpoint_bn, power_exponent):
 
 @dataclass
 class SteeringFit:
+    """A least-squares fit of the wake growth ``kw`` and the steering response
+    ``deflection_gain`` (dimensionless, the model's 1 = the lifting-line deflection) to a
+    campaign's power ratios, with ``sigma0`` (rotor diameters) held, the (2, 2) covariance of
+    ``(kw, gain)``, the training blocks' rms ratio residual and their gain discrepancy (% points,
+    the predictive interval's model-error term), and the free-stream turbines ``free_n``
+    ((N,) bool) the ratios are taken against."""
+
     kw: float
     deflection_gain: float
     sigma0: float
