@@ -52,10 +52,9 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
     ``steering/{blocks,gains,own_setpoint_gains,fit}.csv`` in ``case_dir``."""
     from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
     from casadi_wake.closedloop.plant import FlorisPlant
-    from casadi_wake.control.campaign import block_setpoints
-    from casadi_wake.estimation.steering import (fit_steering, planning_sd, replay_blocks,
-                                                 steering_campaign, steering_gains,
-                                                 steering_skill)
+    from casadi_wake.control.campaign import own_setpoint_gains
+    from casadi_wake.estimation.steering import (fit_steering, planning_sd, steering_campaign,
+                                                 steering_gains, steering_skill)
 
     model = LiftingLineModel(**MODEL_OPTS)
     parts, runs = [], []
@@ -77,11 +76,7 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
         g = steering_gains(model, farm, test, None, fit)
         gains.append(g.assign(fit=label))
         # the same held-out steered blocks at the set-points this fit's model picks for them
-        planner = model.with_options(deflection_gain=fit.deflection_gain)
-        own = pd.concat([steering_gains(model, farm, replay_blocks(
-            plant, farm, inflow, st, block_setpoints(planner, farm, st, None, fit.kw,
-                                                     fit.sigma0, OWN_BOUND_DEG)), None, fit)
-            for plant, inflow, st in runs], ignore_index=True)
+        own = own_setpoint_gains(model, farm, runs, None, fit, OWN_BOUND_DEG)[0]
         own_gains.append(own.assign(fit=label))
         own_skill = steering_skill(own, fit.gain_discrepancy_sd)
         rows.append(dict(fit=label, kw=fit.kw, deflection_gain=fit.deflection_gain,

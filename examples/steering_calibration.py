@@ -26,9 +26,9 @@ import pandas as pd
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
 from casadi_wake.closedloop.plant import FlorisPlant, floris_rotor_diameter
-from casadi_wake.control.campaign import block_setpoints
-from casadi_wake.estimation.steering import (fit_steering, replay_blocks,
-                                             steering_campaign, steering_gains, steering_skill)
+from casadi_wake.control.campaign import own_setpoint_gains
+from casadi_wake.estimation.steering import (fit_steering, steering_campaign, steering_gains,
+                                             steering_skill)
 from casadi_wake.metadata import write_metadata
 from casadi_wake.outputs import OutputSet
 
@@ -75,12 +75,9 @@ def main(argv=None):
                                  ratio_residual_sd=fit.residual_sd,
                                  gain_discrepancy_sd_pct=fit.gain_discrepancy_sd, **sk))
                 # the same held-out blocks steered at the set-points this fit's model picks
-                st = test[test.steered]
-                sp = block_setpoints(model.with_options(deflection_gain=fit.deflection_gain),
-                                     farm, st, ref, fit.kw, fit.sigma0, BOUND_DEG)
-                replay = replay_blocks(plant, farm, inflow, st, sp)
+                g, replay = own_setpoint_gains(model, farm, [(plant, inflow, test[test.steered])],
+                                               ref, fit, BOUND_DEG)
                 own_blocks.append(replay.assign(turbulence_intensity=ti, fit=label))
-                g = steering_gains(model, farm, replay, ref, fit)
                 sk = steering_skill(g, fit.gain_discrepancy_sd)
                 own_all.append(g.assign(turbulence_intensity=ti, fit=label))
                 own_rows.append(dict(turbulence_intensity=ti, fit=label,

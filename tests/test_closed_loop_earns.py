@@ -251,6 +251,31 @@ def test_campaign_block_setpoints_are_the_models_held_nacelle_optimum():
         block_setpoints(model, FARM, st, REF, 0.07, 0.25, bound_deg=0.0)
 
 
+def test_a_perfect_models_own_setpoints_earn_what_it_predicts_in_its_own_plant():
+    """own_setpoint_gains on a campaign in the model's own plant (kw and response known): the
+    replayed blocks earn at the model's set-points, and the predicted gain matches the realised
+    one pooled to the filter's farm-mean forward model: the set-points maximise the gain over the
+    block's farm-mean direction nodes, the plant runs every second and turbine, so the model
+    promises somewhat more than it gets (the optimiser's curse), never several times more."""
+    from casadi_wake.control.campaign import own_setpoint_gains
+    from casadi_wake.estimation.steering import SteeringFit, steering_campaign
+
+    truth = MODEL.with_options(deflection_gain=1.5)
+    plant = ModelPlant(FARM, truth, kw=0.07, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=4 * 3600, turbulence_intensity=0.06),
+                             6)
+    st = steering_campaign(plant, FARM, inflow, REF, seed=2).query("steered")
+    fit = SteeringFit(0.07, 1.5, 0.25, np.zeros((2, 2)), 0.0, 0.0, np.zeros(9, bool))
+    gains, replay = own_setpoint_gains(MODEL, FARM, [(plant, inflow, st)], REF, fit, 20.0)
+    assert len(gains) == len(replay) == len(st) == 12
+    assert (replay[f"setpoint_{REF}"] == 0).all()
+    assert gains.realised_pct.mean() > 1.0 and (gains.realised_pct > 0).mean() >= 0.9
+    ratio = gains.predicted_pct.sum() / gains.realised_pct.sum()
+    assert 0.9 <= ratio <= 1.2
+    assert np.mean(np.abs(gains.predicted_pct - gains.realised_pct)) < \
+        0.15 * gains.realised_pct.mean()
+
+
 def test_steering_calibration_example_quick(tmp_path):
     from helpers import load_example
 

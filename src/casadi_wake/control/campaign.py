@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..estimation.steering import N_NODES
+from ..estimation.steering import N_NODES, replay_blocks, steering_gains
 from ..scenarios import ScenarioSet
 from .setpoints import solve_setpoints
 
@@ -56,3 +56,38 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
         out.append(np.clip(res.yaw_deg, bounds[:, 0], bounds[:, 1]) if res.success
                    else np.zeros(farm.n_turbines))
     return np.array(out).reshape(len(blocks), farm.n_turbines)
+
+
+def own_setpoint_gains(model, farm, runs, reference, fit,
+                       bound_deg: float = 25.0) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Score a steering fit at the set-points its own model picks: each run's held-out steered
+    blocks are replayed in their plant at :func:`block_setpoints` of ``model`` with the fit's
+    ``kw``, ``sigma0`` and response, and the model-predicted gain is set against the realised
+    one (:func:`~casadi_wake.estimation.steering.steering_gains`).
+
+    Parameters
+    ----------
+    model : LiftingLineModel
+        The fit's model (its own ``deflection_gain`` is replaced by the fit's).
+    farm : WindFarm
+    runs : sequence of (plant, inflow, blocks)
+        Each campaign's plant, 1-s inflow and the steered blocks to replay.
+    reference : int or None
+        Index of the reference turbine kept aligned.
+    fit : SteeringFit
+    bound_deg : float
+        Yaw bound of the non-reference turbines (deg).
+
+    Returns
+    -------
+    (pandas.DataFrame, pandas.DataFrame)
+        The gains (``steering_gains`` columns) and the replayed blocks, in the runs' order.
+    """
+    planner = model.with_options(deflection_gain=fit.deflection_gain)
+    gains, replays = [], []
+    for plant, inflow, blocks in runs:
+        sp = block_setpoints(planner, farm, blocks, reference, fit.kw, fit.sigma0, bound_deg)
+        replay = replay_blocks(plant, farm, inflow, blocks, sp)
+        replays.append(replay)
+        gains.append(steering_gains(model, farm, replay, reference, fit))
+    return pd.concat(gains, ignore_index=True), pd.concat(replays)
