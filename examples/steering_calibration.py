@@ -95,16 +95,9 @@ def main(argv=None):
                                                         index=False)
         pd.concat(blocks_all, ignore_index=True).to_csv(work / "blocks.csv", index=False)
         _figure(gains, work / "steering_gain.png")
-        skill = {lab: steering_skill(gains[gains.fit == lab], 0.0) for lab in ("before", "after")}
+        skill, cover = _pooled(table, gains)
         pooled = {lab: skill[lab]["ratio"] for lab in skill}
-        cover = {lab: float(np.average(table[table.fit == lab].coverage,
-                                       weights=table[table.fit == lab].n_blocks))
-                 for lab in ("before", "after")}
-        own_skill = {lab: steering_skill(own_gains[own_gains.fit == lab], 0.0)
-                     for lab in ("before", "after")}
-        own_cover = {lab: float(np.average(own[own.fit == lab].coverage,
-                                           weights=own[own.fit == lab].n_blocks))
-                     for lab in ("before", "after")}
+        own_skill, own_cover = _pooled(own, own_gains)
         lines = ["# Steering response calibrated on FLORIS-generated yawed data", "",
                  f"LES layout, FLORIS GCH at TI {', '.join(f'{100 * t:.0f}' for t in tis)} %, "
                  f"{args.hours:g} h of the closed loop's 1-s inflow per TI cut into 10-min "
@@ -117,11 +110,8 @@ def main(argv=None):
                  "| TI | fit | kw | deflection gain | test blocks | predicted (%) | "
                  "realised (%) | predicted / realised | slope | 90 % coverage |",
                  "|---|---|---|---|---|---|---|---|---|---|"]
-        for r in table.itertuples():
-            lines.append(f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | {r.kw:.3f} | "
-                         f"{r.deflection_gain:.2f} ± {r.gain_sd:.2f} | {r.n_blocks} | "
-                         f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | "
-                         f"{r.ratio:.2f} | {r.slope:.2f} | {100 * r.coverage:.0f} % |")
+        lines += [_row(r, f"{r.kw:.3f} | {r.deflection_gain:.2f} ± {r.gain_sd:.2f}")
+                  for r in table.itertuples()]
         lines += ["", f"Pooled over the TIs, predicted / realised steering gain: before "
                   f"{pooled['before']:.2f}, after {pooled['after']:.2f} (target [0.8, 1.25]); "
                   f"90 % interval coverage of the steered test blocks: before "
@@ -147,11 +137,7 @@ def main(argv=None):
                   "| TI | fit | mean max \|set-point\| (deg) | test blocks | predicted (%) | "
                   "realised (%) | predicted / realised | slope | 90 % coverage |",
                   "|---|---|---|---|---|---|---|---|---|"]
-        for r in own.itertuples():
-            lines.append(f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | "
-                         f"{r.mean_abs_setpoint_deg:.1f} | {r.n_blocks} | "
-                         f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | "
-                         f"{r.ratio:.2f} | {r.slope:.2f} | {100 * r.coverage:.0f} % |")
+        lines += [_row(r, f"{r.mean_abs_setpoint_deg:.1f}") for r in own.itertuples()]
         lines += ["", f"Pooled over the TIs at the model's own set-points, predicted / realised "
                   f"steering gain: before {own_skill['before']['ratio']:.2f}, after "
                   f"{own_skill['after']['ratio']:.2f} (target [0.8, 1.25]); 90 % coverage: "
@@ -166,6 +152,23 @@ def main(argv=None):
                        seeds={"inflow": args.seed}, command="steering-calibration")
     print("\n".join(lines))
     return table
+
+
+def _pooled(table: pd.DataFrame, gains: pd.DataFrame):
+    """Per fit: the skill of all its scored blocks pooled over the TIs, and its coverage
+    weighted by the TIs' block counts."""
+    labels = ("before", "after")
+    skill = {lab: steering_skill(gains[gains.fit == lab], 0.0) for lab in labels}
+    cover = {lab: float(np.average(table[table.fit == lab].coverage,
+                                   weights=table[table.fit == lab].n_blocks)) for lab in labels}
+    return skill, cover
+
+
+def _row(r, middle: str) -> str:
+    """One Markdown row: TI, fit, the table's own columns, then the skill columns."""
+    return (f"| {100 * r.turbulence_intensity:.0f} % | {r.fit} | {middle} | {r.n_blocks} | "
+            f"{r.predicted_mean_pct:+.2f} | {r.realised_mean_pct:+.2f} | {r.ratio:.2f} | "
+            f"{r.slope:.2f} | {100 * r.coverage:.0f} % |")
 
 
 def _figure(gains: pd.DataFrame, path: Path) -> None:
