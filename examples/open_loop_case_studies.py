@@ -334,6 +334,17 @@ def lhb_case(out, scheduler, seed, max_test, resume=False, scenarios="enkf"):
     return run_case("la_haute_borne", cfg, out, scheduler=scheduler, resume=resume)
 
 
+def _command_options(args) -> str:
+    """The command-line options that determined this run (those off their defaults)."""
+    opts = [" --quick" if args.quick else "",
+            f" --seed {args.seed}" if args.seed else "",
+            " --parameter-scenarios posterior" if args.parameter_scenarios == "posterior" else "",
+            f" --steering-hours {args.steering_hours:g}" if args.steering_hours else "",
+            f" --out {args.out}" if args.out != "results/open_loop" else "",
+            f" --compare {args.compare}" if args.compare else ""]
+    return "".join(opts)
+
+
 def reading(summary: pd.DataFrame) -> list[str]:
     """Statements derived from the numbers: where parameter uncertainty helps or not."""
     out = []
@@ -478,9 +489,7 @@ def study(args, final: Path, out: Path):
             "test is computed on waked samples only and kept for comparison.", "",
             *changes(previous, summary, previous_meta, label), "",
             f"`*_param` strategies plan over `{args.parameter_scenarios}` parameter scenarios. "
-            f"`python examples/open_loop_case_studies.py{' --quick' if args.quick else ''}"
-            f"{' --parameter-scenarios posterior' if args.parameter_scenarios == 'posterior' else ''}"
-            f"{f' --steering-hours {args.steering_hours:g}' if args.steering_hours else ''}`; "
+            f"`python examples/open_loop_case_studies.py{_command_options(args)}`; "
             "per-case folders hold the calibration, the tables, the per-sample powers and the "
             "time-averaged power figure."]
     (out / "table1.md").write_text("\n".join(text) + "\n")

@@ -280,7 +280,10 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
         assert summ.loc[st, "diff_ci_low_pct"] == pytest.approx(boot["ci_low"])
         assert summ.loc[st, "diff_ci_high_pct"] == pytest.approx(boot["ci_high"])
         assert summ.loc[st, "diff_pvalue"] == pytest.approx(boot["pvalue"])
-    assert (tmp_path / "table1.md").read_text().count("|") > 20
+    text = (tmp_path / "table1.md").read_text()
+    assert text.count("|") > 20
+    # the footer names the command that made it, with the options off their defaults
+    assert f"`python examples/open_loop_case_studies.py --quick --out {tmp_path}`" in text
 
 
 CRASHY = '''
