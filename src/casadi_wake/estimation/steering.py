@@ -190,12 +190,26 @@ def _ratios(p_bn, free_n, setpoint_bn, power_exponent):
 
 @dataclass
 class SteeringFit:
-    """A least-squares fit of the wake growth ``kw`` and the steering response
-    ``deflection_gain`` (dimensionless, the model's 1 = the lifting-line deflection) to a
-    campaign's power ratios, with ``sigma0`` (rotor diameters) held, the (2, 2) covariance of
-    ``(kw, gain)``, the training blocks' rms ratio residual and their gain discrepancy (% points,
-    the predictive interval's model-error term), and the free-stream turbines ``free_n``
-    ((N,) bool) the ratios are taken against."""
+    """A least-squares fit of a campaign's power ratios (:func:`fit_steering`).
+
+    Attributes
+    ----------
+    kw : float
+        Wake growth rate.
+    deflection_gain : float
+        Steering response (dimensionless; the model's 1 is the lifting-line deflection).
+    sigma0 : float
+        Initial wake width held fixed (rotor diameters).
+    covariance : array (2, 2)
+        Covariance of ``(kw, deflection_gain)`` from the Jacobian.
+    residual_sd : float
+        rms power-ratio residual of the training blocks.
+    gain_discrepancy_sd : float
+        rms of the training blocks' predicted minus realised steering gain (% points): the
+        predictive interval's model-error term.
+    free_n : array (N,) of bool
+        The turbines the ratios are taken against (free stream).
+    """
 
     kw: float
     deflection_gain: float
@@ -326,7 +340,10 @@ def planning_sd(model, farm, blocks: pd.DataFrame, reference, fit: SteeringFit,
     """The steering response's sd to plan over: the fit's parameter sd and its gain
     discrepancy (% points) in gain units, i.e. divided by the rms sensitivity of the steered
     ``blocks``' predicted gain to the response (% per unit, a forward difference of ``step``).
-    Returns ``(sd, sensitivity_pct)``."""
+
+    ``model`` and ``farm`` are the fit's; ``blocks`` campaign blocks
+    (:func:`steering_campaign`); ``reference`` the index of the reference turbine (None: none);
+    ``fit`` a :class:`SteeringFit`. Returns ``(sd, sensitivity_pct)``."""
     n = farm.n_turbines
     st = blocks[blocks.steered]
     wd, ws, nodes, sp, _, _ = _block_arrays(st, n)
@@ -342,7 +359,11 @@ def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float 
     """Pooled ratio of predicted to realised gain (sum over blocks), the least-squares slope of
     predicted on realised through the origin (a factor that gains of opposite sign do not
     cancel in), and the coverage of the ``level`` predictive interval (parameter spread and the
-    training discrepancy)."""
+    training discrepancy).
+
+    ``gains`` are :func:`steering_gains` rows; ``discrepancy_sd_pct`` the model-error sd
+    (% points, e.g. :attr:`SteeringFit.gain_discrepancy_sd`) added in quadrature to each
+    block's ``predicted_sd_pct``; ``level`` the interval's probability (0-1)."""
     if gains.empty:
         return dict(n_blocks=0, ratio=np.nan, slope=np.nan, coverage=np.nan)
     sd = np.sqrt(gains.predicted_sd_pct ** 2 + discrepancy_sd_pct ** 2)
