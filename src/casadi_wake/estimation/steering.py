@@ -125,7 +125,9 @@ def _run_block(plant, inflow, sl, setpoint_n, mean_n, aligned=True) -> dict:
 def replay_blocks(plant, farm, inflow, blocks: pd.DataFrame, setpoint_bn,
                   block_min: float = 10.0) -> pd.DataFrame:
     """The steered ``blocks`` of a campaign run again on their own seconds at other set-points
-    (e.g. the ones a model's optimiser picks for them), with their aligned counterfactuals.
+    (e.g. the ones a model's optimiser picks for them). Their aligned counterfactuals are the
+    campaign's (``aligned_power_<i>``: the same seconds, and the plant keeps no state between
+    calls), so only the new set-points are run.
 
     Parameters
     ----------
@@ -144,7 +146,8 @@ def replay_blocks(plant, farm, inflow, blocks: pd.DataFrame, setpoint_bn,
     -------
     pandas.DataFrame
         The blocks' rows with ``setpoint_<i>``, ``gamma_<i>``, ``power_<i>`` and
-        ``aligned_power_<i>`` of the new set-points; ``offset_deg`` is the largest |set-point|.
+        ``aligned_power_<i>`` (kept) of the new set-points; ``offset_deg`` is the largest
+        |set-point|.
     """
     sp = np.asarray(setpoint_bn, float)
     if sp.shape != (len(blocks), farm.n_turbines) or not np.all(np.isfinite(sp)):
@@ -157,7 +160,9 @@ def replay_blocks(plant, farm, inflow, blocks: pd.DataFrame, setpoint_bn,
         mean_n = circular_mean_deg(inflow.direction_deg_tn[sl], 0)
         row = blk.to_dict()
         row.update(offset_deg=float(np.abs(g).max()), steered=True)
-        row.update(_run_block(plant, inflow, sl, g, mean_n))
+        row.update(_run_block(plant, inflow, sl, g, mean_n, aligned=False))
+        row.update({f"aligned_power_{i}": blk[f"aligned_power_{i}"]
+                    for i in range(farm.n_turbines)})     # the campaign's counterfactual
         rows.append(row)
     return pd.DataFrame(rows, columns=blocks.columns, index=blocks.index)
 
