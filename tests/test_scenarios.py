@@ -96,6 +96,18 @@ def test_bad_scenarios(make, words):
         assert w in str(err.value)
 
 
+def test_held_nacelle_deviations_shift_direction_and_every_misalignment_alike():
+    d = np.array([-4.0, 0.5, 3.0])
+    r = ScenarioSet.held_nacelle(d).resolve(4, 270.0, 8.0, 0.05, 0.25)
+    np.testing.assert_array_equal(r["wind_direction_deg"], 270.0 + d)
+    np.testing.assert_array_equal(r["yaw_error_deg"], np.repeat(d[:, None], 4, 1))
+    np.testing.assert_allclose(r["weights"], 1 / 3)
+    w = ScenarioSet.held_nacelle(d, weights=np.array([0.2, 0.5, 0.3])).weights
+    np.testing.assert_allclose(w, [0.2, 0.5, 0.3])
+    with pytest.raises(ValueError, match="direction_offset_deg"):
+        ScenarioSet.held_nacelle([1.0, np.nan])
+
+
 def test_steering_response_nodes_moments_and_limits():
     s = ScenarioSet.steering_response(2.0, 0.5)
     assert s.weights @ s.deflection_gain == pytest.approx(2.0)

@@ -206,6 +206,14 @@ class ScenarioSet:
         return cls(w, kw=kw, sigma0=sigma0, deflection_gain=deflection_gain)
 
     @classmethod
+    def held_nacelle(cls, direction_offset_deg, weights=None) -> "ScenarioSet":
+        """Direction deviations with the nacelle held: each offset (deg, shape (S,)) shifts the
+        wind direction and, as the yaw drive does not follow it, adds the same amount to every
+        turbine's misalignment. Equal weights by default."""
+        d = v.finite_array("direction_offset_deg", direction_offset_deg, ndim=(1,))
+        return cls.from_samples(weights, direction_offset_deg=d, yaw_error_deg=d[:, None])
+
+    @classmethod
     def from_samples(cls, weights=None, **samples) -> "ScenarioSet":
         """Scenarios from joint samples (any of the fields), equal weights by default."""
         unknown = set(samples) - set(_FIELDS)

@@ -132,8 +132,7 @@ class Planning:
         speeds = quantile_nodes(st.speed_samples_ms, self.n_speed_nodes)
         # the yaw drive holds the nacelle between updates, so a direction deviation delta is
         # also a misalignment change: gamma -> gamma + delta for every turbine
-        return (ScenarioSet.from_samples(direction_offset_deg=dirs, yaw_error_deg=dirs[:, None])
-                * ScenarioSet.from_samples(wind_speed_ms=speeds))
+        return ScenarioSet.held_nacelle(dirs) * ScenarioSet.from_samples(wind_speed_ms=speeds)
 
     # ------------------------------------------------------------------ update
     def predicted_gain(self, sets: ScenarioSet, alpha: float, speed: float, kw, sig, gain,

@@ -50,9 +50,9 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
     out = []
     for blk in blocks.itertuples():
         nodes = np.array([getattr(blk, f"node_{k}") for k in range(N_NODES)])
-        sc = ScenarioSet.from_samples(direction_offset_deg=nodes, yaw_error_deg=nodes[:, None])
         res = solve_setpoints(model, farm, blk.direction_deg, blk.speed_ms, kw=kw,
-                              sigma0=sigma0, scenarios=sc, yaw_bounds_deg=bounds)
+                              sigma0=sigma0, scenarios=ScenarioSet.held_nacelle(nodes),
+                              yaw_bounds_deg=bounds)
         out.append(np.clip(res.yaw_deg, bounds[:, 0], bounds[:, 1]) if res.success
                    else np.zeros(farm.n_turbines))
     return np.array(out).reshape(len(blocks), farm.n_turbines)
