@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from casadi_wake import LiftingLineModel
+from casadi_wake.control.campaign import CAMPAIGN_BOUND_DEG
 from casadi_wake.data.synthetic import synthetic_scada
 from casadi_wake.metadata import write_metadata
 from casadi_wake.outputs import OutputSet
@@ -34,7 +35,6 @@ from casadi_wake.tables.case_study import (cluster_a, cluster_b, run_case, signi
 MODEL_OPTS = {"power_exponent": 2.0, "negative_kw": "allow"}
 # rate-aware variants of the deterministic and the parameter-scenario tables: neighbouring
 # 5-deg bins may differ by at most 5 deg of set-point
-OWN_BOUND_DEG = 25.0   # the steering test at the fit's own set-points: the campaign's range
 RATE_AWARE = {"rate_aware_step_limit_deg": 5.0, "rate_aware_strategies": ["a0_det", "a0_param"]}
 
 
@@ -48,8 +48,8 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
     predicted against FLORIS's realised steering gain, at the campaign's offsets and again at
     the set-points each fit's model picks for those blocks (``own_*`` columns). The gain's sd
     for the ``*_param`` strategies is the fit's parameter sd and the training blocks' gain
-    discrepancy, expressed in gain units (divided by the predicted gain's rms sensitivity to the gain). Writes
-    ``steering/{blocks,gains,own_setpoint_gains,fit}.csv`` in ``case_dir``."""
+    discrepancy, expressed in gain units (divided by the predicted gain's rms sensitivity to
+    the gain). Writes ``steering/{blocks,gains,own_setpoint_gains,fit}.csv`` in ``case_dir``."""
     from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
     from casadi_wake.closedloop.plant import FlorisPlant
     from casadi_wake.control.campaign import own_setpoint_gains
@@ -76,7 +76,7 @@ def steering_case(farm, centre, ti_range, case_dir: Path, hours: float, seed: in
         g = steering_gains(model, farm, test, None, fit)
         gains.append(g.assign(fit=label))
         # the same held-out steered blocks at the set-points this fit's model picks for them
-        own = own_setpoint_gains(model, farm, runs, None, fit, OWN_BOUND_DEG)[0]
+        own = own_setpoint_gains(model, farm, runs, None, fit)[0]
         own_gains.append(own.assign(fit=label))
         own_skill = steering_skill(own, fit.gain_discrepancy_sd)
         rows.append(dict(fit=label, kw=fit.kw, deflection_gain=fit.deflection_gain,
@@ -257,6 +257,15 @@ def truth_markdown(results) -> list[str]:
     return lines
 
 
+def _pooled(rows, prefix: str = "") -> tuple[float, float]:
+    """Predicted / realised gain and coverage pooled over fit rows (``prefix`` "own_": the
+    own-set-point columns), each row weighted by its block count."""
+    n = np.array([getattr(a, f"{prefix}n_blocks") for a in rows], float)
+    pred, real, cover = (np.array([getattr(a, f"{prefix}{c}") for a in rows], float)
+                         for c in ("predicted_mean_pct", "realised_mean_pct", "coverage"))
+    return float(np.dot(pred, n) / np.dot(real, n)), float(np.dot(cover, n) / n.sum())
+
+
 def steering_markdown(results, hours: float) -> list[str]:
     """The FLORIS clusters' steering calibration: fit and held-out skill, before and after."""
     cases = [r for r in results if getattr(r, "steering", None)]
@@ -284,16 +293,14 @@ def steering_markdown(results, hours: float) -> list[str]:
                          f"{t.realised_mean_pct:+.2f} | {t.ratio:.2f} | "
                          f"{100 * t.coverage:.0f} % |")
     after = [r.steering["table"].set_index("fit").loc["after"] for r in cases]
-    real = sum(a.realised_mean_pct * a.n_blocks for a in after)
-    pred = sum(a.predicted_mean_pct * a.n_blocks for a in after)
-    cover = sum(a.coverage * a.n_blocks for a in after) / sum(a.n_blocks for a in after)
+    ratio, cover = _pooled(after)
     lines += ["", f"Pooled over the clusters' test blocks (`after`): predicted / realised "
-              f"steering gain {pred / real:.2f} (issue 21's target [0.8, 1.25]), 90 % interval "
+              f"steering gain {ratio:.2f} (issue 21's target [0.8, 1.25]), 90 % interval "
               f"coverage {100 * cover:.0f} % (target >= 85 %).", "",
               "The same steered test blocks run again in FLORIS at the set-points each fit's "
               "model picks for them (IPOPT, expected power over the block's direction nodes, "
-              f"nacelle held, within ±{OWN_BOUND_DEG:g} deg): the gain a table built on the fit "
-              "promises and the gain FLORIS gives.", "",
+              f"nacelle held, within ±{CAMPAIGN_BOUND_DEG:g} deg): the gain a table built on "
+              "the fit promises and the gain FLORIS gives.", "",
               "| case | fit | predicted (%) | realised (%) | predicted / realised | slope | "
               "90 % coverage |", "|---|---|---|---|---|---|---|"]
     for r in cases:
@@ -301,12 +308,9 @@ def steering_markdown(results, hours: float) -> list[str]:
             lines.append(f"| {r.name} | {t.fit} | {t.own_predicted_mean_pct:+.2f} | "
                          f"{t.own_realised_mean_pct:+.2f} | {t.own_ratio:.2f} | "
                          f"{t.own_slope:.2f} | {100 * t.own_coverage:.0f} % |")
-    n_own = sum(a.own_n_blocks for a in after)
-    own_pred = sum(a.own_predicted_mean_pct * a.own_n_blocks for a in after)
-    own_real = sum(a.own_realised_mean_pct * a.own_n_blocks for a in after)
-    own_cover = sum(a.own_coverage * a.own_n_blocks for a in after) / n_own
+    own_ratio, own_cover = _pooled(after, "own_")
     lines += ["", "Pooled over the clusters at the fits' own set-points (`after`): predicted / "
-              f"realised steering gain {own_pred / own_real:.2f}, 90 % coverage "
+              f"realised steering gain {own_ratio:.2f}, 90 % coverage "
               f"{100 * own_cover:.0f} %."]
     paired = [r for r in cases if getattr(r, "vs_reference", None) is not None]
     if paired:
@@ -394,8 +398,7 @@ def changes(previous, summary, previous_meta: dict | None, label: str) -> list[s
              f"That run: git {meta.get('git_revision', 'unknown')}, made "
              f"{meta.get('created_utc', 'at an unknown time')}, `*_param` strategies over "
              f"`{was}` parameter scenarios, {steer}. Power change vs aligned, %; the `*_det` "
-             f"rows change "
-             f"only where the code or the data path did:", "",
+             "rows change only where the code or the data path did:", "",
              "| case | strategy | before | now |", "|---|---|---|---|"]
     lines += [f"| {c} | {s} | {old[(c, s)]:+.2f} | {new[(c, s)]:+.2f} |" for c, s in both]
     return lines

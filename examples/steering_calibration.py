@@ -26,14 +26,13 @@ import pandas as pd
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.closedloop.inflow import InflowSpec, generate_inflow
 from casadi_wake.closedloop.plant import FlorisPlant, floris_rotor_diameter
-from casadi_wake.control.campaign import own_setpoint_gains
+from casadi_wake.control.campaign import CAMPAIGN_BOUND_DEG, own_setpoint_gains
 from casadi_wake.estimation.steering import (fit_steering, steering_campaign, steering_gains,
                                              steering_skill)
 from casadi_wake.metadata import write_metadata
 from casadi_wake.outputs import OutputSet
 
 TIS = (0.06, 0.10, 0.15)
-BOUND_DEG = 25.0
 
 
 def main(argv=None):
@@ -76,7 +75,7 @@ def main(argv=None):
                                  gain_discrepancy_sd_pct=fit.gain_discrepancy_sd, **sk))
                 # the same held-out blocks steered at the set-points this fit's model picks
                 g, replay = own_setpoint_gains(model, farm, [(plant, inflow, test[test.steered])],
-                                               ref, fit, BOUND_DEG)
+                                               ref, fit)
                 own_blocks.append(replay.assign(turbulence_intensity=ti, fit=label))
                 sk = steering_skill(g, fit.gain_discrepancy_sd)
                 own_all.append(g.assign(turbulence_intensity=ti, fit=label))
@@ -131,9 +130,9 @@ def main(argv=None):
                   "The same held-out steered blocks run again in FLORIS on their own seconds, "
                   "steered at the set-points each fit's model picks for them (IPOPT, expected "
                   "power over the block's direction nodes, nacelle held, the reference aligned, "
-                  f"the others within ±{BOUND_DEG:g} deg): what a controller built on the fit "
-                  "would promise and what it would get. The campaign's fixed offsets identify "
-                  "the response; these blocks test the gain the model plans with.", "",
+                  f"the others within ±{CAMPAIGN_BOUND_DEG:g} deg): what a controller built on "
+                  "the fit would promise and what it would get. The campaign's fixed offsets "
+                  "identify the response; these blocks test the gain the model plans with.", "",
                   "| TI | fit | mean max \|set-point\| (deg) | test blocks | predicted (%) | "
                   "realised (%) | predicted / realised | slope | 90 % coverage |",
                   "|---|---|---|---|---|---|---|---|---|"]
@@ -148,7 +147,7 @@ def main(argv=None):
         (work / "summary.md").write_text("\n".join(lines))
         write_metadata(work, config=dict(hours=args.hours, turbulence_intensities=list(tis),
                                          offsets_deg=[10, 20, 25], block_min=10,
-                                         own_setpoint_bound_deg=BOUND_DEG),
+                                         own_setpoint_bound_deg=CAMPAIGN_BOUND_DEG),
                        seeds={"inflow": args.seed}, command="steering-calibration")
     print("\n".join(lines))
     return table

@@ -6,13 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..estimation.steering import N_NODES, replay_blocks, steering_gains
+from ..estimation.steering import N_NODES, OFFSETS_DEG, replay_blocks, steering_gains
 from ..scenarios import ScenarioSet
 from .setpoints import solve_setpoints
 
 
+CAMPAIGN_BOUND_DEG = max(OFFSETS_DEG)   # the campaign's range: a fit has seen no larger yaw
+
+
 def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sigma0: float,
-                    bound_deg: float = 25.0) -> np.ndarray:
+                    bound_deg: float = CAMPAIGN_BOUND_DEG) -> np.ndarray:
     """The set-points an IPOPT solve of ``model`` picks for each campaign block.
 
     The objective is the expected farm power over the block's direction nodes, nacelle held
@@ -33,7 +36,8 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
     kw, sigma0 : float
         Wake growth rate and initial width (rotor diameters) of the fit.
     bound_deg : float
-        Yaw bound (deg) of the non-reference turbines.
+        Yaw bound (deg) of the non-reference turbines (default: the campaign's largest offset,
+        the largest yaw a fit has seen).
 
     Returns
     -------
@@ -58,8 +62,8 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
     return np.array(out).reshape(len(blocks), farm.n_turbines)
 
 
-def own_setpoint_gains(model, farm, runs, reference, fit,
-                       bound_deg: float = 25.0) -> tuple[pd.DataFrame, pd.DataFrame]:
+def own_setpoint_gains(model, farm, runs, reference, fit, bound_deg: float = CAMPAIGN_BOUND_DEG
+                       ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Score a steering fit at the set-points its own model picks: each run's held-out steered
     blocks are replayed in their plant at :func:`block_setpoints` of ``model`` with the fit's
     ``kw``, ``sigma0`` and response, and the model-predicted gain is set against the realised

@@ -35,13 +35,14 @@ from scipy.optimize import least_squares
 from ..angles import circular_mean_deg, wrap180
 
 N_NODES = 9
+OFFSETS_DEG = (10.0, 20.0, 25.0)   # a campaign's steering offsets (deg)
 
 
 def _nodes(dev):
     return np.quantile(dev, (np.arange(N_NODES) + 0.5) / N_NODES)
 
 
-def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=(10.0, 20.0, 25.0),
+def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=OFFSETS_DEG,
                       block_min: float = 10.0, seed: int = 0) -> pd.DataFrame:
     """A toggled steering campaign in a plant: blocks of ``inflow`` alternately aligned and
     steered (see the module docstring).
