@@ -75,15 +75,20 @@ class Runner:
         self.rows = []
 
     def cli(self, args, label, group, signal_after=None, sig=signal.SIGINT, to_group=True,
-            cwd=None, watch=None, kill_after_s=None):
+            cwd=None, watch=None, kill_after_s=None, prelude=None):
         """Run one case; ``watch``: the folder (relative to the scratch folder) whose files
-        are listed before and after (default: the ``--out`` folder)."""
+        are listed before and after (default: the ``--out`` folder); ``prelude``: Python run
+        in the process before the command (a fault injected into the package)."""
         argv = [sys.executable, "-m", "casadi_wake", *args]
+        if prelude is not None:
+            argv = [sys.executable, "-c", prelude + "\nimport sys\nfrom casadi_wake.cli "
+                    "import main\nsys.exit(main(sys.argv[1:]))", *args]
         cwd = Path(cwd) if cwd is not None else self.tmp
         if watch is None and "--out" in args:
             watch = cwd / args[args.index("--out") + 1]
         watch = None if watch is None else Path(watch)
         before = listing(watch)
+        outside_before = outside_listing(self.tmp)
         t0 = time.time()
         proc = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -101,10 +106,14 @@ class Runner:
         stopped = f" (stopped {time.time() - t_sig:.1f} s after the signal)" if t_sig else ""
         lines = [ln for ln in err.strip().splitlines() if ln.strip()]
         seen = " / ".join(lines) if lines else (out.strip().splitlines() or [""])[-1]
+        if proc.returncode == -signal.SIGKILL and not seen:
+            seen = "(killed by SIGKILL)"
         cmd = "casadi-wake " + " ".join(a if len(a) < 40 else "…" for a in args)
         self.rows.append(dict(group=group, input=label, command=cmd, exit_code=proc.returncode,
                               stderr_lines=len(lines), user_sees=seen + stopped,
                               files_before=before, files_after=listing(watch),
+                              outside_before=outside_before,
+                              outside_after=outside_listing(self.tmp),
                               traceback="Traceback" in err))
         return proc.returncode, out, err
 
@@ -136,6 +145,29 @@ def listing(folder) -> str:
     return shown + (f" +{len(names) - 6} more" if len(names) > 6 else "")
 
 
+OUTSIDE = "outside"     # a folder of files no case may touch: the victims of crafted folders
+
+
+def make_outside(tmp: Path) -> None:
+    d = tmp / OUTSIDE
+    (d / "sub").mkdir(parents=True, exist_ok=True)
+    (d / "victim.txt").write_text("precious")
+    (d / "sub" / "victim.txt").write_text("also precious")
+
+
+def outside_listing(tmp: Path) -> str:
+    """The files outside every ``--out`` that a crafted folder points at, with the first
+    digits of their sha256 (so a change shows, not only a deletion)."""
+    import hashlib
+
+    d = tmp / OUTSIDE
+    if not d.exists():
+        return "(absent)"
+    files = sorted(p for p in d.rglob("*") if p.is_file())
+    return ", ".join(f"{p.relative_to(d).as_posix()} {hashlib.sha256(p.read_bytes()).hexdigest()[:6]}"
+                     for p in files) or "(empty)"
+
+
 def user_folder(tmp: Path, name: str) -> str:
     d = tmp / name
     (d / "notes").mkdir(parents=True)
@@ -153,6 +185,7 @@ def scada_variant(tmp: Path, name: str, mutate) -> str:
 
 def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
     r = Runner(tmp)
+    make_outside(tmp)
     base = r.write("tiny.toml", TINY)
     if quick:   # the smoke test: one case of each kind
         r.cli(["table", "--config", r.write("q.toml", edit(TINY, "data", 'kw = "0.05"')),
@@ -256,6 +289,8 @@ def run_all(tmp: Path, quick: bool = False) -> pd.DataFrame:
            "--out", "c_nocol"], "a missing column", "SCADA")
     r.cli(["calibrate", "--scenarios", "0", "--out", "c_s0"], "`--scenarios 0`", "SCADA")
     output_folder_cases(r, tmp, base, big)
+    crafted_cases(r, tmp, base)
+    misread_cases(r, tmp, base)
     plausibility_cases(r, tmp, base)
     message_cases(r, tmp, base)
     # ---------------------------------------------------------------- closed loop
@@ -337,6 +372,229 @@ def output_folder_cases(r: "Runner", tmp: Path, base: str, big: str) -> None:
     df[df.time_utc < "2014-04-01"].to_csv(tmp / "q1.csv", index=False)
     r.cli(["calibrate", "--scada", "q1.csv", "--out", "c_q1", "--no-figures"],
           "`calibrate` on three months (Jan-Mar 2014)", g)
+
+
+def _sha(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _edit_manifest(folder: Path, **files) -> None:
+    man = json.loads((folder / "manifest.json").read_text())
+    man["files"].update(files)
+    (folder / "manifest.json").write_text(json.dumps(man))
+
+
+def _fresh_table(r: "Runner", tmp: Path, base: str, name: str) -> Path:
+    """A finished tiny table in ``name`` (made quietly: not a case of its own)."""
+    subprocess.run([sys.executable, "-m", "casadi_wake", "-q", "table", "--config", base,
+                    "--out", name, "--scheduler", "inprocess", "--no-progress"], cwd=tmp,
+                   check=True, capture_output=True)
+    return tmp / name
+
+
+KILL_AT = """
+import os, signal
+import casadi_wake.outputs as o
+_n = []
+def _step(name):
+    _n.append(name)
+    if len(_n) == {k}:
+        os.kill(os.getpid(), signal.SIGKILL)
+o._step = _step
+"""
+
+
+def crafted_cases(r: "Runner", tmp: Path, base: str) -> None:
+    """Folders, run records and caches built to turn a command against the user (issue 34):
+    every one refused before any work, nothing outside ``--out`` touched."""
+    g = "crafted folders and caches"
+    flags = ["--scheduler", "inprocess", "--no-progress"]
+    victim = tmp / OUTSIDE / "victim.txt"
+    cases = [("../outside/victim.txt", None, "`manifest.json` lists `../outside/victim.txt` "
+                                             "(no digest)", "--overwrite"),
+             (str(victim), _sha(victim), "`manifest.json` lists the victim's absolute path "
+                                         "with its sha256", "--overwrite"),
+             ("link/victim.txt", _sha(tmp / OUTSIDE / "sub" / "victim.txt"),
+              "`manifest.json` lists a file through a symlinked subfolder", "--overwrite"),
+             ("../../y", _sha(victim), "`manifest.json` lists `../../y`", "--resume")]
+    for i, (entry, digest, label, flag) in enumerate(cases):
+        out = _fresh_table(r, tmp, base, f"cr{i}")
+        if entry.startswith("link/"):
+            (out / "link").symlink_to(tmp / OUTSIDE / "sub")
+        _edit_manifest(out, **{entry: digest})
+        r.cli(["table", "--config", base, "--out", out.name, flag, *flags], label, g)
+    out = tmp / "crr"
+    (out / ".casadi-wake-partial").mkdir(parents=True)
+    (out / ".casadi-wake-partial" / ".casadi-wake-run.json").write_text(json.dumps(dict(
+        package="casadi-wake", command="table", fingerprint=None, pid=1,
+        committing=["../outside/victim.txt", str(victim)])))
+    r.cli(["table", "--config", base, "--out", "crr", "--restart", *flags],
+          "`--restart` on a run record whose `committing` lists outside paths", g)
+    out = _fresh_table(r, tmp, base, "crb")
+    for p in (out / "bins").iterdir():
+        p.rename(tmp / OUTSIDE / "sub" / p.name)
+    (out / "bins").rmdir()
+    (out / "bins").symlink_to(tmp / OUTSIDE / "sub")
+    r.cli(["table", "--config", base, "--out", "crb", "--overwrite", *flags],
+          "`bins/` a symbolic link to a folder outside", g)
+    for p in (tmp / OUTSIDE / "sub").glob("*.json"):
+        p.unlink()
+    out = _fresh_table(r, tmp, base, "cre")
+    (out / "table.csv").write_text("my edits")
+    r.cli(["table", "--config", base, "--out", "cre", "--overwrite", *flags],
+          "`--overwrite` with a listed file the user edited", g)
+    out = _fresh_table(r, tmp, base, "crs")
+    b = next(p for p in (out / "bins").iterdir() if p.name != "manifest.json")
+    b.write_text(b.read_text().replace('"yaw_deg": ', '"yaw_deg": 1'))
+    r.cli(["table", "--config", base, "--out", "crs", "--resume", *flags],
+          "`--resume` with an edited stored bin", g)
+    out = tmp / "crm"
+    out.mkdir()
+    (out / "metadata.json").write_text(json.dumps({"package": "casadi-wake",
+                                                   "command": "table"}))
+    r.cli(["table", "--config", base, "--out", "crm", "--overwrite", *flags],
+          "a folder with `metadata.json` alone (no manifest, no signature files)", g)
+    # an --overwrite commit killed at each of its first steps, then finished or undone
+    for k, then in ((1, "--resume"), (3, "--restart"), (6, "--overwrite")):
+        out = _fresh_table(r, tmp, base, f"crk{k}")
+        r.cli(["table", "--config", r.write("wide3.toml", edit(
+            TINY, "bins", "directions_deg = [260.0, 270.0, 280.0]")), "--out", out.name,
+            "--overwrite", *flags], f"SIGKILL at commit step {k} of an `--overwrite`", g,
+            prelude=KILL_AT.format(k=k))
+        r.cli(["table", "--config", "wide3.toml", "--out", out.name, *flags],
+              f"... then the same command without a flag (step {k})", g)
+        r.cli(["table", "--config", "wide3.toml", "--out", out.name, then, *flags],
+              f"... then `{then}` (step {k})", g)
+        if (out / "table.csv").exists():
+            dirs = sorted(pd.read_csv(out / "table.csv").wind_direction_deg.unique())
+            man = json.loads((out / "manifest.json").read_text())["files"]
+            untracked = [p for p in out.rglob("*") if p.is_file() and p.name not in (
+                "manifest.json",) and p.relative_to(out).as_posix() not in man]
+            r.rows[-1]["user_sees"] += (f"; table directions {', '.join(f'{d:g}' for d in dirs)}"
+                                        f"; {len(untracked)} untracked files")
+    peer_cache_cases(r, tmp, g)
+
+
+def peer_cache_cases(r: "Runner", tmp: Path, g: str) -> None:
+    import numpy as np
+
+    cl = ["closed-loop", "--plant", "model", "--hours", "0.25", "--periods", "7.5",
+          "--controllers", "aligned", "oracle", "--no-progress"]
+    r.cli(cl + ["--out", "pc0", "--peer-cache", "peers"], "a peer cache filled (reference)", g)
+    entries = {json.loads(p.read_text())["runs"][0]["kind"]: p
+               for p in (tmp / "peers").glob("run_*.json")}
+    if set(entries) != {"aligned", "oracle"}:
+        return
+    ref = pd.read_csv(tmp / "pc0" / "runs.csv").set_index("controller")
+    truth = ref.loc["oracle", "energy_gain_vs_aligned_pct"]
+
+    def oracle_gain(folder) -> str:
+        try:
+            got = pd.read_csv(tmp / folder / "runs.csv").set_index("controller")
+            return (f"; oracle gain {got.loc['oracle', 'energy_gain_vs_aligned_pct']:+.2f} % "
+                    f"(first run {truth:+.2f} %)")
+        except (OSError, KeyError, ValueError):
+            return ""
+
+    npz = entries["oracle"].with_suffix(".npz")
+    original = npz.read_bytes()
+    with np.load(npz) as z:
+        arrays = {k: z[k] * (1.5 if k.endswith("power_tn") else 1) for k in z.files}
+    with open(npz, "wb") as fh:
+        np.savez(fh, **arrays)
+    r.cli(cl + ["--out", "pc1", "--peer-cache", "peers"],
+          "a cached oracle run whose powers were multiplied by 1.5", g)
+    r.rows[-1]["user_sees"] += oracle_gain("pc1")
+    npz.write_bytes(original[:400])
+    r.cli(cl + ["--out", "pc2", "--peer-cache", "peers"], "a truncated cached run", g)
+    r.rows[-1]["user_sees"] += oracle_gain("pc2")
+    key = json.loads(entries["oracle"].read_text())["fingerprint"]
+    rec = json.loads(entries["aligned"].read_text())
+    rec["fingerprint"] = key
+    entries["oracle"].write_text(json.dumps(rec))
+    npz.write_bytes(entries["aligned"].with_suffix(".npz").read_bytes())
+    r.cli(cl + ["--out", "pc3", "--peer-cache", "peers"],
+          "the aligned run copied under the oracle's key, re-fingerprinted by hand", g)
+    r.rows[-1]["user_sees"] += oracle_gain("pc3")
+    r.cli(cl + ["--out", "pc4", "--peer-cache", "pc4/peers"], "a peer cache inside `--out`", g)
+
+
+def misread_cases(r: "Runner", tmp: Path, base: str) -> None:
+    """Inputs read wrongly or without bound (issue 34)."""
+    g = "inputs read wrongly or without bound"
+    lines = ['l0: &l0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for i in range(1, 9):
+        lines.append(f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]")
+    r.cli(["table", "--config", r.write("bomb.yaml", "data:\n  source: prescribed\n"
+                                        + "\n".join(lines) + "\n"), "--out", "mb"],
+          "a YAML alias bomb (nine levels of nine)", g)
+    try:
+        import yaml
+
+        from casadi_wake.floris import floris_input_dict
+
+        d = floris_input_dict("defaults")
+        d["farm"]["layout_x"] = "HERE"
+        r.write("fbomb.yaml", "\n".join(lines) + "\n" + yaml.safe_dump(d).replace(
+            "layout_x: HERE", "layout_x: *l8"))
+        r.cli(["closed-loop", "--floris", "fbomb.yaml", "--hours", "0.25", "--out", "mfb"],
+              "the same bomb inline in a FLORIS YAML's `layout_x`", g)
+    except ImportError:
+        pass
+    with open(tmp / "huge.yaml", "w") as fh:
+        fh.write("data:\n  source: prescribed\n" + ("# " + "x" * 98 + "\n") * 500_000)
+    r.cli(["table", "--config", "huge.yaml", "--out", "mh"], "a 50 MB YAML config", g)
+    r.cli(["table", "--config", r.write("dup.yaml", "data:\n  source: prescribed\n  kw: 0.05\n"
+                                        "  kw: 0.08\n"), "--out", "md"],
+          "a duplicate YAML key (`kw` twice)", g)
+    (tmp / "bom.toml").write_bytes(b"\xef\xbb\xbf" + TINY.encode())
+    r.cli(["table", "--config", "bom.toml", "--out", "mbom", "--scheduler", "inprocess",
+           "--no-progress"], "a TOML config with a byte-order mark", g)
+    df = pd.read_csv(shipped_path())
+    two = df[df.time_utc < "2014-03-01"].copy()
+    dm = two.copy()
+    dm["time_utc"] = pd.to_datetime(dm.time_utc).dt.strftime("%d/%m/%Y %H:%M")
+    dm.to_csv(tmp / "dm.csv", index=False)
+    r.cli(["calibrate", "--scada", "dm.csv", "--out", "mdm", "--no-figures"],
+          "SCADA stamps in day/month order (`31/01/2014 10:00`)", g)
+    r.cli(["calibrate", "--scada", "dm.csv", "--out", "mdm2", "--no-figures",
+           "--time-format", "%d/%m/%Y %H:%M"], "... with `--time-format %d/%m/%Y %H:%M`", g)
+    if (tmp / "mdm2" / "bins.csv").exists():
+        r.rows[-1]["user_sees"] += (f"; {len(pd.read_csv(tmp / 'mdm2' / 'bins.csv'))} bins "
+                                    f"(ISO stamps of the same months give the same)")
+    w = two.copy()
+    w["power_kw"] *= 1000.0
+    w.to_csv(tmp / "watts.csv", index=False)
+    r.cli(["calibrate", "--scada", "watts.csv", "--out", "mw", "--no-figures"],
+          "power in W instead of kW", g)
+    from casadi_wake.data.scada import _parse_times
+
+    got = _parse_times(pd.Series(["2014-01-01"]), "Europe/Paris").iloc[0]
+    r.rows.append(dict(group=g, input="date-only stamps with `--timezone Europe/Paris`",
+                       command="(read_scada)", exit_code=0, stderr_lines=0,
+                       user_sees=f"2014-01-01 read as {got.isoformat()} (local midnight)",
+                       files_before="", files_after="", outside_before="", outside_after="",
+                       traceback=False))
+    r.cli(["closed-loop", "--plant", "model", "--hours", "0.3", "--controllers", "aligned",
+           "--out", "mal", "--no-progress"], "`--plant model --controllers aligned`", g)
+    r.cli(["closed-loop", "--periods", "1e-6", "--plant", "model", "--hours", "0.25", "--out",
+           "mp"], "`closed-loop --periods 1e-6`", g)
+    r.cli(["closed-loop", "--periods", "7.5", "--plant", "model", "--hours", "0.25", "--out",
+           "mp", "--controllers", "aligned", "--no-progress"], "... then corrected", g)
+    r.cli(["closed-loop", "--workers", "0", "--out", "mwk"], "`--workers 0`", g)
+    r.cli(["table", "--config", base, "--out", ""], '`--out ""`', g)
+    r.cli(["table", "--config", base, "--out", "mtls", "--scheduler", "tcp://10.0.0.1:8786",
+           "--tls-ca-file", base], "`--tls-ca-file` with a `tcp://` scheduler", g)
+    r.cli(["table", "--config", r.write("fine.toml", edit(TINY, "bins",
+                                                          "direction_step_deg = 1e-9")),
+           "--out", "mfine"], "`direction_step_deg = 1e-9`", g)
+    r.cli(["table", "--config", r.write("rows.toml", TINY.replace(
+        "rows = 1, cols = 2", "rows = 100000, cols = 2")), "--out", "mrows"],
+          "`rows = 100000`", g)
+    r.cli(["table", "--config", base, "--out", "mevil", "--scheduler",
+           "tcp://127.evil.example:1"], "a scheduler at `127.evil.example`", g)
 
 
 def plausibility_cases(r: "Runner", tmp: Path, base: str) -> None:
@@ -435,14 +693,19 @@ def markdown(df: pd.DataFrame, wall: float) -> str:
              "Generated by `python benchmarks/reliability.py` (each case a fresh "
              "`python -m casadi_wake` process in a scratch folder; exit 2 = refused input, 130 = "
              f"interrupted, 0 = done). {len(df)} cases, {int(df.traceback.sum())} tracebacks, "
+             f"{int((df.outside_before != df.outside_after).sum())} cases that changed a file "
+             f"outside `--out` (the folder `outside/` every crafted folder points at), "
              f"wall time {wall:.0f} s.", ""]
     for group, g in df.groupby("group", sort=False):
         lines += [f"## {group}", "", "| input | exit | lines on stderr | what the user sees | "
-                  "files in --out before | after |", "|---|---|---|---|---|---|"]
+                  "files in --out before | after | files outside --out before | after |",
+                  "|---|---|---|---|---|---|---|---|"]
         for row in g.itertuples():
             seen = str(row.user_sees).replace("|", "\\|")
+            same = row.outside_after == row.outside_before
             lines.append(f"| {row.input} | {row.exit_code} | {row.stderr_lines} | {seen} | "
-                         f"{row.files_before} | {row.files_after} |")
+                         f"{row.files_before} | {row.files_after} | {row.outside_before} | "
+                         + ("unchanged" if same else f"**{row.outside_after}**") + " |")
         lines.append("")
     return "\n".join(lines)
 

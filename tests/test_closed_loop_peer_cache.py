@@ -143,3 +143,87 @@ def test_the_listed_sources_hold_every_module_the_peer_modules_import():
                         continue  # floris.py's AEP helpers, which no closed-loop run calls
                     cand = [f"{target}.py", f"{target}/__init__.py"]
                     assert any(c in listed for c in cand), f"{rel} imports {target}"
+
+
+# ------------------------------------------- issue 34: a damaged or crafted entry is data
+def _entries(cache):
+    """``{controller: json path}`` of the cache's entries."""
+    import json
+
+    return {json.loads(p.read_text())["runs"][0]["kind"]: p for p in cache.glob("run_*.json")}
+
+
+def _tamper_case(tmp_path, monkeypatch, caplog, tamper):
+    import logging
+
+    cache = tmp_path / "peers"
+    first = study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    tamper(_entries(cache))
+    kinds = _count_simulations(monkeypatch)
+    with caplog.at_level(logging.WARNING):
+        second = study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+    cols = ["seed", "period_min", "controller", "energy", "energy_gain_vs_aligned_pct"]
+    pd.testing.assert_frame_equal(second["runs"][cols], first["runs"][cols])
+    return kinds, caplog.text
+
+
+def _scale_npz(path, factor):
+    import numpy as np
+
+    with np.load(path) as z:
+        arrays = {k: z[k] * (factor if k.endswith("power_tn") else 1) for k in z.files}
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def test_an_entry_whose_numbers_were_changed_is_recomputed_with_a_warning(tmp_path,
+                                                                          monkeypatch, caplog):
+    def scale(entries):
+        _scale_npz(entries["oracle"].with_suffix(".npz"), 1.5)
+
+    kinds, log = _tamper_case(tmp_path, monkeypatch, caplog, scale)
+    assert sorted(kinds) == ["deterministic", "oracle"]          # the oracle again
+    assert "does not match the sha256" in log and ".npz" in log
+
+
+def test_a_truncated_entry_is_recomputed_with_a_warning(tmp_path, monkeypatch, caplog):
+    def cut(entries):
+        npz = entries["aligned"].with_suffix(".npz")
+        npz.write_bytes(npz.read_bytes()[:300])
+
+    kinds, log = _tamper_case(tmp_path, monkeypatch, caplog, cut)
+    assert sorted(kinds) == ["aligned", "deterministic"]
+    assert "computed again" in log
+
+
+def test_an_entry_with_a_damaged_json_is_recomputed(tmp_path, monkeypatch, caplog):
+    def damage(entries):
+        entries["aligned"].write_text("{not json")
+
+    kinds, log = _tamper_case(tmp_path, monkeypatch, caplog, damage)
+    assert sorted(kinds) == ["aligned", "deterministic"] and "not readable json" in log
+
+
+def test_an_aligned_run_refingerprinted_as_the_oracle_is_not_reused(tmp_path, monkeypatch,
+                                                                    caplog):
+    import json
+
+    def swap(entries):
+        oracle, aligned = entries["oracle"], entries["aligned"]
+        key = json.loads(oracle.read_text())["fingerprint"]
+        rec = json.loads(aligned.read_text())
+        rec["fingerprint"] = key                   # the oracle's key, the aligned run
+        oracle.write_text(json.dumps(rec))
+        oracle.with_suffix(".npz").write_bytes(aligned.with_suffix(".npz").read_bytes())
+
+    kinds, log = _tamper_case(tmp_path, monkeypatch, caplog, swap)
+    assert sorted(kinds) == ["deterministic", "oracle"]
+    assert "the run of aligned, not of oracle" in log
+
+
+def test_a_peer_cache_inside_out_is_refused_before_any_work(tmp_path):
+    from casadi_wake.outputs import OutputError
+
+    with pytest.raises(OutputError, match="--peer-cache .* lies inside --out"):
+        study.run_study(tmp_path / "a", **ARGS, peer_cache=tmp_path / "a" / "peers")
+    assert not (tmp_path / "a").exists()

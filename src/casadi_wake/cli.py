@@ -181,6 +181,12 @@ def _scheduler(args) -> str:
     """The scheduler a command runs on, checked before any work."""
     from .tables.engine import check_scheduler, set_security
 
+    tls = [f for f, a in (("--tls-ca-file", "tls_ca_file"), ("--tls-cert", "tls_cert"),
+                          ("--tls-key", "tls_key")) if getattr(args, a, None)]
+    if tls and not getattr(args, "scheduler_file", None) and \
+            not str(args.scheduler).startswith("tls://"):
+        raise ValueError(f"{' '.join(tls)} given, but --scheduler {args.scheduler} does not "
+                         f"speak TLS: give a tls:// address (or leave out the certificates)")
     set_security(getattr(args, "tls_ca_file", None), getattr(args, "tls_cert", None),
                  getattr(args, "tls_key", None))
 
@@ -227,10 +233,15 @@ def _timezone_flag(p, config: bool = False):
                    "such as Europe/Paris, daylight saving included); stamps with offsets are "
                    "converted to UTC exactly" + (" (overrides data.timezone)" if config
                                                  else " (default UTC)"))
+    p.add_argument("--time-format", default=None,
+                   help="the format of SCADA time stamps that are not ISO 8601, in strftime "
+                   "codes (e.g. '%%d/%%m/%%Y %%H:%%M'); without it only ISO 8601 is read, as "
+                   "day/month order cannot be told from other text"
+                   + (" (overrides data.time_format)" if config else ""))
 
 
 def _set_timezone(args) -> None:
-    from .data.scada import set_naive_timezone
+    from .data.scada import set_naive_timezone, set_time_format
 
     if getattr(args, "timezone", None) is not None:
         try:
@@ -239,16 +250,24 @@ def _set_timezone(args) -> None:
             raise ValueError(f"--timezone {exc}") from None
     else:
         set_naive_timezone("UTC")
+    try:
+        set_time_format(getattr(args, "time_format", None))
+    except ValueError as exc:
+        raise ValueError(f"--time-format {exc}") from None
 
 
 def _with_timezone(cfg, args):
-    """The config with ``--timezone`` (if given) in ``data.timezone``."""
-    if getattr(args, "timezone", None) is None:
+    """The config with ``--timezone`` and ``--time-format`` (if given) in ``data``."""
+    given = {k: getattr(args, a, None) for k, a in (("timezone", "timezone"),
+                                                    ("time_format", "time_format"))}
+    given = {k: v for k, v in given.items() if v is not None}
+    if not given:
         return cfg
     try:
-        return cfg.replace(data={"timezone": args.timezone})
+        return cfg.replace(data=given)
     except ValueError as exc:
-        raise ValueError(str(exc).replace("config: data.timezone =", "--timezone =")) from None
+        raise ValueError(str(exc).replace("config: data.timezone =", "--timezone =").replace(
+            "config: data.time_format =", "--time-format =")) from None
 
 
 def _verbosity_parent() -> argparse.ArgumentParser:
@@ -269,8 +288,8 @@ LAYOUT_HELP = ("turbine table csv: turbine, x_m, y_m, rotor_diameter_m, rated_po
 
 def build_parser() -> argparse.ArgumentParser:
     common = _verbosity_parent()
-    parser = argparse.ArgumentParser(prog="casadi-wake", description=__doc__,
-                                     formatter_class=_Help, parents=[common])
+    parser = _Parser(prog="casadi-wake", description=__doc__, formatter_class=_Help,
+                     parents=[common])
     parser.add_argument("--version", action="version", version=f"casadi-wake {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     _add = sub.add_parser
@@ -383,24 +402,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _interrupt_line(args) -> str:
+    from .outputs import stage_path
+
     out = getattr(args, "out", None)
     keep = ""
     if out and args.command in ("table", "case-study", "demo"):
-        keep = f"; finished bins kept in {out} (--resume continues)"
+        n = sum(1 for p in stage_path(out).glob("**/bins/*.json") if p.name != "manifest.json")
+        keep = (f"; {n} finished bins kept in {out} (--resume continues)" if n else
+                "; no bin had finished, nothing kept")
+    elif out and args.command == "closed-loop":
+        n = len(list(stage_path(out).glob("tasks/*.json")))
+        keep = (f"; {n} finished tasks kept in {out} (--resume continues)" if n else "")
     return f"casadi-wake {args.command}: interrupted{keep}"
 
 
 MAX_MESSAGE = 700      # characters of an error line (a pasted 6 kB path stays readable)
 
 
-def _error_text(exc: BaseException) -> str:
-    """One line in the user's words: an OS error as "what: which file" (no errno, no repr),
-    anything longer than :data:`MAX_MESSAGE` shortened in its middle."""
+def _error_text(exc: BaseException, out=None) -> str:
+    """One line in the user's words: an OS error as "what: which file" (no errno, no repr;
+    one that names no file says the ``--out`` folder it happened in), anything longer than
+    :data:`MAX_MESSAGE` shortened in its middle, names that are not UTF-8 escaped."""
     if isinstance(exc, OSError) and exc.strerror and exc.filename is not None \
             and not str(exc).startswith("--"):
         msg = f"{exc.strerror.lower()}: {exc.filename}"
         if exc.filename2 is not None:
             msg += f" -> {exc.filename2}"
+    elif isinstance(exc, OSError) and not str(exc).startswith("--"):
+        what = (exc.strerror or " ".join(str(a) for a in exc.args if isinstance(a, str))
+                or type(exc).__name__).lower()
+        msg = what + (f" (while writing in --out {out})" if out else "")
     elif isinstance(exc, KeyError) and exc.args:
         msg = f"missing {exc.args[0]}"
     else:
@@ -412,7 +443,15 @@ def _error_text(exc: BaseException) -> str:
     if len(msg) > MAX_MESSAGE:
         half = MAX_MESSAGE // 2 - 2
         msg = msg[:half] + " ... " + msg[-half:]
-    return msg
+    return msg.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: what is wrong and where the options are listed (not
+    argparse's usage block)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def main(argv=None) -> int:
@@ -425,6 +464,11 @@ def main(argv=None) -> int:
     from .progress import configure
 
     configure(args.verbosity)
+    out = getattr(args, "out", None)
+    if out is not None and str(out).strip() == "":
+        print(f"casadi-wake {args.command}: error: --out is empty: name a folder",
+              file=sys.stderr)
+        return 2
     try:
         with interruptible():
             return args.func(args)
@@ -432,11 +476,11 @@ def main(argv=None) -> int:
         print(_interrupt_line(args), file=sys.stderr)
         return 130
     except (ValueError, OSError, KeyError) as exc:
-        print(f"casadi-wake {args.command}: error: {_error_text(exc)}", file=sys.stderr)
+        print(f"casadi-wake {args.command}: error: {_error_text(exc, out)}", file=sys.stderr)
         return 2
     except Exception as exc:  # noqa: BLE001 - the CLI reports, it never shows a traceback
         print(f"casadi-wake {args.command}: unexpected error ({type(exc).__name__}): "
-              f"{_error_text(exc)}", file=sys.stderr)
+              f"{_error_text(exc, out)}", file=sys.stderr)
         return 1
 
 

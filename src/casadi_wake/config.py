@@ -82,6 +82,12 @@ def _timezone(x: str) -> str:
     return check_timezone(x)
 
 
+def _time_format(x: str | None) -> str | None:
+    from .data.scada import check_time_format
+
+    return check_time_format(x)
+
+
 def _period(x):
     if len(x) != 2:
         raise ValueError(f"must be [start, end], got {value_text(list(x))}")
@@ -106,11 +112,25 @@ class Section(BaseModel):
 
 
 # --------------------------------------------------------------------------- sections
+#: the largest farm a configuration may describe (turbines): the model's pair terms grow as
+#: the square of the count; the largest farms built today have a few hundred turbines
+MAX_TURBINES = 2000
+#: the finest direction-bin step (deg): 36,000 bins per speed
+MIN_DIRECTION_STEP_DEG = 0.01
+
+
 class GridSpec(Section):
     rows: PositiveInt
     cols: PositiveInt
     spacing_d: Positive
     diameter_m: Positive = 126.0
+
+    @model_validator(mode="after")
+    def _size(self):
+        if self.rows * self.cols > MAX_TURBINES:
+            raise ValueError(f"rows x cols = {self.rows * self.cols:,} turbines; a farm holds "
+                             f"at most {MAX_TURBINES:,} here")
+        return self
 
 
 class InlineLayout(Section):
@@ -118,6 +138,13 @@ class InlineLayout(Section):
     y_m: Degrees
     diameter_m: Positive
     names: Annotated[list[str], AfterValidator(tuple), _AS_LIST] = ()
+
+    @model_validator(mode="after")
+    def _size(self):
+        n = max(len(self.x_m), len(self.y_m))
+        if n > MAX_TURBINES:
+            raise ValueError(f"{n:,} turbines; a farm holds at most {MAX_TURBINES:,} here")
+        return self
 
 
 def _turbine_source(x: str) -> str:
@@ -148,6 +175,8 @@ class FarmConfig(Section):
     def _floris_exists(cls, path):
         if path is not None and not Path(path).is_file():
             raise ValueError(not_found("FLORIS input file", path))
+        if path is not None:
+            _bounded_yaml(path)
         return path
 
     @model_validator(mode="after")
@@ -217,6 +246,9 @@ class DataConfig(Section):
     # the zone of SCADA time stamps without an offset (an IANA name such as "Europe/Paris");
     # stamps with offsets ("+02:00", "Z") are converted to UTC exactly
     timezone: Annotated[str, AfterValidator(_timezone)] = "UTC"
+    # the format of time stamps that are not ISO 8601 (strftime codes, e.g. "%d/%m/%Y %H:%M");
+    # default: ISO 8601 only (day/month order cannot be told from other text)
+    time_format: Annotated[str | None, AfterValidator(_time_format)] = None
     time_range: Period | None = None         # [start, end) UTC of the calibration data
     northing: bool = True
     n_scenarios: Annotated[int, Field(ge=1, le=99)] = 9
@@ -239,13 +271,20 @@ class DataConfig(Section):
         return self
 
 
+def _direction_step(v: float) -> float:
+    if not MIN_DIRECTION_STEP_DEG <= v <= 180.0:
+        raise ValueError(f"the direction step must lie in [{MIN_DIRECTION_STEP_DEG:g}, 180] deg "
+                         f"({360 / MIN_DIRECTION_STEP_DEG:,.0f} bins per speed at most)")
+    return v
+
+
 class BinsConfig(Section):
     # speed-bin centres (m/s), or "turbine": cut-in to cut-out of farm.turbine in steps of
     # 2 x speed_half_width_ms
     speeds_ms: Union[Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST],
                      Literal["turbine"]] = (5.0, 7.0, 9.0)
     speed_half_width_ms: Positive = 1.0
-    direction_step_deg: Annotated[FiniteFloat, Field(gt=0.0, le=180.0)] = 5.0
+    direction_step_deg: Annotated[FiniteFloat, AfterValidator(_direction_step)] = 5.0
     direction_half_width_deg: Positive = 2.5
     directions_deg: Annotated[list[Annotated[FiniteFloat, Field(ge=0.0, lt=360.0)]],
                               AfterValidator(_non_empty_unique), _AS_LIST] | None = None
@@ -346,18 +385,35 @@ class CaseStudyConfig(Section):
         return self
 
 
+def _bounded_yaml(path) -> None:
+    """A FLORIS input refused before FLORIS reads it: too large, aliases that expand past the
+    cap, a repeated key (:mod:`casadi_wake.safe_yaml`)."""
+    from .safe_yaml import check_yaml_file
+
+    check_yaml_file(path, "FLORIS input")
+
+
 def _floris_input(x: str) -> str:
     if x != "defaults" and not Path(x).is_file():
         raise ValueError(not_found("FLORIS input file", x))
+    if x != "defaults":
+        _bounded_yaml(x)
     return x
+
+
+def _period_min(v: float) -> float:
+    """An update period (minutes) of at least 2 s: the loop's 1-s inflow needs two samples."""
+    if not v * 60.0 >= 2.0:
+        raise ValueError("an update period must be at least 2 s (0.0333 min)")
+    return v
 
 
 class ClosedLoopConfig(Section):
     hours: Annotated[FiniteFloat, Field(gt=0.0, le=1000.0)] = 9.0
     seeds: Annotated[int, Field(ge=1, le=1000)] = 1
     first_seed: Annotated[int, Field(ge=0)] = 0
-    periods_min: Annotated[list[Positive], AfterValidator(_non_empty_unique), _AS_LIST] = (
-        12.5, 18.75, 25.0)
+    periods_min: Annotated[list[Annotated[FiniteFloat, AfterValidator(_period_min)]],
+                           AfterValidator(_non_empty_unique), _AS_LIST] = (12.5, 18.75, 25.0)
     # plants: FLORIS GCH ("floris"), FLORIS cumulative curl ("floris-cc"), the own model
     plant: Annotated[list[Literal[PLANTS]], _ONE_OR_LIST,  # type: ignore[valid-type]
                      AfterValidator(_non_empty_unique), _AS_LIST] = ("floris",)

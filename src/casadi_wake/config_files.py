@@ -39,10 +39,14 @@ def read_config_file(path) -> dict:
         raise _error(f"config file {path}: {(exc.strerror or str(exc)).lower()}") from None
     if not found:
         raise _error(not_found("config file", path))
+    from .safe_yaml import YamlInputError, check_yaml, read_text
+
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise _error(f"config {path}: cannot read it ({exc})") from None
+        text = read_text(path, "config")        # bounded; a byte-order mark dropped
+        if path.suffix in (".yaml", ".yml"):
+            check_yaml(text, f"config {path}")   # aliases bounded, duplicate keys refused
+    except YamlInputError as exc:
+        raise _error(str(exc)) from None
     if path.suffix == ".toml":
         import tomllib
 
@@ -119,10 +123,12 @@ def floris_rotor_averaging(path: str) -> dict:
     with pyyaml: a broken file is reported where FLORIS reads it)."""
     import yaml
 
+    from .safe_yaml import load_yaml
+
     try:
-        d = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return {}
+        d = load_yaml(path, "FLORIS input")
+    except (OSError, ValueError, yaml.YAMLError):
+        return {}                   # reported where the FLORIS input is read
     if not isinstance(d, dict):
         return {}
     out = {}

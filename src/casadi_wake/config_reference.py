@@ -68,6 +68,9 @@ DESCRIPTIONS = {
     "data.scada": "SCADA csv (default: the shipped La Haute Borne 2014 file).",
     "data.timezone": "Zone of SCADA time stamps without an offset (an IANA name such as "
                      "`Europe/Paris`); stamps with offsets are converted to UTC exactly.",
+    "data.time_format": "Format of SCADA time stamps that are not ISO 8601, in strftime "
+                        "codes (e.g. `%d/%m/%Y %H:%M`); default: ISO 8601 only, since the "
+                        "order of day and month cannot be told from other text.",
     "data.time_range": "`[start, end)` of the calibration data (UTC dates or times).",
     "data.northing": "Correct each turbine's nacelle direction for its northing offset.",
     "data.n_scenarios": "Parameter scenarios per bin (EnKF or posterior draws).",

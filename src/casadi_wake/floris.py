@@ -72,8 +72,10 @@ def floris_model(config="defaults"):
             raise FileNotFoundError(f"{where} not found (looked at {path.absolute()})")
         import yaml
 
+        from .safe_yaml import load_yaml
+
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = load_yaml(path, "FLORIS input")    # bounded before FLORIS reads it
         except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
             raise ValueError(f"{where} is not valid YAML: {' '.join(str(exc).split())[:200]}"
                              ) from None

@@ -317,8 +317,10 @@ class Turbine:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"turbine YAML not found: {str(path)!r}")
+        from .safe_yaml import load_yaml
+
         try:
-            d = yaml.safe_load(path.read_text(encoding="utf-8"))
+            d = load_yaml(path, "turbine YAML")
         except yaml.YAMLError as exc:
             raise ValueError(f"turbine YAML {path}: not valid YAML ({' '.join(str(exc).split())[:100]})") \
                 from None

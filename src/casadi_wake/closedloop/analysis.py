@@ -47,7 +47,9 @@ def update_table(results: dict) -> pd.DataFrame:
                              gain_sd_log=h.get("gain_sd_log", np.nan),
                              status=h.get("status", ""),
                              n_observations=h.get("n_observations", 0)))
-    return pd.DataFrame(rows, columns=COLUMNS)
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    numeric = [c for c in COLUMNS if c not in ("plant", "controller", "status")]
+    return df.astype({c: float for c in numeric}) if df.empty else df   # typed when empty
 
 
 def prediction_skill(updates: pd.DataFrame) -> pd.DataFrame:

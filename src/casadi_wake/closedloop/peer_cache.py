@@ -34,7 +34,7 @@ CACHED = ("aligned", "floris_table", "oracle")
 PEER_SOURCES = ("closedloop/simulate.py", "closedloop/controllers.py", "closedloop/peers.py",
                 "closedloop/plant.py", "closedloop/inflow.py", "closedloop/setup.py",
                 "angles.py", "farm.py", "floris.py", "geometry.py", "turbine.py",
-                "_validate.py", "messages.py")
+                "_validate.py", "messages.py", "safe_yaml.py")
 #: ... and on the model plant, whose powers come from the package's own model.
 MODEL_PLANT_SOURCES = ("model.py", "graph/wake.py", "graph/__init__.py", "deflection.py",
                        "pairs.py")
@@ -89,13 +89,36 @@ class PeerCache:
     def _name(self, key: str) -> str:
         return f"run_{key[:40]}"
 
-    def load(self, key: str):
-        """The cached :class:`~casadi_wake.closedloop.simulate.LoopResult` of ``key``, or
-        None."""
-        runs = load_runs(self.folder, self._name(key), key)
+    def load(self, key: str, kind: str | None = None, period_min: float | None = None,
+             n_seconds: int | None = None, n_turbines: int | None = None):
+        """The cached :class:`~casadi_wake.closedloop.simulate.LoopResult` of ``key``, or None
+        (also, with a warning naming the file, for an entry whose arrays do not match the
+        sha256 its json recorded, cannot be read, or is not the run asked for: another
+        controller ``kind`` or update period ``period_min`` (minutes), or another length
+        ``n_seconds`` (s) or number of turbines ``n_turbines``)."""
+        from .store import _damaged
+
+        name = self._name(key)
+        runs = load_runs(self.folder, name, key)
         if runs is None:
             return None
-        return next(iter(runs.values()))
+        if len(runs) != 1:
+            _damaged(self.folder / f"{name}.json", "holds more than one run")
+            return None
+        (period, stored_kind), res = next(iter(runs.items()))
+        wrong = []
+        if kind is not None and (stored_kind != kind or res.controller != kind):
+            wrong.append(f"the run of {res.controller}, not of {kind}")
+        if period_min is not None and float(period) != float(period_min):
+            wrong.append(f"an update period of {period:g} min, not {period_min:g}")
+        if n_seconds is not None and res.power_tn.shape[0] != int(n_seconds):
+            wrong.append(f"{res.power_tn.shape[0]} s, not {int(n_seconds)}")
+        if n_turbines is not None and res.power_tn.shape[1] != int(n_turbines):
+            wrong.append(f"{res.power_tn.shape[1]} turbines, not {int(n_turbines)}")
+        if wrong:
+            _damaged(self.folder / f"{name}.json", "holds " + ", ".join(wrong))
+            return None
+        return res
 
     def store(self, key: str, result) -> None:
         """Store one finished run under ``key`` (never replacing an entry)."""

@@ -154,6 +154,8 @@ def _peer_lines(kinds) -> list[str]:
 
 
 def _row(e, p, ti, period, a, b):
+    if e.empty:                      # one controller alone: nothing is paired
+        return None
     g = e[(e.plant == p) & (e.turbulence_intensity == ti) & (e.period_min == period)
           & (e.controller == a) & (e.versus == b)]
     return next(g.itertuples()) if len(g) else None

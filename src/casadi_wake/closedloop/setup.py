@@ -102,7 +102,9 @@ def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers
             key = peer_key(peers[1], spec.turbulence_intensity, seed, period, kind,
                            spec.duration_s / 3600.0, advection_delay, model.power_exponent,
                            floris_config)
-            hit = None if key is None else peers[0].load(key)
+            hit = None if key is None else peers[0].load(
+                key, kind=kind, period_min=period, n_seconds=int(inflow.time_s.size),
+                n_turbines=farm.n_turbines)
             if hit is not None:
                 hit.from_cache = True
                 out[(period, kind)] = hit

@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import shutil
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -90,13 +91,41 @@ def save_runs(folder: Path, name: str, runs: dict, fingerprint: str) -> None:
         meta.append(dict(period_min=period, kind=kind, controller=res.controller,
                          reference=int(res.reference), wall_time_s=float(res.wall_time_s),
                          history=_history_json(res.history)))
+    from ..outputs import file_digest
+
     tmp = folder / f".{name}.npz.tmp"
     with open(tmp, "wb") as f:
         np.savez(f, **arrays)
+    digest = file_digest(tmp)
     os.replace(tmp, folder / f"{name}.npz")
     tmp = folder / f".{name}.json.tmp"
-    tmp.write_text(json.dumps(dict(fingerprint=fingerprint, runs=meta)))
+    tmp.write_text(json.dumps(dict(fingerprint=fingerprint, arrays_sha256=digest, runs=meta)))
     os.replace(tmp, folder / f"{name}.json")
+
+
+def _damaged(path: Path, why: str) -> None:
+    from ..progress import log
+
+    log.warning("closed-loop: %s %s; it is computed again (the file is left as it is)", path,
+                why)
+
+
+def _check_arrays(arr: dict) -> str | None:
+    """What is wrong with one run's arrays (None if their shapes and values are those of a
+    run): per-second (seconds, turbines) powers, nacelle and misalignment angles, per-update
+    (updates, turbines) set-points and (updates,) times."""
+    p = arr["power_tn"]
+    if p.ndim != 2 or p.shape[0] < 1 or p.shape[1] < 1:
+        return "holds no (seconds, turbines) powers"
+    for a in ("nacelle_deg_tn", "gamma_deg_tn"):
+        if arr[a].shape != p.shape:
+            return f"holds {a} of another shape than its powers"
+    k = arr["update_time_s"]
+    if k.ndim != 1 or arr["setpoints_kn"].shape != (k.size, p.shape[1]):
+        return "holds set-points that do not match its update times or turbines"
+    if not all(np.isfinite(arr[a]).all() for a in ARRAYS):
+        return "holds values that are not finite numbers"
+    return None
 
 
 def load_runs(folder: Path, name: str, fingerprint: str) -> dict | None:
@@ -106,17 +135,35 @@ def load_runs(folder: Path, name: str, fingerprint: str) -> dict | None:
     js, npz = folder / f"{name}.json", folder / f"{name}.npz"
     if not (js.is_file() and npz.is_file()):
         return None
-    meta = json.loads(js.read_text())
-    if meta.get("fingerprint") != fingerprint:
+    try:
+        meta = json.loads(js.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        _damaged(js, "is not readable json")
         return None
-    with np.load(npz, allow_pickle=False) as z:
-        runs = {}
-        for j, m in enumerate(meta["runs"]):
-            arr = {a: z[f"{j}_{a}"] for a in ARRAYS}
-            runs[(m["period_min"], m["kind"])] = LoopResult(
-                m["controller"], m["period_min"], arr["power_tn"], arr["nacelle_deg_tn"],
-                arr["gamma_deg_tn"], arr["setpoints_kn"], arr["update_time_s"],
-                m["reference"], m["wall_time_s"], _history_back(m["history"]))
+    if not isinstance(meta, dict) or meta.get("fingerprint") != fingerprint:
+        return None
+    from ..outputs import file_digest
+
+    if meta.get("arrays_sha256") != file_digest(npz):
+        _damaged(npz, "does not match the sha256 its json recorded (changed or damaged)")
+        return None
+    try:
+        with np.load(npz, allow_pickle=False) as z:
+            runs = {}
+            for j, m in enumerate(meta["runs"]):
+                arr = {a: np.asarray(z[f"{j}_{a}"]) for a in ARRAYS}
+                why = _check_arrays(arr)
+                if why is not None:
+                    _damaged(npz, why)
+                    return None
+                runs[(m["period_min"], m["kind"])] = LoopResult(
+                    m["controller"], m["period_min"], arr["power_tn"], arr["nacelle_deg_tn"],
+                    arr["gamma_deg_tn"], arr["setpoints_kn"], arr["update_time_s"],
+                    m["reference"], m["wall_time_s"], _history_back(m["history"]))
+    except (OSError, ValueError, KeyError, TypeError, IndexError, EOFError,
+            zipfile.BadZipFile) as exc:
+        _damaged(npz, f"cannot be read ({' '.join(str(exc).split()) or type(exc).__name__})")
+        return None
     return runs
 
 

@@ -73,6 +73,10 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         raise ValueError("seeds must name at least one inflow seed, got none")
     if not periods_min:
         raise ValueError("periods_min must name at least one update period, got none")
+    for p in periods_min:
+        if not float(p) * 60.0 >= 2.0:
+            raise ValueError(f"periods_min = {p:g}: an update period must be at least 2 s "
+                             f"(0.0333 min)")
     if not hours > 0:
         raise ValueError(f"hours must be > 0, got {hours:g}")
     for p in plants:
@@ -92,7 +96,8 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         floris_config=floris_config)
     outputs = OutputSet(out, "closed-loop", resume=resume, restart=restart,
                         overwrite=overwrite, resumable=True, fingerprint=fingerprint,
-                        inputs=inputs)                          # refused before any work
+                        inputs={**(inputs or {}), "--peer-cache": peer_cache})
+    # (refused before any work; a peer cache inside --out too: a run may replace it)
     if peer_cache is not None:
         from .peer_cache import PeerCache
 

@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from .northing import apply_northing, calibrate_northing
-from .scada import QualityReport, naive_timezone, quality_filter, read_scada, shipped_path
+from .scada import (LA_HAUTE_BORNE_COLUMNS, QualityReport, check_power_units, naive_timezone,
+                    quality_filter, read_scada, shipped_path, time_format)
 
 
 @dataclass
@@ -98,7 +99,7 @@ def _cache_key(source, farm, layout_table, time_range, northing, columns, rated_
             pd.util.hash_pandas_object(layout_table, index=False).sum(),
             None if time_range is None else tuple(map(str, time_range)), bool(northing),
             None if columns is None else tuple(sorted(columns.items())), rated_power, period,
-            naive_timezone())
+            naive_timezone(), time_format())
 
 
 def prepare_scada(source, farm, layout_table: pd.DataFrame, time_range=None,
@@ -136,6 +137,8 @@ def _prepare(source, farm, layout_table, time_range, northing, columns, rated_po
              what) -> PreparedScada:
     rated = rated_power_kw(layout_table, rated_power)
     raw = read_scada(load_scada_table(source), columns=columns, turbines=farm.names)
+    check_power_units(raw, rated, (columns or LA_HAUTE_BORNE_COLUMNS).get("power_kw",
+                                                                         "power_kw"))
     raw = select_period(raw, time_range, what)
     clean, report = quality_filter(raw, rated)
     if clean.empty:

@@ -131,7 +131,37 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
 
 
 _NAIVE_TIMEZONE = "UTC"
-_OFFSET = r"(?:Z|[+-]\d{2}(?::?\d{2})?)$"
+_TIME_FORMAT: str | None = None
+#: ISO 8601 as SCADA exports write it: a date, optionally a time, an offset only after a time
+_ISO = (r"^\d{4}-\d{2}-\d{2}(?:[T ]\d{2}:\d{2}(?::\d{2}(?:\.\d+)?)?"
+        r"(?P<offset>Z|[+-]\d{2}(?::?\d{2})?)?)?$")
+
+
+def set_time_format(fmt: str | None) -> str | None:
+    """The format of SCADA time stamps that are not ISO 8601 (``--time-format``,
+    ``data.time_format``, strftime codes such as ``%d/%m/%Y %H:%M``); None (the default):
+    only ISO 8601 (``2014-01-31 10:00``) is read, since day/month order cannot be told from
+    the text of other formats."""
+    global _TIME_FORMAT
+    _TIME_FORMAT = check_time_format(fmt)
+    return _TIME_FORMAT
+
+
+def check_time_format(fmt: str | None) -> str | None:
+    """``fmt`` if it is a strftime format with a year, month and day, else ValueError."""
+    if fmt in (None, ""):
+        return None
+    fmt = str(fmt)
+    missing = [c for c in ("%Y", "%m", "%d") if c not in fmt and not (
+        c == "%Y" and "%y" in fmt) and not (c == "%m" and ("%b" in fmt or "%B" in fmt))]
+    if missing:
+        raise ValueError(f"{fmt} is not a time-stamp format with a year, month and day "
+                         f"(strftime codes such as %d/%m/%Y %H:%M; missing {' '.join(missing)})")
+    return fmt
+
+
+def time_format() -> str | None:
+    return _TIME_FORMAT
 
 
 def set_naive_timezone(zone: str | None) -> str:
@@ -157,24 +187,45 @@ def naive_timezone() -> str:
     return _NAIVE_TIMEZONE
 
 
-def _parse_times(values: pd.Series, timezone: str | None) -> pd.Series:
+def _parse_times(values: pd.Series, timezone: str | None,
+                 fmt: str | None = None) -> pd.Series:
     """UTC time stamps from ISO 8601 text or datetimes: stamps with offsets (e.g. daylight
     saving's ``+01:00``/``+02:00``, or ``Z``) converted exactly, naive ones read in
-    ``timezone`` (default :func:`naive_timezone`); a mix of the two is refused."""
+    ``timezone`` (default :func:`naive_timezone`); a mix of the two is refused. Text that is
+    not ISO 8601 (``31/01/2014 10:00``) is refused unless its format ``fmt`` (default
+    :func:`time_format`) is given: day/month order cannot be told from such text."""
     zone = timezone or _NAIVE_TIMEZONE
+    fmt = fmt if fmt is not None else _TIME_FORMAT
     values = pd.Series(values).reset_index(drop=True)
     if pd.api.types.is_datetime64_any_dtype(values):
         t = values
+    elif fmt is not None:
+        text = values.astype(str).str.strip()
+        t = pd.to_datetime(text.where(values.notna()), errors="coerce", format=fmt,
+                           utc="%z" in fmt)
+        bad = t.isna() & values.notna()
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"time stamp {text.iloc[i]} (row {i}) does not match the time "
+                             f"format {fmt} ({int(bad.sum())} rows)")
     else:
         text = values.astype(str).str.strip()
-        aware = text.str.contains(_OFFSET, regex=True) & values.notna()
+        parts = text.str.extract(_ISO)
+        iso = text.str.match(_ISO) | values.isna()
+        if not iso.all():
+            i = int(np.flatnonzero(~iso)[0])
+            raise ValueError(f"unparseable time stamp {text.iloc[i]} (row {i}): not ISO "
+                             f"8601 (YYYY-MM-DD HH:MM:SS), and the order of day and month "
+                             f"cannot be told from other text; give its format with --time-format (or "
+                             f"data.time_format), e.g. %d/%m/%Y %H:%M")
+        aware = parts["offset"].notna() & values.notna()
         if aware.any() and not aware[values.notna()].all():
             i = int(np.flatnonzero(~aware & values.notna())[0])
             j = int(np.flatnonzero(aware)[0])
             raise ValueError(f"time stamps mix offsets and none: {text.iloc[j]} (row {j}) has "
                              f"one, {text.iloc[i]} (row {i}) has not; give every stamp an "
                              f"offset, or none and --timezone")
-        t = pd.to_datetime(text.where(values.notna()), errors="coerce", format="mixed",
+        t = pd.to_datetime(text.where(values.notna()), errors="coerce", format="ISO8601",
                            utc=bool(aware.any()))
     bad = t.isna()
     if bad.any():
@@ -191,6 +242,23 @@ def _parse_times(values: pd.Series, timezone: str | None) -> pd.Series:
                              f"offsets")
         t = local
     return t.dt.tz_convert("UTC")
+
+
+def check_power_units(df: pd.DataFrame, rated_power_kw: float, column: str = "power_kw"
+                      ) -> None:
+    """Refuse SCADA whose power is far above the layout's rated power ``rated_power_kw`` (kW)
+    at some turbine (more than 1.5 times: a column in W, not kW, is 1000 times), one line
+    naming the column ``column`` (the source's name), the turbine and the value."""
+    p = pd.to_numeric(df["power_kw"], errors="coerce")
+    top = p.where(np.isfinite(p)).groupby(df["turbine"]).max()
+    over = top[top > 1.5 * rated_power_kw]
+    if len(over):
+        t, v = over.index[0], float(over.iloc[0])
+        raise ValueError(f"SCADA column {column} reaches {v:,.0f} at turbine {t}, "
+                         f"{v / rated_power_kw:,.0f} times the layout's rated power "
+                         f"({rated_power_kw:,.0f} kW): give power in kW (a column in W is "
+                         f"1000 times too large)" + (f"; {len(over)} turbines" if len(over) > 1
+                                                     else ""))
 
 
 def _wide_to_long(raw: pd.DataFrame, cols: dict, turbines) -> pd.DataFrame:

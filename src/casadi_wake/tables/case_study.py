@@ -234,9 +234,10 @@ def case_study(cfg, out, scheduler="local", progress=False, resume=False,
     from .run import config_inputs
 
     cfg = load_config(cfg)
-    from ..data.scada import set_naive_timezone
+    from ..data.scada import set_naive_timezone, set_time_format
 
     set_naive_timezone(cfg.data.timezone)
+    set_time_format(cfg.data.time_format)
     with OutputSet(out, "case-study", resume=resume, restart=restart, overwrite=overwrite,
                    inputs=config_inputs(cfg, config_path)) as work:
         res = run_case(cfg.case_study.name, cfg, work, scheduler=scheduler, progress=progress,

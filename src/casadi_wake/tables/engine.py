@@ -199,15 +199,33 @@ def _warn_if_open(address: str) -> None:
     submits: say so (once per address)."""
     if address.startswith("tls://") or address in _WARNED:
         return
-    host = address.split("://", 1)[-1].rsplit(":", 1)[0].strip("[]")
-    if host in ("localhost", "::1") or host.startswith("127."):
+    if _is_loopback(address):
         return
     _WARNED.add(address)
     from ..progress import log
 
-    log.warning("the scheduler %s is plain TCP: anyone who can reach it can run code on its "
+    scheme = address.split("://", 1)[0] if "://" in address else "tcp"
+    what = {"ws": "plain WebSocket", "wss": "WebSocket over TLS without this client's "
+            "certificates", "inproc": "in-process"}.get(scheme, "plain TCP")
+    log.warning("the scheduler %s is %s: anyone who can reach it can run code on its "
                 "workers; use it only on a network you trust (tls:// with --tls-* "
-                "certificates otherwise)", address)
+                "certificates otherwise)", address, what)
+
+
+def _is_loopback(address: str) -> bool:
+    """Whether a scheduler address names this machine: ``localhost``, or an IP address of
+    the loopback network (``127.0.0.0/8``, ``::1``), parsed as an address (so
+    ``127.evil.example`` is not one)."""
+    import ipaddress
+
+    rest = address.split("://", 1)[-1]
+    host = rest[1:].split("]", 1)[0] if rest.startswith("[") else rest.rsplit(":", 1)[0]
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
 _WARNED: set = set()

@@ -244,9 +244,10 @@ def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False
         The tidy table: one row per strategy, bin and turbine.
     """
     cfg = load_config(cfg)
-    from ..data.scada import set_naive_timezone
+    from ..data.scada import set_naive_timezone, set_time_format
 
     set_naive_timezone(cfg.data.timezone)
+    set_time_format(cfg.data.time_format)
     with OutputSet(out, "table", resume=resume, restart=restart, overwrite=overwrite,
                    inputs=config_inputs(cfg, config_path)) as work:
         return synthesize_into(cfg, work, calibration, scheduler=scheduler, resume=resume,
