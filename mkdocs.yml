@@ -6,6 +6,7 @@ strict: true
 exclude_docs: |
   /gen_pages.py
   /reference_pages.py
+  /tutorials/*.py
 not_in_nav: |
   /results/**/*.md
 
@@ -33,21 +34,27 @@ markdown_extensions:
   - pymdownx.arithmatex:
       generic: true
 
+# MathJax 3 served from the site itself (docs/gen_pages.py copies it from the docs extra):
+# the equations render with no network
 extra_javascript:
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax-config.js
+  - javascripts/mathjax/tex-mml-chtml.js
+extra_css:
+  - stylesheets/extra.css
 
 plugins:
   - search
   - gen-files:
       scripts:
         - docs/gen_pages.py
+  # the tutorials are executed by docs/gen_pages.py (once per version of their source and
+  # the package's, cached in .cache/tutorials/) and rendered here from the executed notebooks
   - mkdocs-jupyter:
-      include: ["tutorials/*.py"]
-      execute: true
+      include: ["tutorials/*.ipynb"]
+      execute: false
       allow_errors: false
       include_source: true
       ignore_h1_titles: false
-      cache: false
   - mkdocstrings:
       default_handler: python
       handlers:
@@ -67,12 +74,12 @@ plugins:
 nav:
   - Home: index.md
   - Tutorials:
-      - 1 The model: tutorials/t1_model.py
-      - 2 SCADA to scenarios: tutorials/t2_scada_to_scenarios.py
-      - 3 Tables and AEP for La Haute Borne: tutorials/t3_tables_aep.py
-      - 4 From a FLORIS farm YAML to a table: tutorials/t4_floris_yaml.py
-      - 5 The closed loop: tutorials/t5_closed_loop.py
-      - 6 A large farm on a Dask cluster: tutorials/t6_dask.py
+      - 1 The model: tutorials/t1_model.ipynb
+      - 2 SCADA to scenarios: tutorials/t2_scada_to_scenarios.ipynb
+      - 3 Tables and AEP for La Haute Borne: tutorials/t3_tables_aep.ipynb
+      - 4 From a FLORIS farm YAML to a table: tutorials/t4_floris_yaml.ipynb
+      - 5 The closed loop: tutorials/t5_closed_loop.ipynb
+      - 6 A large farm on a Dask cluster: tutorials/t6_dask.ipynb
   - User guide:
       - The model: guide/model.md
       - Turbines, energy and FLORIS: guide/turbines_energy_floris.md
@@ -91,10 +98,14 @@ nav:
   - Results: results/index.md
   - API reference:
       - casadi_wake: reference/casadi_wake.md
+      - casadi_wake.wake: reference/wake.md
+      - casadi_wake.wake.graph: reference/graph.md
+      - casadi_wake.data: reference/data.md
       - casadi_wake.control: reference/control.md
-      - casadi_wake.graph: reference/graph.md
       - casadi_wake.estimation: reference/estimation.md
       - casadi_wake.skill: reference/skill.md
       - casadi_wake.tables: reference/tables.md
       - casadi_wake.energy: reference/energy.md
       - casadi_wake.closedloop: reference/closedloop.md
+      - casadi_wake.bridges: reference/bridges.md
+      - casadi_wake.config: reference/config.md

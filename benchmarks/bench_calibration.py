@@ -10,7 +10,6 @@ batched design avoids), as the in-run reference. Writes ``calibration.json`` / `
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -18,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from casadi_wake.calibration import calibrate, utility_model
+from casadi_wake.estimation.calibration import calibrate, utility_model
 from casadi_wake.data.scada import read_layout
 from casadi_wake.estimation import EnKFSettings, estimate_parameters
-from casadi_wake.metadata import run_metadata
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 
 def one_bin(model, farm):
@@ -42,10 +42,10 @@ def looped_members(model, farm, n_members=100, n_iterations=10, runs=10):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("calibration", __doc__)
+    ap = bench.parser
     ap.add_argument("--repeats", type=int, default=10)
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model = utility_model()

@@ -8,7 +8,6 @@ Writes ``closed_loop.json`` / ``closed_loop.md`` with the total and per-run wall
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import tempfile
@@ -17,20 +16,22 @@ from pathlib import Path
 
 from casadi_wake.closedloop.controllers import PACKAGE_CONTROLLERS
 from casadi_wake.closedloop.study import run_study
-from casadi_wake.metadata import run_metadata
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("closed_loop", __doc__)
+    ap = bench.parser
     ap.add_argument("--hours", type=float, default=9.0)
     ap.add_argument("--plant", default="floris")
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
-    res = run_study(tempfile.mkdtemp(), hours=args.hours, seeds=(0,), plant=args.plant,
-                    controllers=PACKAGE_CONTROLLERS, progress=False)
+    res = run_study(tempfile.mkdtemp(), dict(hours=args.hours, plant=args.plant,
+                                             controllers=list(PACKAGE_CONTROLLERS)),
+                    progress=False)
     total = time.perf_counter() - t
     runs = res["runs"]
     meta = run_metadata(config=vars(args))

@@ -14,7 +14,6 @@ evaluation-plus-gradient with its evaluation alone. Writes ``model.json`` and ``
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -23,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from casadi_wake import LiftingLineModel, WindFarm
-from casadi_wake.metadata import run_metadata
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 
 def median_time(fn, repeats):
@@ -115,10 +115,10 @@ def build_time(n):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("model", __doc__)
+    ap = bench.parser
     ap.add_argument("--repeats", type=int, default=30)
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 

@@ -11,7 +11,6 @@ the same inflow seeds; the plant's cost per call of 25-2,750 conditions).
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
@@ -19,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from casadi_wake.closedloop import Controller, generate_inflow, simulate
-from casadi_wake.closedloop.study import _study_parts
-from casadi_wake.metadata import run_metadata
+from casadi_wake.closedloop.setup import study_parts
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 STRIDES_S = (30, 60, 90)
 
@@ -49,14 +49,14 @@ def plant_costs(plant, n_turbines: int, sizes=(25, 275, 750, 2750), repeat: int 
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("oracle", __doc__)
+    ap = bench.parser
     ap.add_argument("--plant", default="floris", choices=("floris", "floris-cc"))
     ap.add_argument("--ti", type=float, default=0.10)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--hours", type=float, default=1.5)
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
-    farm, spec, plant, model, ref, _ = _study_parts(args.hours, args.plant, "defaults", None,
+    args = bench.parse(argv)
+    farm, spec, plant, model, ref, _ = study_parts(args.hours, args.plant, "defaults", None,
                                                     args.ti)
     costs = plant_costs(plant, farm.n_turbines)
     rows = []

@@ -27,6 +27,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from _harness import Bench
 
 GRIDS = {9: 3, 25: 5, 100: 10, 225: 15, 400: 20}
 SPACING_D = 7.0
@@ -35,8 +36,8 @@ DIAMETER_M = 126.0
 
 def _case(n: int, scenarios: int, hessian: str) -> dict:
     from casadi_wake import LiftingLineModel, ScenarioSet, SetpointOptimizer, WindFarm
-    from casadi_wake.graph.wake import WakeGraph
-    from casadi_wake.pairs import sector_key, sector_structure
+    from casadi_wake.wake.graph.wake import WakeGraph
+    from casadi_wake.wake.pairs import sector_key, sector_structure
 
     rows = GRIDS[n]
     farm = WindFarm.grid(rows, rows, SPACING_D, DIAMETER_M)
@@ -133,7 +134,8 @@ def _fmt(x, unit="s"):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("scaling", __doc__)
+    ap = bench.parser
     ap.add_argument("--sizes", type=int, nargs="+", default=list(GRIDS))
     ap.add_argument("--floris-timeout", type=float, default=600.0)
     ap.add_argument("--case-timeout", type=float, default=900.0)
@@ -144,17 +146,16 @@ def main(argv=None):
     ap.add_argument("--exact-max-n", type=int, default=225,
                     help="largest N solved with the exact Hessian as well (its symbolic "
                     "build grows steeply: 225 turbines x 9 scenarios take minutes and GBs)")
-    ap.add_argument("--out", default="results/benchmarks")
     ap.add_argument("--case", nargs=3, metavar=("N", "S", "HESSIAN"), help=argparse.SUPPRESS)
     ap.add_argument("--floris-case", type=int, help=argparse.SUPPRESS)
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     if args.case:
         print(json.dumps(_case(int(args.case[0]), int(args.case[1]), args.case[2])))
         return 0
     if args.floris_case:
         print(json.dumps(_floris(args.floris_case)))
         return 0
-    from casadi_wake.metadata import run_metadata
+    from casadi_wake.runs.metadata import run_metadata
 
     bad = [n for n in args.sizes if n not in GRIDS]
     if bad:

@@ -15,7 +15,6 @@ Writes ``setpoints.json`` and ``setpoints.md`` to results/benchmarks/.
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import sys
@@ -26,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from casadi_wake import LiftingLineModel, ScenarioSet, SetpointOptimizer, WindFarm
-from casadi_wake.metadata import run_metadata
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 BOUNDS = (-30.0, 30.0)
 
@@ -82,14 +82,14 @@ def floris_sr(farm, uncertain, repeats):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("setpoints", __doc__)
+    ap = bench.parser
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--skip-floris-10x10", action="store_true",
                     help="skip FLORIS on the 10x10 farm (about 2.5 minutes)")
     ap.add_argument("--no-floris", action="store_true", help="skip FLORIS (a smoke run)")
     ap.add_argument("--no-jit", action="store_true", help="skip the JIT-compiled NLP")
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     have_cc = shutil.which("gcc") or shutil.which("cc")

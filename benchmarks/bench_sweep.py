@@ -16,7 +16,6 @@ computation). Writes ``sweep.json`` and ``sweep.md`` (``sweep_<plants>.*`` with 
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -29,21 +28,24 @@ import numpy as np
 import pandas as pd
 
 from casadi_wake.closedloop.study import run_study
-from _reference import chosen_plants
-from casadi_wake.metadata import run_metadata
+from casadi_wake.closedloop.study import chosen_plants
+from casadi_wake.runs.metadata import run_metadata
+from _harness import Bench
 
 TARGET_S = 1800.0
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    bench = Bench("sweep", __doc__)
+    ap = bench.parser
     ap.add_argument("--peer-cache", required=True, metavar="DIR")
     ap.add_argument("--reference", default="results/closed_loop")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--plants", nargs="+", default=None,
                     help="rerun only these plants of the reference (default: all of them)")
-    ap.add_argument("--out", default="results/benchmarks")
-    args = ap.parse_args(argv)
+    pre = ap.parse_args(argv)
+    args = bench.parse(argv, stems=[f"sweep_{p}" for p in
+                                    (pre.plants or ("floris", "floris-cc", "model"))])
     ref = Path(args.reference)
     for name in ("metadata.json", "runs.csv", "summary.md"):
         if not (ref / name).is_file():
@@ -63,10 +65,13 @@ def main(argv=None):
     for plant in plants:
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            res = run_study(Path(tmp) / plant, hours=cfg["hours"], seeds=seeds,
-                            periods_min=tuple(cfg["periods_min"]),
-                            controllers=tuple(cfg["controllers"]), plant=plant,
-                            turbulence_intensity=tuple(cfg["turbulence_intensities"]),
+            if seeds != list(range(seeds[0], seeds[0] + len(seeds))):
+                raise ValueError(f"the reference's seeds {seeds} are not one range")
+            res = run_study(Path(tmp) / plant,
+                            dict(hours=cfg["hours"], first_seed=seeds[0], seeds=len(seeds),
+                                 periods_min=list(cfg["periods_min"]),
+                                 controllers=list(cfg["controllers"]), plant=plant,
+                                 turbulence_intensity=list(cfg["turbulence_intensities"])),
                             progress=False, workers=args.workers, peer_cache=args.peer_cache)
             wall = time.perf_counter() - t0
         runs = res["runs"]

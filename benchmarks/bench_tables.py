@@ -12,7 +12,6 @@ Ours is timed in-process, on a cold Dask local cluster (start-up included) and o
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import sys
@@ -23,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from casadi_wake.metadata import run_metadata
+from casadi_wake.runs.metadata import run_metadata
 from casadi_wake.tables import synthesize_table
+from _harness import Bench
 
 GRID = {"farm": {"grid": {"rows": 3, "cols": 3, "spacing_d": 5.0, "diameter_m": 126.0}},
         "model": {"power_exponent": 2.0},
@@ -72,7 +72,7 @@ def warm_vs_cold() -> dict:
     """The 10x10 table (72 directions x 3 speeds x 2 strategies) in-process, every bin cold
     and then warm-started from its direction neighbour (``table.warm_start``): iterations,
     wall time and how far the two tables' results lie apart."""
-    from casadi_wake.cache import CACHE
+    from casadi_wake.runs.cache import CACHE
 
     out = {}
     tables = {}
@@ -127,8 +127,8 @@ def floris_table():
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="results/benchmarks")
+    bench = Bench("tables", __doc__)
+    ap = bench.parser
     ap.add_argument("--skip-lhb", action="store_true")
     ap.add_argument("--report-only", action="store_true",
                     help="rewrite tables.md from the numbers in tables.json (no timing)")
@@ -137,7 +137,7 @@ def main(argv=None):
     ap.add_argument("--warm-start-only", action="store_true",
                     help="time only the cold and warm-started 100-turbine tables and add them "
                     "to the numbers in tables.json")
-    args = ap.parse_args(argv)
+    args = bench.parse(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.report_only:

@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 REFERENCE_PAGES = {
     "casadi_wake": "casadi_wake",
     "control": "casadi_wake.control",
-    "graph": "casadi_wake.graph",
+    "wake": "casadi_wake.wake",
+    "graph": "casadi_wake.wake.graph",
+    "data": "casadi_wake.data",
     "estimation": "casadi_wake.estimation",
     "skill": "casadi_wake.skill",
     "tables": "casadi_wake.tables",
     "energy": "casadi_wake.energy",
     "closedloop": "casadi_wake.closedloop",
+    "bridges": "casadi_wake.bridges",
+    "config": "casadi_wake.config",
 }
 
 
@@ -73,3 +78,25 @@ def reference_markdown(module: str) -> str:
     if links:
         lines += ["## Re-exported here", ""] + links + [""]
     return "\n".join(lines)
+
+
+def figures_section(page: Path, root: Path) -> str:
+    """The figures a results page shows: every PNG of its folder (and the folders below it,
+    up to two levels) that the page does not embed already, as Markdown images under a
+    "Figures" heading ('' when there are none)."""
+    import re
+
+    text = page.read_text()
+    embedded = set(re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text))
+    folder = page.parent
+    pngs = [p for p in sorted(folder.rglob("*.png"))
+            if len(p.relative_to(folder).parts) <= 3
+            and not {"bins", "tasks", "parts"} & set(p.relative_to(root).parts)]
+    rels = [p.relative_to(folder).as_posix() for p in pngs]
+    rels = [r for r in rels if r not in embedded]
+    if not rels:
+        return ""
+    out = ["", "", "## Figures", ""]
+    for r in rels:
+        out += [f"![{r}]({r})", "", f"*`{r}`*", ""]
+    return "\n".join(out) + "\n"

@@ -52,7 +52,7 @@ def floris_power_gain(yaml_path: Path, df_opt: pd.DataFrame) -> float:
 
 
 def main(argv=None) -> int:
-    from casadi_wake.config import load_config
+    from casadi_wake.config.schema import load_config
     from casadi_wake.tables.run import synthesize_table
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -35,7 +35,7 @@ def start_table_run(cfg_path, out, n_bins: int, scheduler: str = "inprocess",
     import sys
     import time
 
-    from casadi_wake.outputs import stage_path
+    from casadi_wake.runs.outputs import stage_path
 
     cmd = [sys.executable, "-m", "casadi_wake", *(["-q"] if quiet else []), "table",
            "--config", str(cfg_path), "--out", str(out), "--scheduler", scheduler,
@@ -50,11 +50,14 @@ def start_table_run(cfg_path, out, n_bins: int, scheduler: str = "inprocess",
 
 
 def load_example(name: str):
-    """The module of ``examples/<name>.py`` (its ``main`` runs it as the command line would)."""
+    """The module of ``studies/<name>.py`` or ``examples/<name>.py`` (its ``main`` runs it as
+    the command line would)."""
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / f"{name}.py"
+    root = Path(__file__).resolve().parents[1]
+    path = next(p for p in (root / "studies" / f"{name}.py", root / "examples" / f"{name}.py")
+                if p.exists())
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

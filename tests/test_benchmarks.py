@@ -63,8 +63,8 @@ def test_bench_setpoints_smoke(tmp_path):
 @pytest.mark.slow
 def test_mutation_check_catches_every_blind_spot(tmp_path):
     """The tests issue's seven one-line bugs, each applied alone to a copy of src/: the suite's
-    independent checks catch every one (benchmarks/mutation_check.py)."""
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "mutation_check.py"),
+    independent checks catch every one (tools/mutation_check.py)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "tools" / "mutation_check.py"),
                            "--out", str(tmp_path / "m.md")], capture_output=True, text=True,
                           timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
@@ -92,9 +92,8 @@ def test_bench_sweep_smoke(tmp_path):
     from casadi_wake.closedloop.study import run_study
 
     cache, ref = tmp_path / "peers", tmp_path / "ref"
-    run_study(ref, hours=0.25, seeds=(0,), periods_min=(7.5,),
-              controllers=("aligned", "deterministic"), plant="model", progress=False,
-              peer_cache=cache)
+    run_study(ref, dict(hours=0.25, periods_min=[7.5], controllers=["aligned", "deterministic"],
+                        plant="model"), progress=False, peer_cache=cache)
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_sweep.py"),
                            "--peer-cache", str(cache), "--reference", str(ref), "--workers", "1",
                            "--out", str(tmp_path / "out")],
@@ -114,9 +113,9 @@ def test_bench_bounds_smoke(tmp_path):
     from casadi_wake.closedloop.study import run_study
 
     ref = tmp_path / "ref"
-    run_study(ref, hours=0.25, seeds=(0,), periods_min=(7.5,),
-              controllers=("aligned", "oracle"), plant="model", progress=False)
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_bounds.py"), "--reference",
+    run_study(ref, dict(hours=0.25, periods_min=[7.5], controllers=["aligned", "oracle"],
+                        plant="model"), progress=False)
+    cmd = [sys.executable, str(ROOT / "studies" / "closed_loop_bounds.py"), "--reference",
            str(ref), "--workers", "1", "--out", str(tmp_path / "out")]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -156,3 +155,21 @@ def test_bench_bounds_smoke(tmp_path):
     assert refused.returncode == 2 and "not written by bench_bounds" in refused.stderr
     assert (mine / "summary.md").read_text() == "my notes\n"
     assert not (mine / "parts").exists()
+
+
+@pytest.mark.parametrize("stem, script", [("model", "bench_model.py"),
+                                          ("calibration", "bench_calibration.py")])
+def test_a_benchmark_never_replaces_a_file_it_did_not_write(tmp_path, stem, script):
+    """The shared harness refuses, before any work, an --out whose <stem>.json is not this
+    package's or whose <stem>.md stands without it (one line, exit 2, nothing changed)."""
+    (tmp_path / f"{stem}.json").write_text('{"mine": true}')
+    (tmp_path / f"{stem}.md").write_text("my notes")
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert f"{stem}.json was not written by casadi-wake" in proc.stderr
+    assert (tmp_path / f"{stem}.md").read_text() == "my notes"
+    (tmp_path / f"{stem}.json").unlink()
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and f"{stem}.md is there without" in proc.stderr

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from casadi_wake.cli import main
+from casadi_wake.cli.main import main
 
 
 def test_help_for_every_command():
@@ -34,7 +34,7 @@ def test_compare_optimizers_quick(tmp_path):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "compare_optimizers.py"
+    path = Path(__file__).resolve().parents[1] / "studies" / "compare_optimizers.py"
     spec = importlib.util.spec_from_file_location("compare_optimizers", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -172,6 +172,7 @@ def test_closed_loop_command(tmp_path):
     assert len(pd.read_csv(tmp_path / "robustness.csv")) == 9
 
 
+@pytest.mark.slow
 def test_closed_loop_sweep_flags(tmp_path):
     """--turbulence-intensity, --periods, --controllers and several plants: one paired row per
     plant, TI, metric and pair; the peers beside the package's controllers."""
@@ -206,7 +207,7 @@ def test_aep_study_quick(tmp_path):
     from pathlib import Path
 
     pytest.importorskip("floris")
-    path = Path(__file__).resolve().parents[1] / "examples" / "aep_study.py"
+    path = Path(__file__).resolve().parents[1] / "studies" / "aep_study.py"
     spec = importlib.util.spec_from_file_location("aep_study", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -7,7 +7,7 @@ import pytest
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
 from casadi_wake.closedloop import (Controller, InflowSpec, ModelPlant, generate_inflow,
                                     setpoint_robustness, simulate, steady_inflow, yaw_drive)
-from casadi_wake.angles import wrap180
+from casadi_wake._util.angles import wrap180
 
 FARM = WindFarm.les_layout()
 REF = FARM.names.index("R")
@@ -109,13 +109,13 @@ def test_seeds_on_workers_give_the_in_process_numbers(tmp_path):
     independent, so every run's energy ratio, travel and set-points equal the in-process run's."""
     from casadi_wake.closedloop.study import run_study
 
-    kw = dict(hours=0.25, seeds=(0, 1), periods_min=(12.5,),
-              controllers=("aligned", "deterministic"), plant="model", progress=False)
-    a = run_study(tmp_path / "a", **kw)
-    b = run_study(tmp_path / "b", workers=2, **kw)
+    cfg = dict(hours=0.25, seeds=2, periods_min=[12.5],
+               controllers=["aligned", "deterministic"], plant="model")
+    a = run_study(tmp_path / "a", cfg, progress=False)
+    b = run_study(tmp_path / "b", cfg, progress=False, workers=2)
     cols = ["seed", "period_min", "controller", "energy_ratio", "yaw_travel_deg", "updates"]
     pd.testing.assert_frame_equal(a["runs"][cols], b["runs"][cols])
     for key, res in a["results"].items():
         np.testing.assert_array_equal(res.setpoints_kn, b["results"][key].setpoints_kn)
     with pytest.raises(ValueError, match="workers must be a whole number"):
-        run_study(tmp_path / "c", workers=0, **kw)
+        run_study(tmp_path / "c", cfg, progress=False, workers=0)

@@ -135,7 +135,7 @@ def test_oracle_beats_aligned_and_every_single_turbine_change_on_its_plant():
     g = oracle_offsets(plant, FARM, REF, inflow.time_s, inflow.direction_deg_tn,
                        inflow.speed_ms_tn, stride_s=30)
     assert g[REF] == 0.0 and np.all(np.abs(g) <= 30.0)
-    from casadi_wake.angles import circular_mean_deg, wrap180
+    from casadi_wake._util.angles import circular_mean_deg, wrap180
 
     wd = inflow.direction_deg_tn[::30]
     dev = wrap180(wd - circular_mean_deg(wd, 0))

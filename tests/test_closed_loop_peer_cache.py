@@ -3,19 +3,18 @@ floris_table and oracle instead of computing them, its numbers equal the first s
 changes with everything that determines a run, an entry is never replaced and an interrupted
 run is never stored."""
 
-import ast
 import shutil
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
-import casadi_wake.closedloop.setup as setup
+import casadi_wake.closedloop.runner as setup
 import casadi_wake.closedloop.study as study
 from casadi_wake.closedloop import peer_cache as pc
 
-ARGS = dict(hours=0.25, seeds=(0,), periods_min=(7.5,),
-            controllers=("aligned", "deterministic", "oracle"), plant="model", progress=False)
+CFG = dict(hours=0.25, seeds=1, periods_min=[7.5],
+           controllers=["aligned", "deterministic", "oracle"], plant="model")
 
 
 def _count_simulations(monkeypatch):
@@ -33,11 +32,11 @@ def _count_simulations(monkeypatch):
 def test_a_second_study_reuses_the_peers_and_gives_the_same_numbers(tmp_path, monkeypatch):
     cache = tmp_path / "peers"
     kinds = _count_simulations(monkeypatch)
-    first = study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    first = study.run_study(tmp_path / "a", CFG, progress=False, peer_cache=cache)
     assert sorted(kinds) == ["aligned", "deterministic", "oracle"]
     assert len(list(cache.glob("run_*.json"))) == 2          # aligned and oracle stored
     kinds.clear()
-    second = study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+    second = study.run_study(tmp_path / "b", CFG, progress=False, peer_cache=cache)
     assert kinds == ["deterministic"]                        # the peers came from the cache
     cols = ["seed", "period_min", "controller", "energy", "energy_ratio", "yaw_travel_deg",
             "energy_gain_vs_aligned_pct"]
@@ -53,8 +52,8 @@ def test_a_second_study_reuses_the_peers_and_gives_the_same_numbers(tmp_path, mo
 
 def test_without_a_cache_folder_nothing_is_stored_or_reused(tmp_path, monkeypatch):
     kinds = _count_simulations(monkeypatch)
-    study.run_study(tmp_path / "a", **ARGS)
-    study.run_study(tmp_path / "b", **ARGS)
+    study.run_study(tmp_path / "a", CFG, progress=False)
+    study.run_study(tmp_path / "b", CFG, progress=False)
     assert sorted(kinds) == sorted(["aligned", "deterministic", "oracle"] * 2)
 
 
@@ -73,29 +72,30 @@ def test_the_key_changes_with_everything_that_determines_a_run(tmp_path, monkeyp
     yaml.write_text("a: 2\n")
     assert pc.peer_key(**{**base, "floris_config": str(yaml)}) != ka
     assert pc.peer_key(**{**base, "floris_config": object()}) is None   # not keyable
-    copy = tmp_path / "pkg"                                    # the source of a listed module
+    copy = tmp_path / "pkg"                               # the source of a module a run runs
     shutil.copytree(pc._package_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(pc, "_package_dir", lambda: copy)
     assert pc.peer_key(**base) == k0
     with open(copy / "closedloop" / "peers.py", "a") as fh:
         fh.write("\n# changed\n")
     assert pc.peer_key(**base) != k0
-    (copy / "graph" / "wake.py").write_text("# the FLORIS plant's runs do not run the model\n")
     k1 = pc.peer_key(**base)
-    assert pc.peer_key(**{**base}) == k1
-    km = pc.peer_key(**{**base, "plant": "model"})
-    with open(copy / "graph" / "wake.py", "a") as fh:
-        fh.write("# but the model plant's do\n")
-    assert pc.peer_key(**{**base, "plant": "model"}) != km
+    with open(copy / "wake" / "graph" / "wake.py", "a") as fh:   # the model: in every key
+        fh.write("# the set-up builds the controllers' model\n")
+    assert pc.peer_key(**base) != k1
+    k2 = pc.peer_key(**base)
+    with open(copy / "closedloop" / "planning.py", "a") as fh:   # the package's planning:
+        fh.write("# a change to how the package plans\n")         # no cached run runs it
+    assert pc.peer_key(**base) == k2
 
 
 def test_an_entry_is_never_replaced_and_an_interrupted_run_never_stored(tmp_path,
                                                                          monkeypatch):
     cache = tmp_path / "peers"
-    study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    study.run_study(tmp_path / "a", CFG, progress=False, peer_cache=cache)
     files = {p: p.stat().st_mtime_ns for p in cache.iterdir()}
     (cache / "notes.txt").write_text("mine")                 # a user's file beside it
-    study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+    study.run_study(tmp_path / "b", CFG, progress=False, peer_cache=cache)
     assert {p: p.stat().st_mtime_ns for p in cache.iterdir() if p.name != "notes.txt"} == files
     assert (cache / "notes.txt").read_text() == "mine"
 
@@ -109,7 +109,7 @@ def test_an_entry_is_never_replaced_and_an_interrupted_run_never_stored(tmp_path
     fresh = tmp_path / "fresh"
     monkeypatch.setattr(setup, "simulate", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        study.run_study(tmp_path / "c", **{**ARGS, "seeds": (5,)}, peer_cache=fresh)
+        study.run_study(tmp_path / "c", {**CFG, "first_seed": 5}, progress=False, peer_cache=fresh)
     assert not fresh.exists() or not list(fresh.glob("run_*"))
 
 
@@ -117,32 +117,26 @@ def test_a_file_named_as_the_cache_folder_is_refused_before_any_work(tmp_path):
     f = tmp_path / "peers"
     f.write_text("x")
     with pytest.raises(ValueError, match=f"--peer-cache {f}: is a file"):
-        study.run_study(tmp_path / "a", **ARGS, peer_cache=f)
+        study.run_study(tmp_path / "a", CFG, progress=False, peer_cache=f)
     assert not (tmp_path / "a").exists()
 
 
-def test_the_listed_sources_hold_every_module_the_peer_modules_import():
-    """A new import in a module a cached run executes must join :data:`PEER_SOURCES`."""
-    pkg = pc._package_dir()
-    listed = set(pc.PEER_SOURCES) | set(pc.MODEL_PLANT_SOURCES)
-    # closed under import: every listed module's own imports are listed (controllers.py and
-    # setup.py also import the package controllers' estimation and optimisation, which no
-    # cached run calls)
-    for rel in sorted(listed - {"closedloop/controllers.py", "closedloop/setup.py"}):
-        tree = ast.parse((pkg / rel).read_text())
-        here = Path(rel).parent
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.level:
-                base = here
-                for _ in range(node.level - 1):
-                    base = base.parent
-                mods = [node.module] if node.module else [a.name for a in node.names]
-                for mod in mods:
-                    target = (base / mod.replace(".", "/")).as_posix()
-                    if target in ("energy/aep", "energy/windrose"):
-                        continue  # floris.py's AEP helpers, which no closed-loop run calls
-                    cand = [f"{target}.py", f"{target}/__init__.py"]
-                    assert any(c in listed for c in cand), f"{rel} imports {target}"
+def test_the_sources_are_the_import_closure_of_the_peer_modules(tmp_path, monkeypatch):
+    """The key's files come from the import graph: a module a peer module starts to import
+    joins the key without anyone listing it; the package controllers' planning never does."""
+    listed = set(pc.peer_sources())
+    assert {"closedloop/simulate.py", "closedloop/peers.py", "closedloop/plant.py",
+            "closedloop/inflow.py", "closedloop/setup.py", "_util/angles.py",
+            "wake/farm.py"} <= listed
+    assert not {"closedloop/planning.py", "closedloop/controllers.py", "closedloop/runner.py",
+                "estimation/tracking.py", "control/setpoints.py"} & listed
+    copy = tmp_path / "pkg"
+    shutil.copytree(pc._package_dir(), copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "_util" / "extra.py").write_text("X = 1\n")
+    with open(copy / "closedloop" / "inflow.py", "a") as fh:
+        fh.write("\n\ndef _late():\n    from .._util.extra import X\n    return X\n")
+    assert "_util/extra.py" in pc.peer_sources(copy)
+    assert "_util/extra.py" not in listed
 
 
 # ------------------------------------------- issue 34: a damaged or crafted entry is data
@@ -157,11 +151,11 @@ def _tamper_case(tmp_path, monkeypatch, caplog, tamper):
     import logging
 
     cache = tmp_path / "peers"
-    first = study.run_study(tmp_path / "a", **ARGS, peer_cache=cache)
+    first = study.run_study(tmp_path / "a", CFG, progress=False, peer_cache=cache)
     tamper(_entries(cache))
     kinds = _count_simulations(monkeypatch)
     with caplog.at_level(logging.WARNING):
-        second = study.run_study(tmp_path / "b", **ARGS, peer_cache=cache)
+        second = study.run_study(tmp_path / "b", CFG, progress=False, peer_cache=cache)
     cols = ["seed", "period_min", "controller", "energy", "energy_gain_vs_aligned_pct"]
     pd.testing.assert_frame_equal(second["runs"][cols], first["runs"][cols])
     return kinds, caplog.text
@@ -222,8 +216,8 @@ def test_an_aligned_run_refingerprinted_as_the_oracle_is_not_reused(tmp_path, mo
 
 
 def test_a_peer_cache_inside_out_is_refused_before_any_work(tmp_path):
-    from casadi_wake.outputs import OutputError
+    from casadi_wake.runs.outputs import OutputError
 
     with pytest.raises(OutputError, match="--peer-cache .* lies inside --out"):
-        study.run_study(tmp_path / "a", **ARGS, peer_cache=tmp_path / "a" / "peers")
+        study.run_study(tmp_path / "a", CFG, progress=False, peer_cache=tmp_path / "a" / "peers")
     assert not (tmp_path / "a").exists()

@@ -5,15 +5,15 @@ import pandas as pd
 import pytest
 
 import casadi_wake.closedloop.study as study
-from casadi_wake.outputs import OutputError
+from casadi_wake.runs.outputs import OutputError
 
-ARGS = dict(hours=0.25, seeds=(0, 1), periods_min=(7.5,), controllers=("aligned", "deterministic"),
-            plant="model", progress=False)
+CFG = dict(hours=0.25, seeds=2, periods_min=[7.5], controllers=["aligned", "deterministic"],
+           plant="model")
 
 
 def test_an_interrupted_study_resumes_with_only_the_missing_tasks(tmp_path, monkeypatch):
-    fresh = study.run_study(tmp_path / "fresh", **ARGS)
-    real = study._seed_runs
+    fresh = study.run_study(tmp_path / "fresh", CFG, progress=False)
+    real = study.seed_runs
     calls = []
 
     def interrupted(seed, *a, **k):
@@ -22,21 +22,21 @@ def test_an_interrupted_study_resumes_with_only_the_missing_tasks(tmp_path, monk
             raise KeyboardInterrupt            # Ctrl-C during the second seed
         return real(seed, *a, **k)
 
-    monkeypatch.setattr(study, "_seed_runs", interrupted)
+    monkeypatch.setattr(study, "seed_runs", interrupted)
     out = tmp_path / "run"
     with pytest.raises(KeyboardInterrupt):
-        study.run_study(out, **ARGS)
+        study.run_study(out, CFG, progress=False)
     stored = sorted(p.name for p in (out / ".casadi-wake-partial" / "tasks").iterdir())
     assert stored == ["model_ti0.15_seed0.json", "model_ti0.15_seed0.npz"]
     assert not (out / "runs.csv").exists()
     with pytest.raises(OutputError, match="--resume"):       # neither flag: refused
-        study.run_study(out, **ARGS)
+        study.run_study(out, CFG, progress=False)
     with pytest.raises(OutputError, match="another configuration"):
-        study.run_study(out, **{**ARGS, "hours": 0.3}, resume=True)
+        study.run_study(out, {**CFG, "hours": 0.3}, progress=False, resume=True)
     calls.clear()
-    monkeypatch.setattr(study, "_seed_runs", lambda seed, *a, **k: (calls.append(seed),
+    monkeypatch.setattr(study, "seed_runs", lambda seed, *a, **k: (calls.append(seed),
                                                                      real(seed, *a, **k))[1])
-    resumed = study.run_study(out, **ARGS, resume=True)
+    resumed = study.run_study(out, CFG, progress=False, resume=True)
     assert calls == [1]                                      # seed 0 came from the store
     cols = ["plant", "seed", "period_min", "controller", "energy", "energy_ratio",
             "yaw_travel_deg"]

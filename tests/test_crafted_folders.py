@@ -19,9 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from casadi_wake.cli import main
-from casadi_wake.outputs import (MANIFEST, RUN, STAGE, OutputError, OutputSet, folder_state,
-                                 stage_path)
+from casadi_wake.cli.main import main
+from casadi_wake.runs.outputs import (MANIFEST, RUN, STAGE, OutputError, OutputSet, folder_state)
 from helpers import toml_text
 
 TINY = {"farm": {"grid": {"rows": 1, "cols": 2, "spacing_d": 5.0, "diameter_m": 100.0}},
@@ -260,7 +259,7 @@ def test_overwrite_leaves_a_listed_file_it_would_remove_when_edited(tmp_path):
 CHILD = textwrap.dedent("""
     import os, signal, sys
     from pathlib import Path
-    import casadi_wake.outputs as o
+    import casadi_wake.runs.outputs as o
 
     out, kill_at = Path(sys.argv[1]), int(sys.argv[2])
     calls = []
@@ -357,8 +356,8 @@ def test_sigkill_in_a_table_overwrite_commit_then_resume(world):
                                                 "directions_deg": [270.0, 280.0]}}))
     child = textwrap.dedent(f"""
         import os, signal, sys
-        import casadi_wake.outputs as o
-        from casadi_wake.cli import main
+        import casadi_wake.runs.outputs as o
+        from casadi_wake.cli.main import main
         n = []
         def step(name):
             n.append(name)
@@ -388,7 +387,7 @@ def test_sigkill_in_a_table_overwrite_commit_then_resume(world):
 def test_enospc_writing_the_manifest_is_never_a_finished_result(tmp_path, monkeypatch):
     import errno
 
-    import casadi_wake.outputs as o
+    import casadi_wake.runs.outputs as o
 
     out = tmp_path / "o"
     with OutputSet(out, "x") as work:

@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 
 import casadi_wake
-from casadi_wake.config import RunConfig
-from casadi_wake.config_reference import configuration_markdown, reference_rows
+from casadi_wake.config.schema import RunConfig
+from casadi_wake.config.reference import configuration_markdown, reference_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -147,3 +147,47 @@ def test_site_builds_strict_with_every_tutorial_and_public_name(tmp_path):
         assert re.search(pattern, body), page
     assert (site / "concepts" / "configuration" / "index.html").is_file()
     assert (site / "results" / "closed_loop" / "summary" / "index.html").is_file()
+    check_site_pages(site)
+
+
+ROLE = re.compile(r":(?:py:)?(?:class|func|mod|meth|data|attr|exc|obj):`")
+
+
+def check_site_pages(site: Path) -> None:
+    """What a reader sees (issue 35): every results page with a PNG in its folder shows it,
+    every tutorial that draws a figure shows one, no page holds a raw Sphinx role, and the
+    equations need no network (MathJax served from the site, no script from another host)."""
+    results = ROOT / "results"
+    blind = []
+    for md in results.rglob("*.md"):
+        rel = md.relative_to(results)
+        if {"bins", "tasks", "parts"} & set(rel.parts):
+            continue
+        pngs = [p for p in md.parent.glob("*.png")]
+        if not pngs:
+            continue
+        page = site / "results" / rel.with_suffix("") / "index.html"
+        if md.name == "README.md":
+            continue
+        html = page.read_text()
+        shown = [p.name for p in pngs if re.search(rf'<img[^>]+src="[^"]*{re.escape(p.name)}"',
+                                                    html)]
+        if len(shown) < len(pngs):
+            blind.append(f"{rel}: shows {len(shown)} of {len(pngs)} figures")
+    assert blind == []
+    for tut in (ROOT / "docs" / "tutorials").glob("t*.py"):
+        draws = len(re.findall(r"plt\.subplots\(|plt\.figure\(", tut.read_text()))
+        html = (site / "tutorials" / tut.stem / "index.html").read_text()
+        images = len(re.findall(r'<img[^>]+src="data:image/png', html))
+        assert images >= draws, f"{tut.name} draws {draws} figures, its page shows {images}"
+    raw, remote = [], []
+    for page in site.rglob("*.html"):
+        text = page.read_text(errors="replace")
+        if ROLE.search(re.sub(r"<(pre|code)[^>]*>.*?</\1>", "", text, flags=re.S)):
+            raw.append(str(page.relative_to(site)))
+        remote += [f"{page.relative_to(site)}: {m}" for m in
+                   re.findall(r'<script[^>]+src="(https?://[^"]+)"', text)]
+    assert raw == [] and remote == []
+    assert (site / "javascripts" / "mathjax" / "tex-mml-chtml.js").stat().st_size > 100_000
+    eq = (site / "concepts" / "equations" / "index.html").read_text()
+    assert 'javascripts/mathjax/tex-mml-chtml.js' in eq and 'class="arithmatex"' in eq

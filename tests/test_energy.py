@@ -5,10 +5,10 @@ import pandas as pd
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
-from casadi_wake.config import ConfigError, load_config
+from casadi_wake.config.schema import ConfigError, load_config
 from casadi_wake.data.power_curve import air_density, empirical_turbine, method_of_bins
 from casadi_wake.energy import HOURS_PER_YEAR, WindRose, aep_table, bin_mean_power
-from casadi_wake.turbine import Turbine, floris_library_yaml
+from casadi_wake.wake.turbine import Turbine, floris_library_yaml
 
 NREL = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW"))
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm, estimate_parameters
-from casadi_wake.calibration import calibrate
+from casadi_wake.estimation.calibration import calibrate
 from casadi_wake.data.synthetic import synthetic_scada
 from casadi_wake.estimation import EstimationError, authors_settings, fit_sector
 from casadi_wake.estimation.enkf import scenario_masses
@@ -153,7 +153,7 @@ def test_nan_members_raise_clear_error(monkeypatch):
 def test_posterior_scenarios_for_the_tables_cover_the_truth(synthetic_calibration):
     """``data.parameter_scenarios = "posterior"``: every bin of a *_param strategy plans over
     the same equally weighted posterior draws, which bracket the synthetic truth."""
-    from casadi_wake.config import load_config
+    from casadi_wake.config.schema import load_config
     from casadi_wake.tables.synthesis import build_tasks
 
     cal, truth = synthetic_calibration

@@ -6,8 +6,8 @@ import pytest
 
 from casadi_wake import LiftingLineModel, ScenarioSet, WindFarm, estimate_parameters
 from casadi_wake import solve_setpoints
-from casadi_wake.geometry import wake_diameter
-from casadi_wake.statistics import block_bootstrap, paired_summary
+from casadi_wake.wake.geometry import wake_diameter
+from casadi_wake._util.statistics import block_bootstrap, paired_summary
 
 D = 126.0
 MODEL = LiftingLineModel(negative_kw="allow")
@@ -201,8 +201,9 @@ def test_condition_scenarios_describe_the_held_nacelle():
     for seed in range(3):
         inflow = generate_inflow(farm, spec, seed)
         for kind in er:
-            ctl = Controller(kind, farm, MODEL, ref, parameters="fixed", kw=0.06, sigma0=0.25,
-                             n_speed_nodes=1)
+            opts = {} if kind == "aligned" else dict(parameters="fixed", kw=0.06, sigma0=0.25,
+                                                     n_speed_nodes=1)
+            ctl = Controller(kind, farm, MODEL, ref, **opts)
             er[kind].append(simulate(inflow, plant, ctl, 12.5).energy_ratio(start_s=750))
     m = {k: np.mean(v) for k, v in er.items()}
     assert m["stochastic_conditions"] >= m["deterministic"]

@@ -13,10 +13,10 @@ floris = pytest.importorskip("floris")
 
 from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints  # noqa: E402
 from casadi_wake.energy import WindRose  # noqa: E402
-from casadi_wake.floris import (evaluate_in_floris, farm_from_floris,  # noqa: E402
+from casadi_wake.bridges.floris import (evaluate_in_floris, farm_from_floris,  # noqa: E402
                                 floris_input_dict, floris_model_for, table_from_floris,
                                 table_to_floris, turbines_from_floris)
-from casadi_wake.turbine import Turbine, floris_library_yaml  # noqa: E402
+from casadi_wake.wake.turbine import Turbine, floris_library_yaml  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +118,7 @@ def test_floris_plant_from_a_floris_yaml(tmp_path):
     import yaml
 
     from casadi_wake.closedloop.plant import FlorisPlant
-    from casadi_wake.config import ConfigError, load_config
+    from casadi_wake.config.schema import ConfigError, load_config
 
     d = floris_input_dict("defaults")
     d["wake"]["model_strings"]["velocity_model"] = "jensen"
@@ -177,7 +177,7 @@ def test_exported_df_opt_is_complete_ordered_and_in_farm_order(tmp_path):
     order (T0 ... T11, not T0, T1, T10, ...), with zero yaw and ``setpoints_solved = False``
     where nothing was solved, no NaN, no -0.0, and it passes the df_opt checks hycon 0.8
     applies (written here from its documented conditions)."""
-    from casadi_wake.floris import check_df_opt, write_floris_table
+    from casadi_wake.bridges.floris import check_df_opt, write_floris_table
 
     names = [f"T{i}" for i in range(12)]
     rows = []
@@ -221,8 +221,8 @@ def test_floris_farm_yaml_to_table_and_df_opt_from_the_command_line(tmp_path):
     """The worked example: a FLORIS farm YAML in (`farm.floris`), a table, its AEP in MWh/yr
     and `table_floris.csv` out; each strategy's df_opt passes the hycon ordering checks and
     its angles drive FLORIS directly."""
-    from casadi_wake.cli import main
-    from casadi_wake.floris import check_df_opt
+    from casadi_wake.cli.main import main
+    from casadi_wake.bridges.floris import check_df_opt
 
     root = Path(__file__).resolve().parents[1] / "examples" / "configs"
     out = tmp_path / "ft"

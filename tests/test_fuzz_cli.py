@@ -18,7 +18,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from casadi_wake.cli import main
+from casadi_wake.cli.main import main
 from casadi_wake.data.scada import shipped_path
 from helpers import toml_text
 
@@ -189,7 +189,7 @@ OUT_STATES = ("absent", "empty", "user files", "foreign result", "unfinished", "
 def _make_state(out: Path, state: str):
     import json as _json
 
-    from casadi_wake.outputs import FolderLock, OutputSet
+    from casadi_wake.runs.outputs import FolderLock, OutputSet
 
     if state == "absent":
         return None
@@ -204,7 +204,7 @@ def _make_state(out: Path, state: str):
     if state == "unfinished":            # a real run that failed after storing its bins
         from unittest import mock
 
-        with mock.patch("casadi_wake.plotting.plot_table", side_effect=OSError("disk full")):
+        with mock.patch("casadi_wake.plots.figures.plot_table", side_effect=OSError("disk full")):
             assert run(["table", "--config", str(OWN_CFG), "--out", str(out), "--scheduler",
                         "inprocess", "--no-progress"])[0] == 2
         assert (out / ".casadi-wake-partial" / "bins").is_dir()

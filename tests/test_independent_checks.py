@@ -18,8 +18,8 @@ from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
 from casadi_wake.control.setpoints import expected_power
 from casadi_wake.energy import HOURS_PER_YEAR, WindRose, aep_table, bin_mean_power
 from casadi_wake.estimation.enkf import SIGMA0_MIN, EnKFSettings, estimate_parameters
-from casadi_wake.scenarios import ScenarioSet
-from casadi_wake.turbine import Turbine
+from casadi_wake.wake.scenarios import ScenarioSet
+from casadi_wake.wake.turbine import Turbine
 
 
 # ------------------------------------------------------------------- 1. unequal horizon steps
@@ -147,7 +147,7 @@ def test_enkf_step_equals_the_spec_equations_with_the_same_draws():
 
 # --------------------------------------------------------------------- 5. FLORIS export order
 def test_floris_export_keeps_the_farm_order_not_the_alphabet():
-    from casadi_wake.floris import table_to_floris
+    from casadi_wake.bridges.floris import table_to_floris
 
     names = ["WT2", "WT10", "WT1"]                      # farm order, not sorted either way
     yaw = {"WT2": 20.0, "WT10": -5.0, "WT1": 7.5}

@@ -12,8 +12,8 @@ from scipy import integrate, special
 
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.energy import WindRose, aep_table
-from casadi_wake.geometry import pair_terms
-from casadi_wake.turbine import Turbine, floris_library_yaml, rotor_speed_factor
+from casadi_wake.wake.geometry import pair_terms
+from casadi_wake.wake.turbine import Turbine, floris_library_yaml, rotor_speed_factor
 
 floris = pytest.importorskip("floris")
 
@@ -48,7 +48,7 @@ def test_linear_reading_is_floris_interpolation_away_from_the_corners(nrel):
 def test_free_stream_aep_equals_floris_within_0_05_percent(name):
     """A Weibull(8, 2) rose over 3-25 m/s: this model's free stream (FLORIS's rotor averaging
     of its shear, its linear table) against FLORIS without wakes, at the same Gauss nodes."""
-    from casadi_wake.floris import evaluate_in_floris, floris_model_for
+    from casadi_wake.bridges.floris import evaluate_in_floris, floris_model_for
 
     t = Turbine.from_floris_yaml(floris_library_yaml(name))
     farm = WindFarm.grid(1, 3, 7.0, turbine=t)
@@ -116,7 +116,7 @@ def test_equal_diameters_through_the_mixed_path_give_the_single_diameter_result(
 
 def test_mixed_diameter_farm_optimises_and_round_trips_to_floris(nrel):
     from casadi_wake import solve_setpoints
-    from casadi_wake.floris import farm_from_floris, floris_model_for
+    from casadi_wake.bridges.floris import farm_from_floris, floris_model_for
 
     iea = Turbine.from_floris_yaml(floris_library_yaml("iea_15MW"))
     d = nrel.rotor_diameter_m

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from casadi_wake.cli import main
+from casadi_wake.cli.main import main
 from casadi_wake.data.scada import read_scada, set_naive_timezone, shipped_path
 from helpers import toml_text
 
@@ -98,7 +98,7 @@ def test_a_floris_yaml_with_a_typo_is_one_line(tmp_path):
     pytest.importorskip("floris")
     import yaml
 
-    from casadi_wake.floris import floris_input_dict
+    from casadi_wake.bridges.floris import floris_input_dict
 
     d = floris_input_dict("defaults")
     d["farm"]["layout_xx"] = d["farm"].pop("layout_x")
@@ -129,7 +129,7 @@ def test_a_floris_yaml_with_a_typo_is_one_line(tmp_path):
 
 
 def test_raw_reprs_never_reach_the_user():
-    from casadi_wake.cli import _error_text
+    from casadi_wake.cli.main import _error_text
 
     msg = _error_text(ValueError("kw must be >= 0, got np.float64(-0.2) in PosixPath('a.csv')"))
     assert msg == "kw must be >= 0, got -0.2 in a.csv"

@@ -35,7 +35,7 @@ def test_static_misalignment_recovers_an_injected_bias_within_its_interval():
 
 
 def test_no_wake_bins_get_zero_setpoints_and_zero_gain(tmp_path):
-    from casadi_wake.calibration import calibrate
+    from casadi_wake.estimation.calibration import calibrate
     from casadi_wake.tables import synthesize_table
     from casadi_wake.tables.case_study import write_layout
 
@@ -44,7 +44,7 @@ def test_no_wake_bins_get_zero_setpoints_and_zero_gain(tmp_path):
     cfg = {"farm": {"layout": str(layout)}, "model": {"power_exponent": 2.0},
            "data": {"source": "calibration", "northing": False},
            "bins": {"speeds_ms": [7.0]}, "table": {"strategies": ["a0_det", "a5_param"]}}
-    from casadi_wake.config import load_config
+    from casadi_wake.config.schema import load_config
     from casadi_wake.tables.run import bin_spec
 
     c = load_config(cfg)
@@ -67,8 +67,8 @@ def test_injected_bias_becomes_a_correction_column_not_a_setpoint(tmp_path):
     """A 4 deg static bias on B: the calibration finds it significant, the table carries the
     correction -s for B only (0 for A and C) beside the wake-steering set-point, no-wake bins
     keep zero set-points and zero gain, and the vane set-point is set-point + correction."""
-    from casadi_wake.calibration import calibrate
-    from casadi_wake.config import load_config
+    from casadi_wake.estimation.calibration import calibrate
+    from casadi_wake.config.schema import load_config
     from casadi_wake.tables import synthesize_table
     from casadi_wake.tables.case_study import write_layout
     from casadi_wake.tables.run import bin_spec

@@ -5,12 +5,11 @@ import contextlib
 import io
 import subprocess
 import sys
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-from casadi_wake.cli import _error_text, _interrupt_line, main
+from casadi_wake.cli.main import _error_text, _interrupt_line, main
 from casadi_wake.data.scada import _parse_times, read_scada, shipped_path
 from helpers import toml_text
 
@@ -53,7 +52,7 @@ def test_a_yaml_alias_bomb_in_a_config_is_refused_at_once(tmp_path):
 def test_a_yaml_alias_bomb_in_a_floris_input_is_refused_before_floris_reads_it(tmp_path):
     import yaml
 
-    from casadi_wake.floris import floris_input_dict
+    from casadi_wake.bridges.floris import floris_input_dict
 
     d = floris_input_dict("defaults")
     d["farm"]["layout_x"] = "HERE"
@@ -83,7 +82,7 @@ def test_a_duplicate_yaml_key_is_refused_naming_it(tmp_path):
 
 
 def test_yaml_merge_keys_and_shared_anchors_stay_allowed(tmp_path):
-    from casadi_wake.safe_yaml import check_yaml
+    from casadi_wake._util.safe_yaml import check_yaml
 
     check_yaml("base: &b {kw: 0.05}\ndata:\n  <<: *b\n  source: prescribed\n", "x")
     check_yaml("a: &a [1, 2]\nb: *a\nc: *a\n", "x")
@@ -166,7 +165,7 @@ def test_the_model_plant_with_aligned_alone_runs(tmp_path):
 
 # ------------------------------------------------------------------------------ small ones
 def test_loopback_is_parsed_as_an_address():
-    from casadi_wake.tables.engine import _is_loopback
+    from casadi_wake.runs.dask import _is_loopback
 
     assert _is_loopback("tcp://127.0.0.1:8786") and _is_loopback("tcp://127.3.4.5:1")
     assert _is_loopback("tcp://[::1]:8786") and _is_loopback("localhost:8786")
@@ -177,7 +176,7 @@ def test_loopback_is_parsed_as_an_address():
 def test_a_websocket_scheduler_is_not_called_plain_tcp(caplog):
     import logging
 
-    from casadi_wake.tables import engine
+    from casadi_wake.runs import dask as engine
 
     engine._WARNED.clear()
     with caplog.at_level(logging.WARNING):
@@ -229,7 +228,7 @@ def test_an_os_error_without_a_file_names_the_out_folder():
 def test_a_stage_file_name_that_is_not_utf8_is_named(tmp_path):
     import json
 
-    from casadi_wake.outputs import RUN, STAGE, OutputError, OutputSet
+    from casadi_wake.runs.outputs import RUN, STAGE, OutputError, OutputSet
 
     out = tmp_path / "o"
     (out / STAGE).mkdir(parents=True)

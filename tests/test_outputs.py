@@ -1,4 +1,4 @@
-"""Output folders: a command writes only what it owns (casadi_wake.outputs).
+"""Output folders: a command writes only what it owns (casadi_wake.runs.outputs).
 
 A folder of user files survives every command, with and without --restart/--resume/
 --overwrite; a finished result is replaced only with --overwrite and only its own files go; a
@@ -18,9 +18,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from casadi_wake.cli import main
+from casadi_wake.cli.main import main
 from casadi_wake.data.scada import shipped_path
-from casadi_wake.outputs import (MANIFEST, FolderLock, OutputError, OutputSet, file_digest,
+from casadi_wake.runs.outputs import (MANIFEST, FolderLock, OutputError, OutputSet, file_digest,
                                  folder_state, stage_path)
 from helpers import start_table_run, toml_text
 
@@ -306,10 +306,11 @@ def test_dot_and_dotdot_as_out(tmp_path, config, monkeypatch):
 
 def test_the_committed_results_count_as_their_commands_own():
     expected = {"demo": "demo", "validation": "validate", "closed_loop": "closed-loop",
-                "closed_loop_periods": "closed-loop", "steering": "steering-calibration",
-                "closed_loop_risk": "closed-loop-risk",
-                "la_haute_borne": "calibrate", "open_loop": "open-loop-case-studies",
-                "open_loop_posterior": "open-loop-case-studies"}
+                "closed_loop_periods": "closed-loop", "closed_loop_risk": "closed-loop-risk",
+                "la_haute_borne": "calibrate",
+                **{f"steering/{v}": "steering-calibration" for v in ("seed0", "seed1")},
+                **{f"open_loop/{v}": "open-loop-case-studies"
+                   for v in ("seed0", "seed1", "posterior", "steering", "steering_seed1")}}
     for folder, command in expected.items():
         st = folder_state(ROOT / "results" / folder)
         assert st["kind"] in ("legacy", "finished") and st["command"] == command, (folder, st)

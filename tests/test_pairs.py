@@ -6,9 +6,9 @@ import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.control.setpoints import SetpointOptimizer
-from casadi_wake.pairs import (active_pairs, dense_structure, gather, make_structure,
+from casadi_wake.wake.pairs import (active_pairs, dense_structure, gather, make_structure,
                                sector_key, sector_structure)
-from casadi_wake.scenarios import ScenarioSet
+from casadi_wake.wake.scenarios import ScenarioSet
 
 MODEL = LiftingLineModel(power_exponent=2.0)
 GRID = WindFarm.grid(5, 5, 7.0, 126.0)
@@ -88,7 +88,7 @@ def test_a_horizon_over_all_directions_falls_back_to_the_dense_graph():
 
 def _fine_sector_pairs(farm, lo, hi, kw, samples=2001):
     """Reference: the footprint test on a fine direction grid (no margin)."""
-    from casadi_wake.geometry import wake_diameter, wind_frame
+    from casadi_wake.wake.geometry import wake_diameter, wind_frame
 
     th = np.radians(np.linspace(lo, hi, samples))
     xp, yp = wind_frame(farm.x_m, farm.y_m, th, farm.diameter_m)
@@ -108,7 +108,7 @@ def test_sector_pairs_are_exact_not_sampled(lo, hi, kw):
     """The sector's pairs come from each pair's most aligned direction in the sector (exact):
     equal to a 2,001-direction search on a regular grid and on a random layout, and a pair at
     the edge of the footprint for only a sliver of directions is kept."""
-    from casadi_wake.pairs import _sector_pairs
+    from casadi_wake.wake.pairs import _sector_pairs
 
     rng = np.random.default_rng(7)
     jitter = WindFarm.grid(6, 6, 5.0, 126.0)      # a grid moved by up to 1.5 D per turbine
@@ -120,7 +120,7 @@ def test_sector_pairs_are_exact_not_sampled(lo, hi, kw):
     # two turbines 10 D apart whose wake reaches the second rotor only within 0.05 deg of the
     # sector edge: |dy| = 10 sin(beta) <= (1 + d_w(10 cos beta)) / 2 for beta <~ 7.4 deg
     farm = WindFarm(np.array([0.0, 1260.0]), np.array([0.0, 0.0]), 126.0)
-    from casadi_wake.geometry import wake_diameter
+    from casadi_wake.wake.geometry import wake_diameter
     from scipy.optimize import brentq
 
     edge = np.degrees(brentq(lambda b: 10 * np.sin(b) - 0.5 * (1 + wake_diameter(
@@ -137,7 +137,7 @@ def test_sector_pairs_are_exact_not_sampled(lo, hi, kw):
 def test_structured_terms_equal_the_gathered_dense_terms():
     """Pair arrays computed directly on a structure's pairs equal the dense pair terms
     gathered into it, for per-turbine kw and sigma0, wherever a wake acts."""
-    from casadi_wake.pairs import structured_terms
+    from casadi_wake.wake.pairs import structured_terms
 
     rng = np.random.default_rng(3)
     wd = 270.0 + rng.uniform(-8, 8, 300)
@@ -158,7 +158,7 @@ def test_structured_terms_equal_the_gathered_dense_terms():
 def test_a_large_batch_in_one_sector_is_evaluated_on_its_pairs_only(farm, monkeypatch):
     """turbine_powers / evaluate on >= 256 conditions in one sector use a pruned graph, and
     every output equals the dense graph's (to round-off)."""
-    import casadi_wake.model as model_module
+    import casadi_wake.wake.model as model_module
 
     rng = np.random.default_rng(5)
     wd = 265.0 + rng.uniform(-5, 5, 400)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
-from casadi_wake.geometry import deflection_integral, wake_diameter
+from casadi_wake.wake.geometry import deflection_integral, wake_diameter
 
 PAIR = WindFarm(x_m=[0.0, 882.0], y_m=[0.0, 0.0], diameter_m=126.0)  # 7 D along 270 deg
 ROW = WindFarm(x_m=[0.0, 882.0, 1764.0], y_m=[0.0, 0.0, 0.0], diameter_m=126.0)
@@ -61,7 +61,7 @@ def test_three_in_line(superposition, secondary, ref):
 def test_accurate_quadrature_against_adaptive():
     from scipy.integrate import quad
 
-    from casadi_wake.geometry import ramp
+    from casadi_wake.wake.geometry import ramp
 
     for x in (0.4, 3.0, 7.0, 25.0, 120.0):
         for kw in (0.0, 0.03, 0.1, 0.3):
@@ -76,8 +76,8 @@ def test_per_kw_deflection_tables_match_the_gauss_rule():
     far field) agrees with the per-pair composite Gauss-Legendre rule to 1e-9 relative (issue
     12's bound; measured about 2.5e-13), across the 12 D near/far seam, and negative k_w fall
     back to the per-pair rule."""
-    from casadi_wake.deflection import X_FAR, integral_by_kw
-    from casadi_wake.geometry import deflection_integral
+    from casadi_wake.wake.deflection import X_FAR, integral_by_kw
+    from casadi_wake.wake.geometry import deflection_integral
 
     rng = np.random.default_rng(4)
     x = np.concatenate([rng.uniform(1e-3, 300.0, 4000), rng.uniform(1e-3, 14.0, 4000),

@@ -18,10 +18,10 @@ import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm, estimate_parameters, gradient_ascent
 from casadi_wake import solve_setpoints
-from casadi_wake.cli import main
-from casadi_wake.config import ConfigError, load_config
+from casadi_wake.cli.main import main
+from casadi_wake.config.schema import ConfigError, load_config
 from casadi_wake.data.scada import shipped_path
-from casadi_wake.outputs import MANIFEST, stage_path
+from casadi_wake.runs.outputs import MANIFEST, stage_path
 from casadi_wake.tables import synthesize_table
 from casadi_wake.tables.engine import StaleStoreError, run_tasks
 from casadi_wake.tables.run import table_summary
@@ -250,7 +250,7 @@ def test_failed_counts_only_failed_solves():
 
 
 def test_a_failing_write_leaves_no_result_and_keeps_the_finished_bins(tmp_path, monkeypatch):
-    import casadi_wake.plotting as plotting
+    import casadi_wake.plots.figures as plotting
 
     def broken(*a, **k):
         raise OSError("disk full (simulated)")
@@ -267,7 +267,7 @@ def test_a_failing_write_leaves_no_result_and_keeps_the_finished_bins(tmp_path, 
 
 
 def test_a_failing_calibrate_leaves_nothing(tmp_path, monkeypatch, capsys):
-    import casadi_wake.calibration as calibration
+    import casadi_wake.estimation.calibration as calibration
 
     def broken(*a, **k):
         raise OSError("disk full (simulated)")
@@ -364,8 +364,9 @@ def test_closed_loop_zero_seeds_and_model_plant_summary(tmp_path, capsys):
     assert not (tmp_path / "z").exists()
     from casadi_wake.closedloop.study import run_study
 
-    res = run_study(tmp_path / "m", hours=0.25, seeds=(0,), periods_min=(12.5,),
-                    controllers=("aligned", "deterministic"), plant="model", progress=False)
+    res = run_study(tmp_path / "m", dict(hours=0.25, periods_min=[12.5],
+                                          controllers=["aligned", "deterministic"],
+                                          plant="model"), progress=False)
     text = res["summary"]
     assert "own lifting-line model" in text and "FLORIS" not in text
     assert "Not applicable: Δγ_s compares two update periods" in text
@@ -387,7 +388,7 @@ def test_reliability_report_script_quick(tmp_path):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("reliability",
-                                                  ROOT / "benchmarks" / "reliability.py")
+                                                  ROOT / "tools" / "reliability.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     df = mod.main(["--quick", "--out", str(tmp_path)])

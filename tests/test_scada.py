@@ -6,7 +6,7 @@ import pytest
 
 from casadi_wake import LiftingLineModel, WindFarm
 from casadi_wake.data.binning import BinSpec, bin_scada
-from casadi_wake.angles import wrap180
+from casadi_wake._util.angles import wrap180
 from casadi_wake.data.northing import apply_northing, calibrate_northing, find_spells
 from casadi_wake.data.scada import quality_filter, read_layout, read_scada, shipped_path
 from casadi_wake.data.synthetic import synthetic_scada

@@ -152,7 +152,7 @@ def test_failed_solve_falls_back_to_previous(m):
 
 
 def test_built_once_and_resolved(m):
-    from casadi_wake.cache import CACHE
+    from casadi_wake.runs.cache import CACHE
 
     CACHE.clear()
     model = LiftingLineModel()
@@ -231,7 +231,7 @@ def test_nlp_objective_gradient_equals_automatic_differentiation(case):
     from casadi_wake.control.setpoints import build_problem
 
     if case == "turbine curves":
-        from casadi_wake.turbine import Turbine, floris_library_yaml
+        from casadi_wake.wake.turbine import Turbine, floris_library_yaml
 
         farm = WindFarm.grid(2, 3, 6.0, turbine=Turbine.from_floris_yaml(
             floris_library_yaml("nrel_5MW")))
@@ -295,7 +295,7 @@ def test_cvar_objective_is_no_better_in_the_mean_and_no_worse_in_the_tail():
     mean-optimal solution's, and its mean gain at most the mean-optimal one's (each is the
     optimum of its own objective); the CVaR is computed here by hand from the scenario gains."""
     from casadi_wake import LiftingLineModel, WindFarm, solve_setpoints
-    from casadi_wake.scenarios import ScenarioSet
+    from casadi_wake.wake.scenarios import ScenarioSet
 
     farm = WindFarm.les_layout(126.0)
     model = LiftingLineModel(power_exponent=1.88)

@@ -216,7 +216,7 @@ def test_correction_line_by_hand():
 
 def test_validate_cli_smoke(stationary_world, tmp_path, capsys):
     """The command end to end on files: one-line errors, a complete output set."""
-    from casadi_wake.cli import main
+    from casadi_wake.cli.main import main
 
     scada, layout = stationary_world
     path = tmp_path / "scada.csv"
@@ -244,9 +244,9 @@ def test_validate_cli_smoke(stationary_world, tmp_path, capsys):
 
 def test_the_chosen_calibration_is_the_default_everywhere():
     """The calibrate CLI, the function and the configuration share one default shrinkage."""
-    from casadi_wake.calibration import DEFAULT_SHRINKAGE_SAMPLES
-    from casadi_wake.cli import build_parser
-    from casadi_wake.config import RunConfig
+    from casadi_wake.estimation.calibration import DEFAULT_SHRINKAGE_SAMPLES
+    from casadi_wake.cli.main import build_parser
+    from casadi_wake.config.schema import RunConfig
 
     args = build_parser().parse_args(["calibrate", "--out", "x"])
     assert float(args.shrinkage_samples) == DEFAULT_SHRINKAGE_SAMPLES
@@ -257,7 +257,7 @@ def test_the_chosen_calibration_is_the_default_everywhere():
 def test_validate_keeps_nothing_after_a_failure(stationary_world, tmp_path, capsys,
                                                 monkeypatch):
     """A failure while writing leaves no output folder (atomic output set)."""
-    from casadi_wake.cli import main
+    from casadi_wake.cli.main import main
     from casadi_wake.skill import study
 
     scada, layout = stationary_world

@@ -254,7 +254,7 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "open_loop_case_studies.py"
+    path = Path(__file__).resolve().parents[1] / "studies" / "open_loop_case_studies.py"
     spec = importlib.util.spec_from_file_location("olcs", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -262,7 +262,7 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
     case = tmp_path / "cluster_b_low_ti"
     per = pd.read_csv(case / "per_sample_powers.csv")
     summ = pd.read_csv(case / "summary.csv").set_index("strategy")
-    from casadi_wake.statistics import block_bootstrap
+    from casadi_wake._util.statistics import block_bootstrap
 
     waked = per.waked.to_numpy(bool)
     assert 0 < waked.sum() < len(per)
@@ -283,7 +283,7 @@ def test_case_study_statistics_come_from_stored_samples(tmp_path):
     text = (tmp_path / "table1.md").read_text()
     assert text.count("|") > 20
     # the footer names the command that made it, with the options off their defaults
-    assert f"`python examples/open_loop_case_studies.py --quick --out {tmp_path}`" in text
+    assert f"`python studies/open_loop_case_studies.py --quick --out {tmp_path}`" in text
 
 
 CRASHY = '''
@@ -357,7 +357,7 @@ def test_scheduler_file_and_worker_version_check(tmp_path, monkeypatch):
     (["--scheduler", "tcp://127.0.0.1:1", "--scheduler-file", "x.json"], "not both"),
 ])
 def test_bad_scheduler_is_refused_before_work(tmp_path, capsys, argv, words):
-    from casadi_wake.cli import main
+    from casadi_wake.cli.main import main
 
     cfg = tmp_path / "c.toml"
     cfg.write_text('[data]\nsource = "prescribed"\n[table]\nstrategies = ["a0_det"]\n')

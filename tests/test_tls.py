@@ -12,7 +12,7 @@ pytest.importorskip("cryptography")
 
 from distributed import LocalCluster, Security  # noqa: E402
 
-from casadi_wake.cli import main  # noqa: E402
+from casadi_wake.cli.main import main  # noqa: E402
 from helpers import toml_text  # noqa: E402
 
 TINY = {"farm": {"grid": {"rows": 1, "cols": 3, "spacing_d": 5.0, "diameter_m": 100.0}},

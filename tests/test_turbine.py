@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from casadi_wake import LiftingLineModel, SetpointOptimizer, WindFarm, solve_setpoints
-from casadi_wake.turbine import CT_MAX, Curve, Turbine, floris_library_yaml
+from casadi_wake.wake.turbine import CT_MAX, Curve, Turbine, floris_library_yaml
 
 NREL = floris_library_yaml("nrel_5MW")
 

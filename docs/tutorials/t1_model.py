@@ -65,7 +65,7 @@ fig.tight_layout()
 # `hub_height_field` gives `u/U` on a grid (eastings and northings in metres) for a figure.
 
 # %%
-from casadi_wake.flowfield import hub_height_field
+from casadi_wake.wake.flowfield import hub_height_field
 
 row = WindFarm.grid(1, 3, 7.0, diameter_m=D)
 fig, axes = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)

@@ -15,7 +15,7 @@ import os
 import matplotlib.pyplot as plt
 import numpy as np
 
-from casadi_wake.calibration import calibrate, utility_model
+from casadi_wake.estimation.calibration import calibrate, utility_model
 from casadi_wake.data.binning import BinSpec, bin_scada
 from casadi_wake.data.prepare import prepare_scada
 from casadi_wake.data.scada import read_layout

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from casadi_wake.config import load_config
+from casadi_wake.config.schema import load_config
 from casadi_wake.tables import LookupTable, synthesize_table
 
 FULL = os.environ.get("CASADI_WAKE_DOCS_FULL") == "1"

@@ -139,4 +139,4 @@ pd.DataFrame({"wind_direction": df_opt.wind_direction, "wind_speed": df_opt.wind
 
 # %% [markdown]
 # hycon's `LookupBasedWakeSteeringController(interface, input_dict, df_yaw=df_opt)` takes the
-# same frame (its ordering checks are `casadi_wake.floris.check_df_opt`).
+# same frame (its ordering checks are `casadi_wake.bridges.floris.check_df_opt`).

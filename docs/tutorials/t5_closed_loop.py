@@ -97,9 +97,9 @@ fig.tight_layout()
 from casadi_wake.closedloop.study import run_study
 
 out = Path(tempfile.mkdtemp()) / "closed_loop"
-study = run_study(out, hours=HOURS, seeds=tuple(range(3 if FULL else 2)), periods_min=(12.5,),
-                  controllers=("aligned", "stochastic_parameters", "floris_table"),
-                  plant="floris", turbulence_intensity=0.06, progress=False)
+study = run_study(out, dict(hours=HOURS, seeds=3 if FULL else 2, periods_min=[12.5],
+                            controllers=["aligned", "stochastic_parameters", "floris_table"],
+                            plant="floris", turbulence_intensity=0.06), progress=False)
 paired = pd.read_csv(out / "paired.csv")
 paired[(paired.metric == "energy") & (paired.versus == "aligned")][
     ["plant", "turbulence_intensity", "controller", "versus", "n_seeds", "diff_pct_mean",

@@ -1,6 +1,6 @@
 """What a closed-loop study will cost before it runs: its wall time from measured per-run
 costs, and the memory of the 1-s series it keeps; a study that would not fit is refused and a
-long one says so (split from :mod:`casadi_wake.closedloop.study`)."""
+long one says so (split from ``casadi_wake.closedloop.study``)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ ESTIMATE_SAY_S = 600.0        # a study estimated longer than this says so befor
 
 def estimate_cost(hours: float, n_seeds: int, periods_min, controllers, plant: str,
                   n_turbines: int = 9) -> tuple[float, float]:
-    """``(seconds, bytes)`` a study will take: wall time from :data:`SECONDS_PER_RUN_HOUR`
+    """``(seconds, bytes)`` a study will take: wall time from ``SECONDS_PER_RUN_HOUR``
     and the memory of the 1-s arrays it keeps (the inflow of one seed, three (T, N) series per
     run of every seed, 8 bytes each) plus about 400 MB of libraries."""
     rates = SECONDS_PER_RUN_HOUR.get(plant, SECONDS_PER_RUN_HOUR["floris"])
@@ -45,7 +45,7 @@ def _memory_bytes() -> float | None:
 def check_study_size(hours, seeds, periods_min, controllers, plant,
                      n_turbulence: int = 1) -> tuple[float, float]:
     """Refuse a study in which no controller ever updates, or whose arrays would not fit in
-    this machine's memory; say the estimate of one longer than :data:`ESTIMATE_SAY_S`."""
+    this machine's memory; say the estimate of one longer than ``ESTIMATE_SAY_S``."""
     shortest = min(periods_min)
     if hours * 60.0 < shortest:
         raise ValueError(f"--hours {hours:g} ({hours * 60:g} min) is shorter than the shortest "
@@ -63,7 +63,7 @@ def check_study_size(hours, seeds, periods_min, controllers, plant,
                          f"{len(controllers)} controllers); the machine has "
                          f"{total / 1e9:.1f} GB: run fewer hours or seeds per study")
     if sec > ESTIMATE_SAY_S:
-        from ..progress import log
+        from ..runs.progress import log
 
         log.warning("closed-loop: estimated %.0f min and %.1f GB for %g h x %d seeds x %d "
                     "periods x %d controllers x %d turbulence intensities on %s (Ctrl-C stops "

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..plotting import plt
+from ..plots.figures import plt
 
 HEADLINE = "stochastic_parameters"
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..angles import circular_mean_deg
+from .._util.angles import circular_mean_deg
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,7 @@ def generate_inflow(farm, spec: InflowSpec | None = None, seed: int = 0) -> Infl
     farm : WindFarm
     spec : InflowSpec, optional
         Duration, mean direction and speed, turbulence intensity, time scales, drift and
-        coherence length (default :class:`InflowSpec`).
+        coherence length (default ``InflowSpec``).
     seed : int
         Seed of every draw.
 

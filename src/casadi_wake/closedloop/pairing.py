@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..statistics import paired_summary
+from .._util.statistics import paired_summary
 
 PAIRS = (("deterministic", "aligned"), ("stochastic_conditions", "aligned"),
          ("stochastic_parameters", "aligned"), ("floris_table", "aligned"),

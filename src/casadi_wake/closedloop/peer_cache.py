@@ -10,13 +10,13 @@ as it finishes and reused when a later study asks for the same run.
 A run is keyed by **everything that determines it**: the plant, its turbulence intensity, the
 inflow seed and length, the update period, the controller, the wake-transport option, the
 controllers' yaw-loss exponent, the FLORIS input (by content), the package versions and the
-**source** of every module such a run executes (:data:`PEER_SOURCES`; for the model plant
-also the model and its graph). A changed file there makes a new key; entries of other keys are
-left alone. The package controllers' planning lives in :mod:`~casadi_wake.closedloop.planning`,
+**source** of every module such a run executes (``peer_sources``, from the import
+graph). A changed file there makes a new key; entries of other keys are
+left alone. The package controllers' planning lives in ``planning``,
 outside the key: a change to how they estimate or solve keeps the cached peers (the cache
 never deletes or overwrites an entry: a key is written once, its file
 names are the key's digest). An interrupted run is never stored (an entry is stored only
-after its run returned, the json last, as in :mod:`~casadi_wake.closedloop.store`).
+after its run returned, the json last, as in ``store``).
 """
 
 from __future__ import annotations
@@ -30,27 +30,39 @@ from .store import load_runs, save_runs
 #: optimisation.
 CACHED = ("aligned", "floris_table", "oracle")
 
-#: Modules (relative to the package) whose source determines a cached run on a FLORIS plant.
-PEER_SOURCES = ("closedloop/simulate.py", "closedloop/controllers.py", "closedloop/peers.py",
-                "closedloop/plant.py", "closedloop/inflow.py", "closedloop/setup.py",
-                "angles.py", "farm.py", "floris.py", "geometry.py", "turbine.py",
-                "_validate.py", "messages.py", "safe_yaml.py")
-#: ... and on the model plant, whose powers come from the package's own model.
-MODEL_PLANT_SOURCES = ("model.py", "graph/wake.py", "graph/__init__.py", "deflection.py",
-                       "pairs.py")
+#: The modules that compute a cached run: the loop, the plants, the inflow, the peers (aligned,
+#: the FLORIS user's table, the oracle) and the set-up that builds them. The key hashes the
+#: source of every module these import, found from the import graph
+#: (``peer_sources``); the package controllers' planning is not among them, so a change
+#: there keeps the cached peers.
+PEER_ROOTS = ("casadi_wake.closedloop.simulate", "casadi_wake.closedloop.plant",
+              "casadi_wake.closedloop.inflow", "casadi_wake.closedloop.peers",
+              "casadi_wake.closedloop.setup", "casadi_wake.closedloop.window",
+              "casadi_wake.closedloop.base", "casadi_wake.closedloop.protocols")
 
 
 def _package_dir() -> Path:
     return Path(__file__).resolve().parents[1]
 
 
-def source_digest(plant: str) -> str:
-    """sha256 over the source of the modules a cached run on ``plant`` executes."""
+def peer_sources(root: Path | None = None) -> tuple[str, ...]:
+    """The files (relative to the package folder ``root``) of every module a cached run
+    executes: the import closure of ``PEER_ROOTS``."""
+    from .._util.layers import closure, import_graph, module_path
+
+    root = _package_dir() if root is None else Path(root)
+    mods = closure(PEER_ROOTS, import_graph(str(root)))
+    return tuple(sorted(module_path(m, root).relative_to(root).as_posix() for m in mods))
+
+
+def source_digest(plant: str = "") -> str:
+    """sha256 over the source of the modules a cached run executes (``peer_sources``;
+    ``plant`` is in the key already)."""
     h = hashlib.sha256()
-    names = PEER_SOURCES + (MODEL_PLANT_SOURCES if plant == "model" else ())
-    for rel in names:
+    root = _package_dir()
+    for rel in peer_sources(root):
         h.update(rel.encode())
-        h.update((_package_dir() / rel).read_bytes())
+        h.update((root / rel).read_bytes())
     return h.hexdigest()
 
 
@@ -91,7 +103,7 @@ class PeerCache:
 
     def load(self, key: str, kind: str | None = None, period_min: float | None = None,
              n_seconds: int | None = None, n_turbines: int | None = None):
-        """The cached :class:`~casadi_wake.closedloop.simulate.LoopResult` of ``key``, or None
+        """The cached ``LoopResult`` of ``key``, or None
         (also, with a warning naming the file, for an entry whose arrays do not match the
         sha256 its json recorded, cannot be read, or is not the run asked for: another
         controller ``kind`` or update period ``period_min`` (minutes), or another length

@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from ..angles import circular_mean_deg, wrap180
-from ..farm import WindFarm
+from .._util.angles import circular_mean_deg, wrap180
+from ..wake.farm import WindFarm
+from .base import BaseController
 
 _TABLES: dict = {}
 
@@ -42,7 +44,7 @@ def hysteresis_zones(directions_deg, offsets_dn, min_zone_width: float = 8.0,
     directions_deg : array (D,)
         Increasing table directions (deg).
     offsets_dn : array (D, N)
-        The offsets (deg) at one speed (:class:`FlorisTable` merges the zones of every
+        The offsets (deg) at one speed (``FlorisTable`` merges the zones of every
         speed).
     min_zone_width : float
         Width of a zone centred on a jump (deg of direction).
@@ -79,7 +81,7 @@ def _merge(sorted_zones) -> list[tuple[float, float]]:
 
 @dataclass
 class FlorisTable:
-    """A FLORIS yaw-offset table with hysteresis zones, read by :meth:`lookup`.
+    """A FLORIS yaw-offset table with hysteresis zones, read by ``lookup``.
 
     Parameters
     ----------
@@ -182,11 +184,11 @@ def floris_table(farm: WindFarm, turbulence_intensity: float, wd_std_deg: float,
     from floris import UncertainFlorisModel
     from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
 
-    from ..floris import floris_model_for, quiet
+    from ..bridges.floris import floris_model_for, quiet
 
     fm = floris_model_for(farm, config, turbulence_intensity) if farm.has_turbines else None
     if fm is None:
-        from ..floris import floris_model
+        from ..bridges.floris import floris_model
 
         fm = floris_model(config)
         fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
@@ -211,7 +213,7 @@ def floris_table(farm: WindFarm, turbulence_intensity: float, wd_std_deg: float,
 def _downstream_most(farm: WindFarm, direction_deg: float) -> np.ndarray:
     """(N,) True for turbines whose wake reaches no other turbine (nothing within 4 D
     cross-stream and more than 1 D downstream): their best offset is 0."""
-    from ..geometry import wind_frame
+    from ..wake.geometry import wind_frame
 
     xp, yp = wind_frame(farm.x_m, farm.y_m, np.radians([direction_deg]), farm.diameter_m)
     xp, yp = xp[0], yp[0]
@@ -254,7 +256,7 @@ def oracle_offsets(plant, farm: WindFarm, reference: int, time_s, direction_deg_
     wd, ws, t = direction_deg_tn[sl], speed_ms_tn[sl], np.asarray(time_s)[sl]
     dev = wrap180(wd - circular_mean_deg(wd, 0)[None, :])
     mean_dir = float(circular_mean_deg(wd.ravel()))
-    from ..geometry import wind_frame
+    from ..wake.geometry import wind_frame
 
     xp, _ = wind_frame(farm.x_m, farm.y_m, np.radians([mean_dir]), farm.diameter_m)
     order = np.argsort(xp[0], kind="stable")
@@ -286,3 +288,74 @@ def oracle_offsets(plant, farm: WindFarm, reference: int, time_s, direction_deg_
             g[i] = vals[int(np.argmax(energy(cands)))]
     g[reference] = 0.0
     return g
+
+
+# ------------------------------------------------------------------ the peers as controllers
+@dataclass
+class Aligned(BaseController):
+    """``gamma = 0``: each nacelle to its turbine's window-mean direction."""
+
+    name: ClassVar[str] = "aligned"
+
+    def plan(self, st, nacelle_deg, period_s, step, future):
+        return np.zeros(self.farm.n_turbines), st.direction_deg, dict(status="aligned",
+                                                                       kw=np.nan)
+
+
+@dataclass
+class FlorisTableController(BaseController):
+    """A FLORIS user's table (``FlorisTable``) read at the last window's mean direction
+    and speed, with its hysteresis.
+
+    Parameters
+    ----------
+    table : FlorisTable
+        The table it reads (see ``floris_table``).
+    """
+
+    name: ClassVar[str] = "floris_table"
+    table: object = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.table is None:
+            raise ValueError("the floris_table controller needs its table (table=)")
+
+    def plan(self, st, nacelle_deg, period_s, step, future):
+        gamma = self.table.lookup(st.mean_direction_deg, st.speed_ms, self._last_gamma)
+        gamma = np.clip(gamma, *self.bounds_deg)
+        gamma[self.reference] = 0.0
+        return gamma, st.direction_deg, dict(status="table", kw=np.nan)
+
+
+@dataclass
+class Oracle(BaseController):
+    """The clairvoyant bound: set-points optimised in the plant itself over the coming
+    window's actual inflow (``oracle_offsets``), nacelles at its mean direction.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant it optimises in.
+    oracle_stride_s : int
+        Every this many seconds of the coming window are evaluated.
+    """
+
+    name: ClassVar[str] = "oracle"
+    needs_future: ClassVar[bool] = True
+    plant: object = None
+    oracle_stride_s: int = 30
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.plant is None:
+            raise ValueError("the oracle controller needs the plant it optimises in (plant=)")
+
+    def plan(self, st, nacelle_deg, period_s, step, future):
+        if future is None:
+            raise ValueError("the oracle needs the coming window (future=)")
+        gamma = oracle_offsets(self.plant, self.farm, self.reference, future["time_s"],
+                               future["direction_deg_tn"], future["speed_ms_tn"],
+                               self.bounds_deg, self.oracle_stride_s)
+        heading = circular_mean_deg(future["direction_deg_tn"], 0)
+        return gamma, heading, dict(status="oracle", kw=np.nan)

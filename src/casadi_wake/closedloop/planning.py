@@ -1,27 +1,41 @@
-"""How the package's controllers plan (``deterministic``, ``stochastic_conditions``,
+"""The package's controllers (``deterministic``, ``stochastic_conditions``,
 ``stochastic_parameters``): the parameter filter's step on the last window, the next window's
 condition scenarios, the rate-limited IPOPT solve and the model's predicted gain
-(:class:`Planning`, a part of :class:`~casadi_wake.closedloop.controllers.Controller`).
+(``ModelController`` and its three strategies).
 
 None of this runs for ``aligned``, ``floris_table`` or ``oracle``, whose runs a peer cache
-keys by the source of the modules they do run (:mod:`~casadi_wake.closedloop.peer_cache`):
+keys by the source of the modules they do run (``peer_cache``):
 a change here leaves those cached runs valid.
+
+Parameters (``parameters=``): ``"filter"`` (default) -- a ``ParameterFilter`` over ``kw``, ``sigma0`` and the steering response, carried from
+window to window; each window's analysis eats every waked turbine's power over the mean
+aligned-equivalent power of the turbines the model sees unwaked, predicted over the same
+direction nodes the optimiser plans with. ``"refit"``: the former per-window EnKF fit from the
+prior on ``P_i / P_R`` (kept for comparison; it is fed the reference turbine's speed noise).
+``"fixed"``: ``kw``/``sigma0`` given.
+
+The steering set-points are solved with IPOPT under the yaw-rate limit over the transition
+from the currently applied nacelle positions: a two-step horizon (the first minute, in which
+the drive moves at most ``omega * 60 s``, then the rest of the period), time-weighted, with the
+window-mean direction held.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from ..angles import wrap180
+from .._util.angles import wrap180
 from ..control.setpoints import solve_setpoints
 from ..estimation.enkf import EnKFSettings, EstimationError, estimate_parameters
-from ..estimation.tracking import ParameterFilter
-from ..scenarios import ScenarioSet
+from ..estimation.tracking import ParameterFilter, TrackingSettings
+from ..wake.scenarios import ScenarioSet
+from .base import BaseController
+from .window import WindowStats
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .controllers import WindowStats
+PARAMETER_MODES = ("filter", "refit", "fixed")
 
 FREE_UE = 0.995          # a turbine whose rotor speed the model keeps above this is unwaked
 
@@ -31,9 +45,71 @@ def quantile_nodes(samples, n: int) -> np.ndarray:
     return np.quantile(np.asarray(samples, float), (np.arange(n) + 0.5) / n)
 
 
-class Planning:
-    """The package controllers' estimation, scenarios and solve (methods of
-    :class:`~casadi_wake.closedloop.controllers.Controller`, which holds their settings)."""
+@dataclass
+class ModelController(BaseController):
+    """A controller that plans with the package's model: the filter's parameters, the next
+    window's scenarios, the rate-limited IPOPT solve. Its strategies differ in two switches:
+    ``stochastic_conditions`` (plan over the next window's direction and speed nodes, else
+    mean conditions) and ``parameter_scenarios`` (cross them with the filter's parameter
+    scenarios).
+
+    Parameters
+    ----------
+    parameters : str
+        Where the wake parameters come from: ``"filter"`` (the ensemble Kalman filter over
+        time, ``ParameterFilter``), ``"refit"`` (a fresh fit
+        from the prior every window) or ``"fixed"`` (``kw``, ``sigma0`` below).
+    kw, sigma0 : float
+        Fixed wake parameters (dimensionless; rotor diameters).
+    n_direction_nodes, n_speed_nodes : int
+        Direction and speed nodes of the next window's condition scenarios.
+    n_param_scenarios : int
+        Gauss-Hermite nodes of the filter's ``kw`` (``stochastic_parameters``).
+    persistence : bool
+        Widen the next window's direction nodes by the persistence error of the window-mean
+        direction (the root-mean-square change between successive window means seen so far,
+        with a prior of ``persistence_prior_sd`` deg worth ``persistence_prior_n`` windows).
+    persistence_prior_sd : float
+        That prior (deg).
+    persistence_prior_n : int
+        Its weight (windows).
+    tracking : TrackingSettings, optional
+        The filter's prior, drift and noise.
+    risk_alpha : float in (0, 1), optional
+        Plan for the CVaR of the farm gain over the worst ``risk_alpha`` of the scenarios
+        (None: the expected power).
+    farm, model, reference, rate_deg_s, bounds_deg, seed, history
+        As in ``BaseController``.
+    """
+
+    name: ClassVar[str] = "model"
+    stochastic_conditions: ClassVar[bool] = False
+    parameter_scenarios: ClassVar[bool] = False
+
+    parameters: str = "filter"
+    kw: float = 0.06
+    sigma0: float = 0.25
+    n_direction_nodes: int = 9
+    n_speed_nodes: int = 3
+    n_param_scenarios: int = 5          # Gauss-Hermite nodes of the filter's kw
+    persistence: bool = True
+    persistence_prior_sd: float = 2.5
+    persistence_prior_n: int = 3
+    tracking: TrackingSettings | None = None
+    risk_alpha: float | None = None     # CVaR level of the farm gain (None: the expected power)
+    _filter: ParameterFilter | None = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.parameters not in PARAMETER_MODES:
+            raise ValueError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got "
+                             f"{self.parameters!r}")
+        if self.tracking is None:
+            self.tracking = TrackingSettings(prior=(self.kw, self.sigma0, 1.0))
+
+    def plan(self, st, nacelle_deg, period_s, step, future):
+        gamma, info = self._solve(st, nacelle_deg, period_s, step)
+        return gamma, st.direction_deg, info
 
     # ------------------------------------------------------------------ estimation
     def _filter_nodes(self, st: WindowStats):
@@ -91,10 +167,10 @@ class Planning:
             diag = self.observe(st)
             kw, sig, gain = self._filter.mean()
             scen = None
-            if self.kind == "stochastic_parameters":
+            if self.parameter_scenarios:
                 scen, gain = self._filter.scenarios(self.n_param_scenarios)
             return np.full(n, kw), np.full(n, sig), scen, gain, diag
-        k = self.n_param_scenarios if self.kind == "stochastic_parameters" else 1
+        k = self.n_param_scenarios if self.parameter_scenarios else 1
         std = np.where(np.arange(n) == self.reference, 0.0, st.power_ratio_std)
         try:
             est = estimate_parameters(self.model, self.farm, st.mean_direction_deg,
@@ -119,7 +195,7 @@ class Planning:
 
     def conditions(self, st: WindowStats) -> ScenarioSet | None:
         """The next window's direction and speed scenarios (None for mean conditions)."""
-        if self.kind not in ("stochastic_conditions", "stochastic_parameters"):
+        if not self.stochastic_conditions:
             return None
         dev = np.asarray(st.direction_dev_deg, float)
         if self.persistence:
@@ -175,3 +251,32 @@ class Planning:
             info["kw_sd_log"], info["sigma0_sd_log"], info["gain_sd_log"] = \
                 map(float, self._filter.sd_log())
         return gamma, info
+
+
+@dataclass
+class Deterministic(ModelController):
+    """Mean conditions, the filter's median parameters."""
+
+    name: ClassVar[str] = "deterministic"
+
+
+@dataclass
+class StochasticConditions(ModelController):
+    """The next window's direction and speed distributions (quantile nodes of the last
+    window's deviations, widened by the persistence error of its mean, see
+    ``ModelController.conditions``) with the median parameters. The nacelle is held
+    between updates, so each direction node ``delta`` also shifts every misalignment by
+    ``delta``."""
+
+    name: ClassVar[str] = "stochastic_conditions"
+    stochastic_conditions: ClassVar[bool] = True
+
+
+@dataclass
+class StochasticParameters(ModelController):
+    """Those distributions crossed with the filter's parameter scenarios (the paper's full
+    framework; the headline controller)."""
+
+    name: ClassVar[str] = "stochastic_parameters"
+    stochastic_conditions: ClassVar[bool] = True
+    parameter_scenarios: ClassVar[bool] = True

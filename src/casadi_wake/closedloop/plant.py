@@ -16,9 +16,9 @@ import warnings
 
 import numpy as np
 
-from ..angles import circular_mean_deg
-from ..farm import WindFarm
-from ..model import LiftingLineModel
+from .._util.angles import circular_mean_deg
+from ..wake.farm import WindFarm
+from ..wake.model import LiftingLineModel
 
 
 class ModelPlant:
@@ -70,7 +70,7 @@ class ModelPlant:
 def floris_rotor_diameter(config="defaults") -> float:
     """Rotor diameter (m) of a FLORIS configuration's turbine (125.88 m for its NREL 5 MW)."""
     try:
-        from ..floris import floris_model
+        from ..bridges.floris import floris_model
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
                          ) from exc
@@ -83,7 +83,7 @@ class FlorisPlant:
 
     ``config``: a ``FlorisModel``, a FLORIS input YAML or ``"defaults"`` (its GCH/Gauss wake
     model). A farm with turbine curves puts its own turbines into the FLORIS model
-    (:func:`casadi_wake.floris.floris_model_for`); an abstract farm uses the configuration's
+    (``casadi_wake.bridges.floris.floris_model_for``); an abstract farm uses the configuration's
     turbine, whose rotor must be the farm's (an error otherwise).
 
     ``yaw_loss_exponent`` is the plant's true ``cos^p`` yaw loss (FLORIS's
@@ -106,7 +106,7 @@ class FlorisPlant:
     def __init__(self, farm: WindFarm, turbulence_intensity: float, config="defaults",
                  velocity_model: str | None = None):
         try:
-            from ..floris import floris_model_for
+            from ..bridges.floris import floris_model_for
         except ImportError as exc:  # pragma: no cover - depends on the environment
             raise ValueError("the FLORIS plant needs FLORIS 4.x: pip install 'casadi-wake[floris]'"
                              ) from exc
@@ -115,7 +115,7 @@ class FlorisPlant:
                              f"{turbulence_intensity!r}")
         self.farm = farm
         if velocity_model is not None:        # e.g. "cc": the cumulative-curl plant
-            from ..floris import floris_input_dict
+            from ..bridges.floris import floris_input_dict
 
             config = floris_input_dict(config)
             config["wake"]["model_strings"]["velocity_model"] = str(velocity_model)
@@ -123,7 +123,7 @@ class FlorisPlant:
         if farm.has_turbines:
             self.fm = floris_model_for(farm, config, turbulence_intensity)
         else:
-            from ..floris import floris_model
+            from ..bridges.floris import floris_model
 
             self.fm = floris_model(config)
             self.fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
@@ -172,7 +172,7 @@ def advection_views(farm: WindFarm, direction_deg: float, speed_ms: float):
     """Groups of turbines that see the same delayed upstream state: ``[(turbines, delay_s_n)]``
     where ``delay_s_n[i]`` is the whole-second advection delay ``x'_ij D / U`` from turbine i
     to the group (0 for turbines not upstream). One plant evaluation per group."""
-    from ..geometry import wind_frame
+    from ..wake.geometry import wind_frame
 
     xp, _ = wind_frame(farm.x_m, farm.y_m, np.radians([direction_deg]), farm.diameter_m)
     xp = xp[0] * farm.diameter_m
@@ -185,7 +185,7 @@ def advection_views(farm: WindFarm, direction_deg: float, speed_ms: float):
 
 def floris_scada_plant(farm: WindFarm, config="defaults", chunk: int = 5000):
     """FLORIS as the independent truth of synthetic SCADA (see
-    :func:`casadi_wake.data.synthetic.synthetic_scada`): ``plant(wd, u, yaw, ti)`` returns
+    ``casadi_wake.data.synthetic.synthetic_scada``): ``plant(wd, u, yaw, ti)`` returns
     FLORIS's turbine powers normalised by its free-stream turbine power at the same speed and
     its rotor-averaged speeds / U. The farm's rotor must be the FLORIS turbine's."""
     try:

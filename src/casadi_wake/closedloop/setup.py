@@ -1,24 +1,20 @@
-"""One closed-loop set-up and one seed's runs: the plant, the controllers' model, the
-controllers (the peers with their plant or FLORIS table) and the loop over periods and
-controllers (split from :mod:`casadi_wake.closedloop.study`, which orchestrates the study).
+"""One closed-loop set-up: the plant, the controllers' model, the peers' set-up (the oracle's
+plant, the FLORIS user's table). The runs of one seed are ``runner``'s.
 
 The runs of ``aligned``, ``floris_table`` and ``oracle`` are determined by this module, the
-loop and the plant (a peer cache keys them by these modules' source:
-:mod:`~casadi_wake.closedloop.peer_cache`).
+loop, the plant and the peers (a peer cache keys them by the source of every module these
+import: ``peer_cache``); nothing here imports the package's own
+controllers.
 """
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
-from ..farm import WindFarm
-from ..model import LiftingLineModel
-from .controllers import PACKAGE_CONTROLLERS, Controller
+from ..wake.farm import WindFarm
+from ..wake.model import LiftingLineModel
 from .inflow import InflowSpec, generate_inflow
 from .plant import FlorisPlant, ModelPlant, floris_rotor_diameter
-from .simulate import simulate
 
 PLANTS = ("floris", "floris-cc", "model")
 
@@ -39,16 +35,13 @@ def make_plant(name: str, farm: WindFarm, spec: InflowSpec, kw: float = 0.06,
     raise ValueError(f"unknown plant {name!r}; choose from {', '.join(PLANTS)}")
 
 
-def make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config="defaults",
-                    options: dict | None = None):
-    """One controller for one run; the peers get their plant (oracle) or their FLORIS table
-    (built once per set-up and cached in the process)."""
-    extra = {}
-    if kind in PACKAGE_CONTROLLERS:
-        extra.update(options or {})
+def peer_options(kind: str, farm, ref: int, plant_obj, spec: InflowSpec,
+                 floris_config="defaults") -> dict:
+    """The set-up a peer needs (the oracle its plant, the FLORIS user's table its table; built
+    once per set-up and cached in the process); {} for the package's controllers."""
     if kind == "oracle":
-        extra["plant"] = plant_obj
-    elif kind == "floris_table":
+        return {"plant": plant_obj}
+    if kind == "floris_table":
         from .peers import floris_table
 
         # the FLORIS user's table: GCH defaults (of the plant's input file), the plant's TI,
@@ -56,19 +49,19 @@ def make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config
         # inflow's range
         half = 2.0 * np.ceil(2.0 * np.hypot(spec.drift_sd_deg, spec.direction_sd_deg))
         half = max(half, 20.0)
-        extra["table"] = floris_table(
+        return {"table": floris_table(
             farm, spec.turbulence_intensity, window_direction_sd(farm, spec), ref,
             directions_deg=np.arange(spec.mean_direction_deg - half,
                                      spec.mean_direction_deg + half + 1e-9, 2.0),
-            config=floris_config)
-    return Controller(kind, farm, model, ref, seed=seed, **extra)
+            config=floris_config)}
+    return {}
 
 
 def window_direction_sd(farm, spec: InflowSpec, window_s: int = 600) -> float:
     """The inflow's spread of the farm-mean direction within 10-min windows (deg, rms over the
     windows of 3 h of inflow seed 0): what a FLORIS user passes as ``wd_std`` (the farm turns
     together in ``UncertainFlorisModel``)."""
-    from ..angles import circular_mean_deg, wrap180
+    from .._util.angles import circular_mean_deg, wrap180
 
     key = (farm.x_m.tobytes(), farm.y_m.tobytes(), spec, int(window_s))
     if key in _WINDOW_SD:           # one per set-up, not one per run
@@ -84,51 +77,8 @@ def window_direction_sd(farm, spec: InflowSpec, window_s: int = 600) -> float:
 _WINDOW_SD: dict = {}
 
 
-def _seed_runs(seed, farm, spec, plant_obj, model, ref, periods_min, controllers,
-               advection_delay, progress=False, bar=None, floris_config="defaults",
-               options=None, peers=None) -> dict:
-    """Every (period, controller) run of one inflow seed: ``{(period, kind): LoopResult}``;
-    ``peers``: ``(PeerCache, plant name)``, the runs of :data:`~casadi_wake.closedloop.
-    peer_cache.CACHED` read from / stored in that cache."""
-    from ..progress import bar as make_bar
-    from ..progress import log
-    from .peer_cache import CACHED, peer_key
-
-    inflow = generate_inflow(farm, spec, seed)
-    out = {}
-    for period, kind in itertools.product(periods_min, controllers):
-        key = None
-        if peers is not None and kind in CACHED:
-            key = peer_key(peers[1], spec.turbulence_intensity, seed, period, kind,
-                           spec.duration_s / 3600.0, advection_delay, model.power_exponent,
-                           floris_config)
-            hit = None if key is None else peers[0].load(
-                key, kind=kind, period_min=period, n_seconds=int(inflow.time_s.size),
-                n_turbines=farm.n_turbines)
-            if hit is not None:
-                hit.from_cache = True
-                out[(period, kind)] = hit
-                if bar is not None:
-                    bar.update()
-                continue
-        ctl = make_controller(kind, farm, model, ref, seed, plant_obj, spec, floris_config,
-                              options)
-        inner = make_bar(int(inflow.time_s.size), f"{kind}, {period:g} min, seed {seed}",
-                         "s", enabled=progress, position=1)
-        res = simulate(inflow, plant_obj, ctl, period, advection_delay=advection_delay,
-                       progress=lambda k, n, b=inner: b.update(max(0, k - b.n)))
-        inner.close()
-        log.debug("closed loop %s, %g min, seed %d: energy ratio %.4f (%.1f s)", kind,
-                  period, seed, res.energy_ratio(), res.wall_time_s)
-        out[(period, kind)] = res
-        if key is not None:
-            peers[0].store(key, res)
-        if bar is not None:
-            bar.update()
-    return out
-
-
-def _study_parts(hours, plant, floris_config, power_exponent=None, turbulence_intensity=0.15):
+def study_parts(hours, plant, floris_config, power_exponent=None,
+                turbulence_intensity=0.15):
     """The study's farm, inflow spec, plant, controllers' model and reference index."""
     # the farm's rotor is the plant turbine's (FLORIS's NREL 5 MW: 125.88 m)
     farm = WindFarm.les_layout(floris_rotor_diameter(floris_config) if plant.startswith(

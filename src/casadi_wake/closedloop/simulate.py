@@ -21,11 +21,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..angles import wrap180
-from .controllers import Controller, window_stats
+from .._util.angles import wrap180
+from .._util.angles import circular_mean_deg
 from .inflow import Inflow
 from .plant import advection_views
-from ..angles import circular_mean_deg
+from .protocols import LoopController, Plant
+from .window import window_stats
 
 
 def yaw_drive(phi0_n: np.ndarray, target_n: np.ndarray, n_steps: int, rate_deg_s: float,
@@ -112,7 +113,7 @@ def delayed_powers(plant, inflow: Inflow, gamma_tn: np.ndarray, start: int, stop
     return out
 
 
-def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
+def simulate(inflow: Inflow, plant: Plant, controller: LoopController, period_min: float,
              progress=None, advection_delay: bool = False) -> LoopResult:
     """Run one controller with one update period over the whole inflow: every period the
     controller sees the last window's statistics and sets new targets, which the yaw drive
@@ -122,8 +123,12 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
     ----------
     inflow : Inflow
         The 1-s inflow (``direction_deg_tn``, ``speed_ms_tn`` of shape (T, N)).
-    plant : FlorisPlant or ModelPlant
-    controller : Controller
+    plant : Plant
+        Any object with ``farm`` and ``powers`` (``
+        Plant``): ``FlorisPlant``, ``ModelPlant`` or a user's own.
+    controller : LoopController
+        Any object with ``update`` and ``setpoints`` (``LoopController``), e.g. one of ``
+        REGISTRY``.
     period_min : float
         Update period T (min).
     progress : callable, optional
@@ -155,15 +160,15 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
             prev = slice(max(start - period, 0), start)
             st = window_stats(inflow.direction_deg_tn[prev], inflow.speed_ms_tn[prev],
                               gam[prev], power[prev], controller.reference,
-                              controller.model.power_exponent)
+                              controller.power_exponent)
             future = None
-            if controller.kind == "oracle":      # the clairvoyant bound sees what comes
+            if controller.needs_future:          # a clairvoyant bound sees what comes
                 nxt = slice(start, stop)
                 future = dict(time_s=inflow.time_s[nxt],
                               direction_deg_tn=inflow.direction_deg_tn[nxt],
                               speed_ms_tn=inflow.speed_ms_tn[nxt])
             target = controller.update(st, phi, period, k, future)
-            setpoints.append(controller.history[-1]["gamma"])
+            setpoints.append(controller.setpoints())
             times.append(float(start))
             k += 1
             if progress:
@@ -178,7 +183,7 @@ def simulate(inflow: Inflow, plant, controller: Controller, period_min: float,
             power[start:stop] = plant.powers(inflow.time_s[start:stop],
                                              inflow.direction_deg_tn[start:stop],
                                              inflow.speed_ms_tn[start:stop], gam[start:stop])
-    return LoopResult(controller.kind, period_min, power, nac, gam,
+    return LoopResult(controller.name, period_min, power, nac, gam,
                       np.array(setpoints).reshape(-1, n), np.array(times),
                       controller.reference, time.perf_counter() - t0, controller.history)
 

@@ -4,7 +4,7 @@ had not finished.
 
 Each task is two files in the study's staging folder, ``tasks/<name>.npz`` (the per-second
 arrays of every run, no pickles) and ``tasks/<name>.json`` (the rest of each
-:class:`~casadi_wake.closedloop.simulate.LoopResult` and the study's fingerprint), written
+``LoopResult`` and the study's fingerprint), written
 to temporary names and renamed, the json last: a task without its json was interrupted
 while being stored and is computed again. A task stored under another fingerprint is never
 reused. The store is removed before the study's result is committed (it holds about
@@ -32,8 +32,8 @@ def study_fingerprint(**settings) -> str:
     """sha256 of everything that determines a study's tasks (their settings and the package
     versions), as text. A FLORIS input file counts by its content; a ``FlorisModel`` object
     by its identity (such a study resumes only in the process that started it)."""
-    from ..metadata import versions
-    from ..outputs import file_digest
+    from ..runs.metadata import versions
+    from ..runs.outputs import file_digest
 
     fc = settings.get("floris_config")
     if isinstance(fc, (str, os.PathLike)) and Path(fc).is_file():
@@ -91,7 +91,7 @@ def save_runs(folder: Path, name: str, runs: dict, fingerprint: str) -> None:
         meta.append(dict(period_min=period, kind=kind, controller=res.controller,
                          reference=int(res.reference), wall_time_s=float(res.wall_time_s),
                          history=_history_json(res.history)))
-    from ..outputs import file_digest
+    from ..runs.outputs import file_digest
 
     tmp = folder / f".{name}.npz.tmp"
     with open(tmp, "wb") as f:
@@ -104,7 +104,7 @@ def save_runs(folder: Path, name: str, runs: dict, fingerprint: str) -> None:
 
 
 def _damaged(path: Path, why: str) -> None:
-    from ..progress import log
+    from ..runs.progress import log
 
     log.warning("closed-loop: %s %s; it is computed again (the file is left as it is)", path,
                 why)
@@ -129,7 +129,7 @@ def _check_arrays(arr: dict) -> str | None:
 
 
 def load_runs(folder: Path, name: str, fingerprint: str) -> dict | None:
-    """Runs stored by :func:`save_runs`, or None when missing, incomplete or stored under
+    """Runs stored by ``save_runs``, or None when missing, incomplete or stored under
     another fingerprint."""
     folder = Path(folder)
     js, npz = folder / f"{name}.json", folder / f"{name}.npz"
@@ -142,7 +142,7 @@ def load_runs(folder: Path, name: str, fingerprint: str) -> dict | None:
         return None
     if not isinstance(meta, dict) or meta.get("fingerprint") != fingerprint:
         return None
-    from ..outputs import file_digest
+    from ..runs.outputs import file_digest
 
     if meta.get("arrays_sha256") != file_digest(npz):
         _damaged(npz, "does not match the sha256 its json recorded (changed or damaged)")

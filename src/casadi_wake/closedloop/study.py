@@ -16,84 +16,74 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..metadata import write_metadata
-from ..outputs import OutputSet
+from ..runs.metadata import write_metadata
+from ..runs.outputs import OutputSet
 from .budget import check_study_size
-from .controllers import CONTROLLERS, Controller
+from .controllers import RATE_DEG_S
 from .inflow import generate_inflow
 from .pairing import paired_table
 from .report import summary_markdown
-from .setup import PLANTS, _seed_runs, _study_parts
-from .setup import make_controller, make_plant, window_direction_sd  # noqa: F401 (public here)
+from .runner import make_controller, seed_runs  # noqa: F401 (make_controller: public here)
+from .setup import PLANTS, make_plant, study_parts, window_direction_sd  # noqa: F401
 from .simulate import setpoint_robustness
 from .store import drop_store, load_task, save_task, study_fingerprint, task_name
 
-PERIODS_MIN = (12.5, 18.75, 25.0)
-RATE_DEG_S = Controller.rate_deg_s     # the controllers' yaw drive (deg/s)
+def closed_loop_config(config=None, **keys):
+    """The closed-loop section a study runs: ``config`` a
+    ``ClosedLoopConfig`` (returned as it is), a
+    ``RunConfig`` (its ``closed_loop``), a dict of
+    ``[closed_loop]`` keys or None (the defaults), with ``keys`` replacing some of them;
+    validated here, once (a ``ConfigError`` names the key)."""
+    from ..config.schema import ClosedLoopConfig, RunConfig, parse
 
-def _as_tuple(x, kind=str) -> tuple:
-    return (kind(x),) if isinstance(x, (str, int, float)) else tuple(kind(a) for a in x)
+    if isinstance(config, RunConfig):
+        config = config.closed_loop
+    if isinstance(config, ClosedLoopConfig) and not keys:
+        return config
+    raw = config.model_dump() if isinstance(config, ClosedLoopConfig) else dict(config or {})
+    return parse({"closed_loop": {**raw, **keys}}).closed_loop
 
 
-def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
-              controllers=CONTROLLERS, plant="floris", progress=True,
-              advection_delay: bool = False, controller_power_exponent: float | None = None,
-              floris_config="defaults", overwrite: bool = False, restart: bool = False,
-              inputs: dict | None = None, workers: int = 1,
-              turbulence_intensity=0.15, controller_options: dict | None = None,
-              resume: bool = False, peer_cache=None) -> dict:
-    """Run the study into ``out`` (an output set the command owns, committed at the end; an
-    interrupted study leaves no result). Returns the tables and the summary text.
+def run_study(out, config=None, *, progress=True, overwrite: bool = False,
+              restart: bool = False, resume: bool = False, inputs: dict | None = None,
+              workers: int = 1, controller_options: dict | None = None,
+              peer_cache=None) -> dict:
+    """Run the study of ``config`` into ``out`` (an output set the command owns, committed at
+    the end; an interrupted study leaves no result). Returns the tables and the summary text.
 
-    ``plant``: one plant name or several (:data:`PLANTS`); ``turbulence_intensity``: one value
-    or several (fractions): the study runs every plant at every turbulence intensity (the
-    inflow's and the plant's), the same seeds in each. ``controller_power_exponent``: the
-    ``cos^Pp`` yaw loss the controllers' model assumes; default: the plant's own (FLORIS
-    turbine's ``cosine_loss_exponent_yaw``), a deliberate choice: the operator knows its
-    turbine's yaw loss, the structural error left is the wake model. ``advection_delay``: the
-    plant's wakes carry upstream yaw changes at the mean speed. ``floris_config``: the FLORIS
-    plant's input (a FLORIS YAML, a ``FlorisModel`` or ``"defaults"``); the layout is the
-    paper's with that turbine's rotor. ``workers``: run the (plant, turbulence, seed) tasks in
-    parallel on a Dask local cluster of that many processes (each is independent: the same
-    numbers as in-process; 1, the default: in-process). ``controller_options``: keyword
-    arguments of every package controller (:class:`~casadi_wake.closedloop.Controller`, e.g.
-    ``{"tracking": TrackingSettings(...)}``), recorded in the metadata. ``resume``: continue
-    an interrupted study in ``out`` with the same settings: every (plant, turbulence, seed)
-    task it finished is stored as it finishes (:mod:`~casadi_wake.closedloop.store`) and
-    only the others run. ``peer_cache``: a folder in which the runs of ``aligned``,
-    ``floris_table`` and ``oracle`` are stored and from which a later study with the same set-up
-    reuses them (:mod:`~casadi_wake.closedloop.peer_cache`; default: none).
+    ``config``: the ``[closed_loop]`` section (see ``closed_loop_config``: a
+    ``ClosedLoopConfig``, a ``RunConfig``, a dict of its keys or None for the defaults),
+    validated once: the plants (``PLANTS``) at every turbulence intensity (the inflow's
+    and the plant's), the same seeds in each, every update period and controller; its
+    ``controller_power_exponent`` is the ``cos^Pp`` yaw loss the controllers' model assumes
+    (default: the plant's own, FLORIS turbine's ``cosine_loss_exponent_yaw``, a deliberate
+    choice: the operator knows its turbine's yaw loss, the structural error left is the wake
+    model); ``advection_delay``: the plant's wakes carry upstream yaw changes at the mean
+    speed; ``floris``: the FLORIS plant's input (a FLORIS YAML or ``"defaults"``; the layout
+    is the paper's with that turbine's rotor). ``workers``: run the (plant, turbulence, seed)
+    tasks in parallel on a Dask local cluster of that many processes (each is independent:
+    the same numbers as in-process; 1, the default: in-process). ``controller_options``:
+    keyword arguments of every package controller (``
+    ModelController``, e.g. ``{"tracking": TrackingSettings(...)}``), recorded in the
+    metadata. ``resume``: continue an interrupted study in ``out`` with the same settings:
+    every (plant, turbulence, seed) task it finished is stored as it finishes
+    (``store``) and only the others run. ``peer_cache``: a folder
+    in which the runs of ``aligned``, ``floris_table`` and ``oracle`` are stored and from
+    which a later study with the same set-up reuses them
+    (``peer_cache``; default: none). ``progress``: progress bars; ``overwrite``,
+    ``restart``: the ``--overwrite`` / ``--restart`` flags of ``out`` (``OutputSet``);
+    ``inputs``: ``{label: path}`` of the input files, refused inside ``out``.
     """
-    seeds = tuple(int(s) for s in seeds)
-    plants = _as_tuple(plant)
-    tis = _as_tuple(turbulence_intensity, float)
+    cl = closed_loop_config(config)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a whole number >= 1, got {workers}")
-    if not seeds:
-        raise ValueError("seeds must name at least one inflow seed, got none")
-    if not periods_min:
-        raise ValueError("periods_min must name at least one update period, got none")
-    for p in periods_min:
-        if not float(p) * 60.0 >= 2.0:
-            raise ValueError(f"periods_min = {p:g}: an update period must be at least 2 s "
-                             f"(0.0333 min)")
-    if not hours > 0:
-        raise ValueError(f"hours must be > 0, got {hours:g}")
-    for p in plants:
-        if p not in PLANTS:
-            raise ValueError(f"unknown plant {p!r}; choose from {', '.join(PLANTS)}")
-    for ti in tis:
-        if not 0.0 < ti < 0.5:
-            raise ValueError(f"turbulence_intensity must lie in (0, 0.5), got {ti:g}")
-    for c in controllers:
-        if c not in CONTROLLERS:
-            raise ValueError(f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}")
+    a = _arguments(cl)
     previous = _previous_run(out)
     fingerprint = study_fingerprint(
-        hours=hours, seeds=tuple(seeds), periods_min=tuple(periods_min),
-        controllers=tuple(controllers), plants=plants, tis=tis, advection_delay=advection_delay,
-        power_exponent=controller_power_exponent, options=controller_options,
-        floris_config=floris_config)
+        hours=a["hours"], seeds=a["seeds"], periods_min=a["periods_min"],
+        controllers=a["controllers"], plants=a["plants"], tis=a["tis"],
+        advection_delay=a["advection_delay"], power_exponent=a["controller_power_exponent"],
+        options=controller_options, floris_config=a["floris_config"])
     outputs = OutputSet(out, "closed-loop", resume=resume, restart=restart,
                         overwrite=overwrite, resumable=True, fingerprint=fingerprint,
                         inputs={**(inputs or {}), "--peer-cache": peer_cache})
@@ -102,11 +92,24 @@ def run_study(out, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
         from .peer_cache import PeerCache
 
         PeerCache(peer_cache)                                  # a bad folder refused here
-    check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
+    check_study_size(a["hours"], a["seeds"], a["periods_min"], a["controllers"], a["plants"],
+                     len(a["tis"]))
     with outputs as work:
-        return _run_study(work, hours, seeds, tuple(periods_min), tuple(controllers), plants,
-                          progress, advection_delay, controller_power_exponent, floris_config,
-                          workers, tis, previous, controller_options, fingerprint, peer_cache)
+        return _run_study(work, progress=progress, workers=workers, previous=previous,
+                          options=controller_options, fingerprint=fingerprint,
+                          peer_cache=peer_cache, **a)
+
+
+def _arguments(cl) -> dict:
+    """The study's settings from its validated section, as the runs take them."""
+    return dict(hours=float(cl.hours), seeds=tuple(int(s) for s in cl.seed_list),
+                periods_min=tuple(float(p) for p in cl.periods_min),
+                controllers=tuple(cl.controllers), plants=tuple(cl.plant),
+                tis=tuple(float(t) for t in cl.turbulence_intensity),
+                advection_delay=bool(cl.advection_delay),
+                controller_power_exponent=(None if cl.controller_power_exponent is None
+                                           else float(cl.controller_power_exponent)),
+                floris_config=cl.floris)
 
 
 def _previous_run(out) -> dict | None:
@@ -129,8 +132,8 @@ def _say_layout_ignored(plant, floris_config, farm) -> None:
     if not plant.startswith("floris") or not isinstance(floris_config, (str, Path)) or \
             str(floris_config) == "defaults":
         return
-    from ..floris import floris_model
-    from ..progress import log
+    from ..bridges.floris import floris_model
+    from ..runs.progress import log
 
     n = len(floris_model(floris_config).layout_x)
     log.warning("closed-loop: the study runs on the paper's LES layout (%d turbines); the "
@@ -138,37 +141,34 @@ def _say_layout_ignored(plant, floris_config, farm) -> None:
                 "are)", farm.n_turbines, n, Path(floris_config).name)
 
 
-def study_into(work, hours: float = 9.0, seeds=(0,), periods_min=PERIODS_MIN,
-               controllers=CONTROLLERS, plant="floris", progress=True,
-               advection_delay: bool = False, controller_power_exponent: float | None = None,
-               floris_config="defaults", workers: int = 1, turbulence_intensity=0.15,
+def study_into(work, config=None, *, progress=True, workers: int = 1,
                controller_options: dict | None = None) -> dict:
     """The study's files written into the folder ``work`` of an output set the caller owns
-    (:class:`~casadi_wake.outputs.OutputSet`): for scripts that add to the study's folder."""
-    seeds = tuple(int(s) for s in seeds)
-    plants, tis = _as_tuple(plant), _as_tuple(turbulence_intensity, float)
-    check_study_size(hours, seeds, periods_min, controllers, plants, len(tis))
+    (``OutputSet``): for scripts that add to the study's folder
+    (``config`` as in ``run_study``)."""
+    a = _arguments(closed_loop_config(config))
+    check_study_size(a["hours"], a["seeds"], a["periods_min"], a["controllers"], a["plants"],
+                     len(a["tis"]))
     Path(work).mkdir(parents=True, exist_ok=True)
-    return _run_study(Path(work), hours, seeds, tuple(periods_min), tuple(controllers), plants,
-                      progress, advection_delay, controller_power_exponent, floris_config,
-                      workers, tis, None, controller_options)
+    return _run_study(Path(work), progress=progress, workers=workers, previous=None,
+                      options=controller_options, **a)
 
 
 def seed_task(job: dict, plant: str, ti: float, seed: int) -> dict:
     """One seed's runs on a worker (everything rebuilt there from plain arguments), on one
     thread: the workers share the machine's cores."""
     one_thread_per_worker()
-    farm, spec, plant_obj, model, ref, _ = _study_parts(job["hours"], plant,
+    farm, spec, plant_obj, model, ref, _ = study_parts(job["hours"], plant,
                                                         job["floris_config"],
                                                         job["power_exponent"], ti)
     peers = _peers(job["peer_cache"], plant)
-    return _seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
+    return seed_runs(seed, farm, spec, plant_obj, model, ref, job["periods_min"],
                       job["controllers"], job["advection_delay"],
                       floris_config=job["floris_config"], options=job["options"], peers=peers)
 
 
 def _peers(folder, plant: str):
-    """``(PeerCache, plant)`` for :func:`_seed_runs`, or None without a cache folder."""
+    """``(PeerCache, plant)`` for ``seed_runs``, or None without a cache folder."""
     if folder is None:
         return None
     from .peer_cache import PeerCache
@@ -178,7 +178,7 @@ def _peers(folder, plant: str):
 
 def one_thread_per_worker() -> None:
     """CasADi's mapped evaluations and FLORIS's numexpr on one thread each."""
-    from ..graph import wake
+    from ..wake.graph import wake
 
     wake.MAX_THREADS = 1
     try:
@@ -195,9 +195,9 @@ def _on_workers(job: dict, tasks, workers: int, bar, done=None) -> dict:
     ``done(task, runs)`` is called as each one finishes."""
     from dask.distributed import as_completed
 
-    from ..tables.engine import _client
+    from ..runs.dask import client as dask_client
 
-    cluster, client = _client("local", workers)
+    cluster, client = dask_client("local", workers)
     try:
         futures = {client.submit(seed_task, job, *t, pure=False): t for t in tasks}
         out = {}
@@ -219,12 +219,13 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
                advection_delay=False, controller_power_exponent=None,
                floris_config="defaults", workers: int = 1, tis=(0.15,), previous=None,
                options=None, fingerprint: str = "", peer_cache=None) -> dict:
-    from ..plotting import plot_inflow
-    from ..progress import bar as make_bar
+    """The study's runs and files in ``out`` (the settings validated by the caller)."""
+    from ..plots.figures import plot_inflow
+    from ..runs.progress import bar as make_bar
     from .analysis import update_table
     from .figures import plot_filter_trajectory, plot_predicted_vs_realised
 
-    parts = {(p, ti): _study_parts(hours, p, floris_config, controller_power_exponent, ti)
+    parts = {(p, ti): study_parts(hours, p, floris_config, controller_power_exponent, ti)
              for p in plants for ti in tis}
     setups = {}
     for (p, ti), (farm, spec, plant_obj, model, ref, pp) in parts.items():
@@ -244,7 +245,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
     job = dict(hours=hours, periods_min=periods_min, controllers=controllers,
                advection_delay=advection_delay, power_exponent=controller_power_exponent,
                floris_config=floris_config, options=options, peer_cache=peer_cache)
-    from ..progress import log
+    from ..runs.progress import log
 
     stored = {t: load_task(out, task_name(*t), fingerprint) for t in tasks}
     stored = {t: r for t, r in stored.items() if r is not None}
@@ -262,7 +263,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
         fresh = {}
         for p, ti, s in todo:
             farm, spec, plant_obj, model, ref, _ = parts[(p, ti)]
-            fresh[(p, ti, s)] = _seed_runs(s, farm, spec, plant_obj, model, ref,
+            fresh[(p, ti, s)] = seed_runs(s, farm, spec, plant_obj, model, ref,
                                            periods_min, controllers, advection_delay,
                                            progress, bar, floris_config, options,
                                            _peers(peer_cache, p))
@@ -317,7 +318,7 @@ def _run_study(out: Path, hours, seeds, periods_min, controllers, plants, progre
     paired.to_csv(out / "paired.csv", index=False)
     updates = update_table(results)
     updates.to_csv(out / "updates.csv", index=False)
-    from ..plotting import plot_setpoint_steps
+    from ..plots.figures import plot_setpoint_steps
 
     for kind in controllers:
         if kind != "aligned":
@@ -352,3 +353,18 @@ def _nan_stat(fn, vals, need: int = 1) -> float:
     v = np.asarray(vals, float)
     v = v[np.isfinite(v)]
     return float(fn(v)) if v.size >= need else np.nan
+
+
+def chosen_plants(tool: str, requested, cfg: dict) -> list | None:
+    """The plants a tool that reruns a finished study (``bench_sweep``, ``closed_loop_bounds``)
+    reruns: ``requested`` (``--plants``) or all of the study's (``cfg``, its
+    metadata's config); None after a one-line error naming those not in the study."""
+    import sys
+
+    plants = list(requested or cfg["plants"])
+    unknown = sorted(set(plants) - set(cfg["plants"]))
+    if unknown:
+        print(f"{tool}: --plants {' '.join(unknown)}: not in the reference's plants "
+              f"({', '.join(cfg['plants'])})", file=sys.stderr)
+        return None
+    return plants

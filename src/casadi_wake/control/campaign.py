@@ -1,4 +1,4 @@
-"""Set-points for the blocks of a steering campaign (:mod:`casadi_wake.estimation.steering`):
+"""Set-points for the blocks of a steering campaign (``casadi_wake.estimation.steering``):
 what a controller built on a fitted model would run in each block."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from ..estimation.steering import N_NODES, OFFSETS_DEG, replay_blocks, steering_gains
-from ..scenarios import ScenarioSet
+from ..wake.scenarios import ScenarioSet
 from .setpoints import solve_setpoints
 
 
@@ -29,7 +29,7 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
         With the steering response to plan with (``model.deflection_gain``).
     farm : WindFarm
     blocks : pandas.DataFrame
-        Campaign blocks (:func:`~casadi_wake.estimation.steering.steering_campaign` rows):
+        Campaign blocks (``steering_campaign`` rows):
         ``direction_deg`` (deg), ``speed_ms`` (m/s) and ``node_k`` (deg).
     reference : int or None
         Index of the reference turbine kept aligned (None: every turbine may yaw).
@@ -65,9 +65,9 @@ def block_setpoints(model, farm, blocks: pd.DataFrame, reference, kw: float, sig
 def own_setpoint_gains(model, farm, runs, reference, fit, bound_deg: float = CAMPAIGN_BOUND_DEG
                        ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Score a steering fit at the set-points its own model picks: each run's held-out steered
-    blocks are replayed in their plant at :func:`block_setpoints` of ``model`` with the fit's
+    blocks are replayed in their plant at ``block_setpoints`` of ``model`` with the fit's
     ``kw``, ``sigma0`` and response, and the model-predicted gain is set against the realised
-    one (:func:`~casadi_wake.estimation.steering.steering_gains`).
+    one (``steering_gains``).
 
     Parameters
     ----------

@@ -18,11 +18,11 @@ import time
 
 import numpy as np
 
-from ..cache import CACHE, model_key
-from ..farm import WindFarm
-from ..graph.expectation import ExpectedPower
-from ..graph.wake import BufferedCall
-from ..model import LiftingLineModel
+from ..runs.cache import CACHE, model_key
+from ..wake.farm import WindFarm
+from ..wake.graph.expectation import ExpectedPower
+from ..wake.graph.wake import BufferedCall
+from ..wake.model import LiftingLineModel
 from .result import SetpointResult
 from .setpoints import DEFAULT_BOUNDS_DEG, TIE_BREAK_DEG, _bounds, build_problem, speed_factor
 
@@ -78,7 +78,7 @@ def gradient_ascent(model: LiftingLineModel, farm: WindFarm, wind_direction_deg:
     -------
     SetpointResult
         The best iterate seen (``method = "gradient-ascent"``), the same type as
-        :func:`~casadi_wake.solve_setpoints`.
+        ``solve_setpoints``.
     """
     if np.ndim(wind_direction_deg) != 0:
         raise ValueError(f"gradient_ascent solves one decision: wind_direction_deg must be a "

@@ -47,7 +47,7 @@ class SetpointResult:
     step_expected_power : array (K,), optional
         Expected power per step.
     baseline_power, step_baseline_power : float, array (K,), optional
-        The same at zero yaw (IPOPT results; :attr:`gain` compares them).
+        The same at zero yaw (IPOPT results; ``gain`` compares them).
     info : dict
         Solver details (``tie_break``, the CVaR level, the IPOPT statistics).
     """

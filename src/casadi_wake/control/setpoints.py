@@ -1,8 +1,8 @@
 """Set-point optimisation: the problem description, IPOPT solves and their result.
 
 Describe the problem (farm, nominal conditions, scenario sets, bounds, rate limit), then solve:
-:class:`SetpointOptimizer` builds the NLP once per farm, scenario-set size and horizon and
-re-solves it with new numbers; :func:`solve_setpoints` is the one-call form (it keeps the
+``SetpointOptimizer`` builds the NLP once per farm, scenario-set size and horizon and
+re-solves it with new numbers; ``solve_setpoints`` is the one-call form (it keeps the
 optimizers it built on the model, so repeated calls do not rebuild either).
 
 Sign convention (fixed here, tested): yaw misalignment ``gamma`` is positive counter-clockwise
@@ -17,15 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validate as v
-from ..angles import wrap180 as wrap_deg
-from ..angles import wrap360
-from ..cache import CACHE, model_key
-from ..farm import WindFarm
-from ..graph.expectation import StepNumbers
-from ..graph.nlp import SetpointNLP
-from ..model import LiftingLineModel
-from ..scenarios import ScenarioSet
+from .._util import validate as v
+from .._util.angles import wrap180 as wrap_deg
+from .._util.angles import wrap360
+from ..runs.cache import CACHE, model_key
+from ..wake.farm import WindFarm
+from ..wake.graph.expectation import StepNumbers
+from ..wake.graph.nlp import SetpointNLP
+from ..wake.model import LiftingLineModel
+from ..wake.scenarios import ScenarioSet
 from .result import SetpointResult
 
 DEFAULT_BOUNDS_DEG = (-30.0, 30.0)
@@ -74,7 +74,7 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
         Step lengths (s), also the time weights of the steps.
     pick_structure : callable, optional
         ``pick_structure(active_pairs, directions_deg, kw_max)``: for a pruned problem, the
-        :class:`~casadi_wake.pairs.PairStructure` covering every interacting pair of every
+        ``PairStructure`` covering every interacting pair of every
         step.
 
     Returns
@@ -110,7 +110,7 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
         resolved.append(r)
     structure = None
     if pick_structure is not None:
-        from ..pairs import active_pairs
+        from ..wake.pairs import active_pairs
 
         active = set().union(*(active_pairs(t) for t in all_terms))
         structure = pick_structure(active, np.concatenate([r["wind_direction_deg"]
@@ -129,7 +129,7 @@ def build_problem(model: LiftingLineModel, farm: WindFarm, wind_direction_deg, w
                                      r["wind_speed_ms"], model.sorted_kinds(farm,
                                                                             terms.order_sn)))
         else:
-            from ..pairs import gather
+            from ..wake.pairs import gather
 
             g = gather(terms, structure)
             err = np.deg2rad(r["yaw_error_deg"][:, structure.order_n])
@@ -184,7 +184,7 @@ class SetpointOptimizer:
     hessian : {"exact", "limited-memory"}
     pairs : {"auto", "dense", "pruned"}
         ``pruned``: the graph holds only the pairs that can interact in the problem's direction
-        sector (:mod:`casadi_wake.pairs`; one NLP per sector structure, built on first use and
+        sector (``casadi_wake.wake.pairs``; one NLP per sector structure, built on first use and
         kept); ``dense``: every pair, one NLP for all directions; ``auto``: pruned from
         ``PRUNE_MIN_TURBINES`` turbines on, or from ``PRUNE_MIN_PAIR_SCENARIOS`` scenarios x
         pairs per step (a small farm under many scenarios: 3x3 with 405 scenarios solves in
@@ -194,7 +194,7 @@ class SetpointOptimizer:
         into the defaults, e.g. ``{"tol": 1e-8}`` or ``{"jit": True, "compiler": "shell"}``.
     risk_alpha : float in (0, 1), optional
         Maximise the CVaR of the farm gain over the worst ``risk_alpha`` share of the
-        scenarios instead of the expected power (see :func:`solve_setpoints`).
+        scenarios instead of the expected power (see ``solve_setpoints``).
     """
 
     def __init__(self, model: LiftingLineModel, farm: WindFarm, n_scenarios: int,
@@ -231,7 +231,7 @@ class SetpointOptimizer:
         """The cached sector structure covering ``active``, or None (the dense graph) when the
         problem spans more than ``MAX_SECTOR_DEG`` (a horizon over many directions) or no
         single turbine order serves all its pairs."""
-        from ..pairs import sector_key, sector_structure
+        from ..wake.pairs import sector_key, sector_structure
 
         key = sector_key(directions_deg, kw_max)
         if key[1] - key[0] > MAX_SECTOR_DEG or self.farm.mixed_diameters:
@@ -263,7 +263,7 @@ class SetpointOptimizer:
               nacelle_deg=None, yaw_init_deg=None, yaw_prev_deg=None,
               travel_penalty=0.0, setpoint_step_limit_deg=None,
               deflection_gain=None, also_default_start: bool = False) -> SetpointResult:
-        """Solve with new numbers; see :func:`solve_setpoints` for the arguments.
+        """Solve with new numbers; see ``solve_setpoints`` for the arguments.
 
         ``setpoint_step_limit_deg`` (rate-limited optimizers only) bounds the change of the
         set-point itself between consecutive steps, ``|gamma_k - gamma_{k-1}| <= limit``,
@@ -389,7 +389,7 @@ class SetpointOptimizer:
 def expected_power(model: LiftingLineModel, farm: WindFarm, yaw_deg, wind_direction_deg: float,
                    wind_speed_ms: float, kw=0.1, sigma0=0.25, scenarios=None) -> float:
     """Expected farm power of given set-points (deg) over a scenario set, in the units of
-    :attr:`SetpointResult.expected_power` (evaluated directly, no optimisation)."""
+    ``SetpointResult.expected_power`` (evaluated directly, no optimisation)."""
     sc = scenarios or ScenarioSet.deterministic()
     r = sc.resolve(farm.n_turbines, wind_direction_deg, wind_speed_ms, kw, sigma0)
     yaw = np.asarray(yaw_deg, float)[None, :] + r["yaw_error_deg"]
@@ -443,11 +443,11 @@ def solve_setpoints(model: LiftingLineModel, farm: WindFarm, wind_direction_deg,
     risk_alpha : float in (0, 1), optional
         Maximise the CVaR of the farm gain over the scenarios (the mean of the worst
         ``risk_alpha`` share of their gains over aligned operation) instead of the expected
-        power: a risk-aware objective (:class:`~casadi_wake.graph.nlp.SetpointNLP`). None:
+        power: a risk-aware objective (``SetpointNLP``). None:
         the expected power.
     also_default_start : bool
         With a warm start, also solve from the default start and keep the better optimum
-        (:meth:`SetpointOptimizer.solve`); the lookup tables' chains use it.
+        (``SetpointOptimizer.solve``); the lookup tables' chains use it.
 
     Returns
     -------

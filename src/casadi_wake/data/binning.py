@@ -24,13 +24,27 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from ..angles import circular_mean_deg, wrap180
+from .._util.angles import circular_mean_deg, wrap180
 from .northing import aligned_pairs
 
 
 @dataclass
 class BinSpec:
-    """Bin definition. Speeds and directions are bin centres; half-widths in the same units."""
+    """Bin definition. Speeds and directions are bin centres; half-widths in the same units.
+
+    Parameters
+    ----------
+    speed_centres_ms : tuple
+        Speed-bin centres (m/s).
+    speed_half_width_ms : float
+        Their half-width (m/s).
+    direction_step_deg, direction_half_width_deg : float
+        Direction-bin spacing and half-width (deg).
+    ti_centre_pct, ti_half_width_pct : float
+        A turbulence-intensity bin (%; None: every TI).
+    min_samples : int
+        Fewest samples a bin is kept with.
+    """
 
     speed_centres_ms: tuple = (5.0, 7.0, 9.0)
     speed_half_width_ms: float = 1.0
@@ -149,7 +163,25 @@ def fit_truncated_weibull(u: np.ndarray, lo: float, hi: float):
 def bin_scada(table: pd.DataFrame, farm, spec: BinSpec | None = None,
               direction_column="wind_direction_cal_deg", level_correction=True,
               unwaked_margin_deg=20.0, level_window_deg=40.0, fit_weibull=True) -> Bins:
-    """Bin calibrated SCADA (see the module docstring)."""
+    """Bin calibrated SCADA (see the module docstring).
+
+    Parameters
+    ----------
+    table : DataFrame
+        Quality-controlled, northing-corrected SCADA in the standard long form.
+    farm : WindFarm
+        The layout whose turbines the table holds.
+    spec : BinSpec, optional
+        Speed, direction and turbulence bins (default :class:`BinSpec`).
+    direction_column : str
+        The direction column binned (deg; the calibrated one by default).
+    level_correction : bool
+        Correct each turbine's power level from its unwaked sectors.
+    unwaked_margin_deg, level_window_deg : float
+        The margin to any wake sector and the window of those sectors (deg).
+    fit_weibull : bool
+        Fit a truncated Weibull to each speed bin's samples.
+    """
     spec = spec or BinSpec()
     samples, removed = wide_samples(table, farm, direction_column)
     names = list(farm.names)

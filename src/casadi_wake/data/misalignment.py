@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from ..angles import wrap180
+from .._util.angles import wrap180
 
 
 _LO, _HI = np.array([0.0, -20.0, 0.5]), np.array([10.0, 20.0, 8.0])
@@ -107,8 +107,11 @@ def static_misalignment(samples: pd.DataFrame, farm, speed_bins_ms=(4.0, 5.0, 6.
     """Per turbine: ``static_misalignment_deg`` with its bootstrap interval, ``significant``,
     the number of free-stream samples used and the vane spread ``vane_sd_deg``.
 
-    ``samples``: the per-timestamp wide table of :func:`casadi_wake.data.binning.wide_samples`
-    (``P_<t>``, ``U_<t>``, ``yaw_<t>`` (vane), ``wd_<t>``; time index)."""
+    ``samples``: the per-timestamp wide table of ``casadi_wake.data.binning.wide_samples``
+    (``P_<t>``, ``U_<t>``, ``yaw_<t>`` (vane), ``wd_<t>``; time index) of the ``farm``'s
+    turbines; ``speed_bins_ms``: the speed-bin edges (m/s); ``vane_range_deg``: the vane
+    range binned (deg); ``n_boot`` day-block bootstrap draws with ``seed`` give the
+    ``confidence`` interval."""
     edges = np.arange(-vane_range_deg, vane_range_deg + 1e-9, 1.0)
     rng = np.random.default_rng(seed)
     day = pd.DatetimeIndex(samples.index).floor("D").to_numpy() if isinstance(

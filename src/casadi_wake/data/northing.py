@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from ..angles import wrap180
+from .._util.angles import wrap180
 
 
 def aligned_pairs(farm, max_spacing_d: float = 12.0) -> pd.DataFrame:
@@ -129,7 +129,12 @@ def fit_dip_centre(samples: list, min_samples: int = 100):
 def calibrate_northing(clean: pd.DataFrame, farm, reference: str | None = None,
                        period: str = "MS", speed_range_ms=(4.5, 10.0),
                        spell_threshold_deg: float = 15.0, spell_min_days: int = 2):
-    """Estimate per-turbine, per-period northing offsets (see the module docstring).
+    """Estimate per-turbine, per-period northing offsets (see the module docstring):
+    ``clean`` quality-controlled long SCADA of the ``farm``'s turbines; ``reference`` the
+    turbine whose offset is taken as known (default the first); ``period`` the pandas
+    frequency of the periods (``"MS"``: months); ``speed_range_ms`` the speeds (m/s) used;
+    spells of ``spell_min_days`` days or more whose median deviation exceeds
+    ``spell_threshold_deg`` (deg) are excluded.
 
     Returns ``(offsets, spells)``: ``offsets`` has ``turbine, period_start, period_end,
     relative_deg, absolute_deg, offset_deg, offset_se_deg, n_pairs, source``; ``spells`` the
@@ -199,7 +204,8 @@ def mask_spells(w: pd.DataFrame, spells: pd.DataFrame) -> pd.DataFrame:
 
 
 def apply_northing(clean: pd.DataFrame, offsets: pd.DataFrame, spells: pd.DataFrame | None = None):
-    """Add ``wind_direction_cal_deg`` (corrected) and drop rows inside spells.
+    """Add ``wind_direction_cal_deg`` (corrected) to ``clean`` (long SCADA) from the
+    ``offsets`` of :func:`calibrate_northing`, and drop rows inside its ``spells``.
 
     Returns ``(table, removed)`` where ``removed`` counts the spell rows per turbine."""
     df = clean.copy()

@@ -1,13 +1,13 @@
 """Empirical power curves from SCADA by the method of bins (IEC 61400-12-1 style; numpy/pandas).
 
-:func:`method_of_bins` bins 10-min (speed, power) pairs of quality-controlled SCADA in 0.5 m/s
+``method_of_bins`` bins 10-min (speed, power) pairs of quality-controlled SCADA in 0.5 m/s
 bins centred on multiples of 0.5 m/s, after normalising speed to the reference air density
 ``rho_0 = 1.225 kg/m^3`` (``U_n = U (rho / rho_0)^(1/3)``, ``rho`` from the ambient temperature
 and the site elevation's standard pressure, when a temperature column exists). A bin counts
 when it holds at least ``min_samples`` records (IEC: 3); each has its mean speed, mean power and
 the standard error of its power.
 
-:func:`empirical_turbine` turns the curve into a :class:`~casadi_wake.turbine.Turbine`. SCADA
+``empirical_turbine`` turns the curve into a ``Turbine``. SCADA
 has no thrust, so the thrust curve is an assumption, stated in the turbine's ``notes``: ``Ct =
 ct_design`` (default 0.75, the constant our La Haute Borne calibration is fitted with) from cut-in
 to rated speed, and constant rotor thrust above it, ``Ct = ct_design (U_r / U)^2`` (a pitch-
@@ -38,7 +38,9 @@ def method_of_bins(clean: pd.DataFrame, bin_width_ms: float = 0.5, min_samples: 
 
     Returns one row per populated bin: ``bin_ms`` (centre), ``wind_speed_ms`` (mean of the
     density-normalised speeds), ``power_kw`` (mean), ``power_se_kw`` (standard error), ``n``.
-    ``turbines``: restrict to these turbines (default all, pooled).
+    ``turbines``: restrict to these turbines (default all, pooled); ``bin_width_ms``: the
+    bins' width (m/s); bins with fewer than ``min_samples`` are dropped; ``elevation_m``: the
+    site's elevation for the air density.
     """
     if bin_width_ms <= 0:
         raise ValueError(f"bin_width_ms must be positive, got {bin_width_ms!r}")
@@ -67,9 +69,11 @@ def method_of_bins(clean: pd.DataFrame, bin_width_ms: float = 0.5, min_samples: 
 def empirical_turbine(curve: pd.DataFrame, name: str, rotor_diameter_m: float,
                       hub_height_m: float, rated_power_kw: float, cut_out_ms: float = 25.0,
                       ct_design: float = 0.75):
-    """A :class:`~casadi_wake.turbine.Turbine` from a :func:`method_of_bins` curve (see the
-    module docstring for the thrust assumption and the extension to cut-out)."""
-    from ..turbine import Turbine
+    """A ``Turbine`` named ``name`` from a ``method_of_bins`` ``curve`` (see the module
+    docstring for the thrust assumption and the extension to cut-out): ``rotor_diameter_m``,
+    ``hub_height_m`` (m), ``rated_power_kw`` (kW), ``cut_out_ms`` (m/s) and the design
+    thrust coefficient ``ct_design``."""
+    from ..wake.turbine import Turbine
 
     if not 0 < ct_design < 1:
         raise ValueError(f"ct_design must lie in (0, 1), got {ct_design!r}")

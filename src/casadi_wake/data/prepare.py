@@ -1,5 +1,5 @@
 """The one SCADA preparation path (period selection, QC, northing) used by ``calibrate``, the
-case studies and the demo. Binning follows in :func:`casadi_wake.data.binning.bin_scada`.
+case studies and the demo. Binning follows in ``casadi_wake.data.binning.bin_scada``.
 
 Rated power comes from the layout table (``rated_power_kw``), never from a constant.
 """
@@ -107,7 +107,10 @@ def prepare_scada(source, farm, layout_table: pd.DataFrame, time_range=None,
                   rated_power: float | None = None, period: str = "MS",
                   what: str = "time_range") -> PreparedScada:
     """Read (``source``: path, DataFrame or None for the shipped file), select
-    ``time_range`` ``(start, end)`` UTC, quality-filter and northing-correct.
+    ``time_range`` ``(start, end)`` UTC, quality-filter and northing-correct (per
+    ``period``, a pandas frequency). ``farm`` and ``layout_table``: the layout
+    (:func:`~casadi_wake.data.read_layout`); ``columns``: standard name -> source column;
+    ``rated_power``: overrides the layout's (kW); ``what``: how an error names the period.
 
     Results of file sources are kept per process (keyed by the file's path, size and
     modification time and every setting; the last few), so the stages of one run that need

@@ -1,7 +1,7 @@
 """SCADA ingestion and quality control (pandas; no casadi).
 
-:func:`read_scada` turns a long or wide table into the package's standard long table,
-:func:`quality_filter` removes unusable rows and reports every removed row with its reason.
+``read_scada`` turns a long or wide table into the package's standard long table,
+``quality_filter`` removes unusable rows and reports every removed row with its reason.
 
 Standard columns: ``time`` (UTC, tz-aware), ``turbine``, ``power_kw``, ``wind_speed_ms``,
 ``wind_direction_deg`` (absolute, as logged), ``nacelle_deg``, ``vane_deg`` (wind relative to
@@ -35,7 +35,8 @@ LA_HAUTE_BORNE_OPTIONAL = {"ambient_temp_c": "ambient_temp_c"}
 
 
 def shipped_path(name: str = "scada_10min_2014.csv.gz") -> Path:
-    """Path of a file of the shipped La Haute Borne copy (see its README for the licence)."""
+    """Path of the file ``name`` of the shipped La Haute Borne copy (see its README for the
+    licence)."""
     path = Path(str(resources.files("casadi_wake.data") / "la_haute_borne" / name))
     if not path.exists():
         raise FileNotFoundError(f"shipped data file {name!r} not found at {path}")
@@ -44,10 +45,11 @@ def shipped_path(name: str = "scada_10min_2014.csv.gz") -> Path:
 
 def read_layout(source=None):
     """Turbine table (``turbine``, ``x_m`` east, ``y_m`` north, ``rotor_diameter_m`` ...) and
-    the matching :class:`~casadi_wake.WindFarm` (default: the shipped La Haute Borne table)."""
-    from ..farm import WindFarm
+    the matching ``WindFarm``; ``source``: a csv path or a DataFrame (default: the shipped La
+    Haute Borne table)."""
+    from ..wake.farm import WindFarm
 
-    from ..messages import names
+    from ..runs.messages import names
 
     path = shipped_path("turbines.csv") if source is None else source
     label = f"layout file {path}" if not isinstance(path, pd.DataFrame) else "layout table"
@@ -89,7 +91,7 @@ def read_scada(source, columns: dict | None = None, turbines=None, wide: bool = 
     turbines : sequence of str, the layout's turbine names; rows of other turbines and layout
         turbines absent from the data are errors.
     timezone : the zone of naive time stamps (converted to UTC); default
-        :func:`naive_timezone` (UTC unless ``--timezone`` set it). Stamps with offsets are
+        ``naive_timezone`` (UTC unless ``--timezone`` set it). Stamps with offsets are
         converted exactly; a mix of stamps with and without offsets is refused.
     """
     raw = source.copy() if isinstance(source, pd.DataFrame) else pd.read_csv(source)
@@ -138,7 +140,7 @@ _ISO = (r"^\d{4}-\d{2}-\d{2}(?:[T ]\d{2}:\d{2}(?::\d{2}(?:\.\d+)?)?"
 
 
 def set_time_format(fmt: str | None) -> str | None:
-    """The format of SCADA time stamps that are not ISO 8601 (``--time-format``,
+    """The format ``fmt`` of SCADA time stamps that are not ISO 8601 (``--time-format``,
     ``data.time_format``, strftime codes such as ``%d/%m/%Y %H:%M``); None (the default):
     only ISO 8601 (``2014-01-31 10:00``) is read, since day/month order cannot be told from
     the text of other formats."""
@@ -191,9 +193,9 @@ def _parse_times(values: pd.Series, timezone: str | None,
                  fmt: str | None = None) -> pd.Series:
     """UTC time stamps from ISO 8601 text or datetimes: stamps with offsets (e.g. daylight
     saving's ``+01:00``/``+02:00``, or ``Z``) converted exactly, naive ones read in
-    ``timezone`` (default :func:`naive_timezone`); a mix of the two is refused. Text that is
+    ``timezone`` (default ``naive_timezone``); a mix of the two is refused. Text that is
     not ISO 8601 (``31/01/2014 10:00``) is refused unless its format ``fmt`` (default
-    :func:`time_format`) is given: day/month order cannot be told from such text."""
+    ``time_format``) is given: day/month order cannot be told from such text."""
     zone = timezone or _NAIVE_TIMEZONE
     fmt = fmt if fmt is not None else _TIME_FORMAT
     values = pd.Series(values).reset_index(drop=True)
@@ -304,7 +306,8 @@ def quality_filter(df: pd.DataFrame, rated_power_kw: float, pitch_max_deg: float
     ``pitch_max_deg`` while below ``rated_fraction`` of rated power, or feathered above 90 deg),
     ``stuck <column>`` (the same value ``stuck_records`` or more times in a row, per turbine),
     ``status`` (if a status column exists and ``normal_status`` is given), ``curtailment`` (a
-    truthy curtailment column)."""
+    truthy curtailment column). ``df``: standard long SCADA; ``rated_power_kw``: the
+    turbines' rated power (kW)."""
     if rated_power_kw <= 0:
         raise ValueError(f"rated_power_kw must be positive, got {rated_power_kw!r}")
     if stuck_records < 2:

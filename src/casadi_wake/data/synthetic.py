@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .. import _validate as v
+from .._util import validate as v
 
 
 def _per_time(name, value, t_frac, n):
@@ -42,6 +42,25 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
 
     Parameters
     ----------
+    model : LiftingLineModel
+        The truth's model (unless ``plant`` is given).
+    farm : WindFarm
+    n_samples : int
+        10-min samples, from ``start`` (an ISO date).
+    seed : int
+        Seed of every draw.
+    weibull_shape, weibull_scale_ms : float
+        The speeds' Weibull distribution (scale in m/s), truncated to ``speed_range_ms``.
+    speed_range_ms : (lo, hi)
+        Speeds drawn (m/s).
+    yaw_error_sd_deg, yaw_error_mean_deg : float
+        The yaw error's spread and mean (deg).
+    power_noise_sd : float
+        Relative noise of the logged powers.
+    direction_noise_sd_deg : float
+        Noise of the logged directions (deg).
+    rated_power_kw, rated_speed_ms : float
+        The power curve's rated power (kW) and speed (m/s).
     kw, sigma0 : float, (N,), or a callable of the time fraction ``t`` in [0, 1] (shape (T,))
         returning (T,) or (T, N): the true parameters.
     direction_range_deg : (lo, hi) for iid uniform directions over a sector (clockwise from lo
@@ -58,7 +77,7 @@ def synthetic_scada(model, farm, n_samples: int = 20000, seed: int = 0,
     plant : None (the lifting-line ``model`` with the true ``kw``/``sigma0``), or an
         independent plant: a callable ``plant(wd (T,), u (T,), yaw (T, N), ti (T,) or None)``
         returning ``(power (T, N) normalised by a free-stream turbine, ue (T, N) rotor speed /
-        U)``, e.g. :func:`casadi_wake.closedloop.plant.floris_scada_plant`. ``kw``/``sigma0``
+        U)``, e.g. ``casadi_wake.closedloop.plant.floris_scada_plant``. ``kw``/``sigma0``
         are then not used (the truth reports NaN for them).
 
     Returns

@@ -8,7 +8,7 @@ and the zero-yaw baseline are evaluated with the same model, parameters and node
 difference is the AEP gain. Bins without a set-point (no table entry, an empty or failed bin)
 run at zero yaw and are reported.
 
-The interval is paired: each bootstrap replicate of the rose (:meth:`WindRose.bootstrap`, whole
+The interval is paired: each bootstrap replicate of the rose (``WindRose.bootstrap``, whole
 days resampled) re-weights strategy and baseline alike; it states how much the gain depends on
 which days the record happened to hold, not model error (the validation study measures that).
 """
@@ -77,8 +77,8 @@ def bin_nodes(rose: WindRose, nodes: tuple[int, int] = (5, 3), mask_dv=None):
 def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 3),
                       mask_dv=None) -> np.ndarray:
     """(D, V) farm power (kW) with no wake, every turbine aligned in the free stream, averaged
-    over each bin as :func:`bin_mean_power` averages it: ``sum_j P_j(c_j U)`` with ``c_j``
-    the model's rotor-averaged shear factor (:meth:`LiftingLineModel.rotor_factors`) and the
+    over each bin as ``bin_mean_power`` averages it: ``sum_j P_j(c_j U)`` with ``c_j``
+    the model's rotor-averaged shear factor (``LiftingLineModel.rotor_factors``) and the
     interpolant the graph uses. The AEP it gives is the part of a comparison that no wake
     model touches; the rest is the wake loss.
 
@@ -89,7 +89,7 @@ def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 
         A farm with turbine curves.
     rose : WindRose
     nodes : (int, int)
-        Quadrature points per bin (:func:`bin_nodes`).
+        Quadrature points per bin (``bin_nodes``).
     mask_dv : array (D, V) of bool, optional
         Bins to evaluate (others are 0).
     """
@@ -124,7 +124,7 @@ def bin_mean_power(model, farm, rose: WindRose, yaw_dvn, kw=0.05, sigma0=0.25,
     kw, sigma0 : float, array (N,) or (D, V, N)
         Wake parameters (dimensionless; rotor diameters).
     nodes : (int, int)
-        Quadrature points per bin (:func:`bin_nodes`).
+        Quadrature points per bin (``bin_nodes``).
     mask_dv : array (D, V) of bool, optional
         Bins to evaluate (others are 0).
     """
@@ -191,7 +191,7 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
               nodes: tuple[int, int] = (5, 3)) -> pd.DataFrame:
     """AEP (MWh/yr) of each strategy's (D, V, N) set-points and of zero yaw, the gain and its
     paired bootstrap interval (5-95 %); beside them the free-stream AEP (no wake,
-    :func:`free_stream_power`) and the zero-yaw wake loss against it (%), at the same
+    ``free_stream_power``) and the zero-yaw wake loss against it (%), at the same
     quadrature ``nodes``. One row per strategy.
 
     Parameters
@@ -202,7 +202,7 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
     rose : WindRose
         The wind rose the AEP is over (its frequencies, and its days for the bootstrap).
     setpoints : dict
-        Strategy -> array (D, V, N) of set-points (deg) (:func:`setpoints_from_table`).
+        Strategy -> array (D, V, N) of set-points (deg) (``setpoints_from_table``).
     kw, sigma0 : float, array (N,) or (D, V, N)
         Wake parameters.
     n_boot : int

@@ -1,14 +1,14 @@
 """Wind roses: frequencies of (direction, speed) bins (numpy/pandas only).
 
-A :class:`WindRose` holds bin centres ``wind_direction_deg`` (D,) and ``wind_speed_ms`` (V,)
+A ``WindRose`` holds bin centres ``wind_direction_deg`` (D,) and ``wind_speed_ms`` (V,)
 and frequencies ``freq_dv`` (D, V) of the whole record: they sum to at most one, the rest
 (``outside``) being records outside every speed bin (below the lowest or above the highest
 centre +- half-width), which an energy estimate counts at zero power. Built from samples (SCADA:
 the northing-corrected farm-mean direction and the speed of the most upstream turbine), from a
-FLORIS ``WindRose`` / ``TimeSeries``, or from a long csv; :meth:`WindRose.regrid` sums a rose
+FLORIS ``WindRose`` / ``TimeSeries``, or from a long csv; ``WindRose.regrid`` sums a rose
 onto another grid (e.g. FLORIS's 1 deg x 1 m/s onto a table's 5 deg x 1 m/s bins).
 
-Sampling intervals: :meth:`WindRose.bootstrap` resamples whole days of the record (10-min
+Sampling intervals: ``WindRose.bootstrap`` resamples whole days of the record (10-min
 records within a day are strongly correlated) when the rose was built from time-stamped samples;
 a rose given as frequencies with a record count is resampled multinomially; otherwise there is
 no sampling interval and it returns None.
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import _validate as v
-from ..angles import wrap180
+from .._util import validate as v
+from .._util.angles import wrap180
 
 
 @dataclass(frozen=True)
@@ -130,7 +130,7 @@ class WindRose:
     def from_scada(cls, prepared, farm, directions_deg, speeds_ms,
                    direction_half_width_deg: float | None = None,
                    speed_half_width_ms: float | None = None) -> "WindRose":
-        """From prepared SCADA (:func:`casadi_wake.data.prepare.prepare_scada`): per
+        """From prepared SCADA (``casadi_wake.data.prepare.prepare_scada``): per
         time stamp with every turbine valid, the (northing-corrected) farm-mean direction and
         the nacelle-anemometer speed of the turbine most upstream for that direction (the
         free-stream reference of the calibration)."""
@@ -177,8 +177,8 @@ class WindRose:
         FLORIS's ``WindRose`` always divides its table by its sum, so a rose with frequency
         outside its bins (``outside`` > 0) would have that share spread over the bins and its
         AEP overstated. That is refused unless ``renormalise=True``; to keep the share, use
-        :func:`casadi_wake.floris.floris_conditions` and pass its frequencies explicitly
-        (``get_farm_AEP(freq=F)``), as :func:`~casadi_wake.floris.evaluate_in_floris` does.
+        ``casadi_wake.bridges.floris.floris_conditions`` and pass its frequencies explicitly
+        (``get_farm_AEP(freq=F)``), as ``evaluate_in_floris`` does.
         """
         from floris import WindRose as FlorisWindRose
 
@@ -186,7 +186,7 @@ class WindRose:
             raise ValueError(
                 f"wind rose {self.source or ''}: {100 * self.outside:.3g} % of its frequency "
                 f"lies outside its bins, and a FLORIS WindRose would spread it over them "
-                f"(pass renormalise=True to accept that, or use casadi_wake.floris."
+                f"(pass renormalise=True to accept that, or use casadi_wake.bridges.floris."
                 f"floris_conditions and get_farm_AEP(freq=...) to keep it)")
         ti = (self.ti_dv.copy() if self.ti_dv is not None else
               float(0.06 if turbulence_intensity is None else turbulence_intensity))
@@ -199,7 +199,7 @@ class WindRose:
         """From a long csv with columns ``wind_direction_deg, wind_speed_ms, frequency`` and,
         optionally, ``turbulence_intensity`` (fraction, per bin) and the constant columns
         ``direction_half_width_deg`` / ``speed_half_width_ms`` (default: half the spacing of
-        the centres), which :meth:`to_csv` writes.
+        the centres), which ``to_csv`` writes.
 
         Frequencies that sum to at most one are kept as given: the rest of the record lies
         outside these bins (``outside``, counted at zero power, reported). Frequencies that sum

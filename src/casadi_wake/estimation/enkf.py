@@ -26,11 +26,11 @@ least one other turbine at this direction (the footprint at the prior parameters
 Non-physical members are handled explicitly: ``kw < 0`` is evaluated as a contracting wake
 (the model's ``negative_kw="allow"``, ``d_w`` floored at 0.05 D) unless the model clips it;
 ``sigma0`` is clipped to at least ``SIGMA0_MIN``. A bin with identical powers for every member
-or any NaN prediction raises :class:`EstimationError` naming the bin.
+or any NaN prediction raises ``EstimationError`` naming the bin.
 
 Identifiability: in one bin, at one spacing, the depth and width of a wake dip both depend on
 ``sigma0 * d_w(x)``, so ``kw`` and ``sigma0`` trade off and are not separately determined; the
-EnKF returns one of the many pairs that reproduce the powers. :func:`fit_sector` fits them
+EnKF returns one of the many pairs that reproduce the powers. ``fit_sector`` fits them
 jointly over the direction bins of a sector, which separates them when wakes are seen at two
 or more distances.
 """
@@ -43,10 +43,10 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
-from .. import _validate as v
-from ..cache import CACHE
-from ..model import LiftingLineModel
-from ..scenarios import ScenarioSet
+from .._util import validate as v
+from ..runs.cache import CACHE
+from ..wake.model import LiftingLineModel
+from ..wake.scenarios import ScenarioSet
 
 SIGMA0_MIN = 0.02
 
@@ -128,7 +128,7 @@ class ParameterEstimate:
     info: dict = field(default_factory=dict)
 
     def scenario_set(self) -> ScenarioSet:
-        """The scenarios as a :class:`ScenarioSet` of wake parameters with their masses."""
+        """The scenarios as a ``ScenarioSet`` of wake parameters with their masses."""
         return ScenarioSet.parameters(self.kw, self.sigma0, self.weights)
 
 
@@ -194,7 +194,7 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
     -------
     ParameterEstimate
         ``kw``, ``sigma0`` of shape (n_scenarios, N) with their masses ``weights``
-        (n_scenarios,); :meth:`ParameterEstimate.scenario_set` gives the optimiser's input.
+        (n_scenarios,); ``ParameterEstimate.scenario_set`` gives the optimiser's input.
     """
     st = settings or EnKFSettings()
     n = farm.n_turbines
@@ -232,7 +232,7 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
 def _estimated_turbines(model, farm, wd, ws, yaw, st) -> np.ndarray:
     cond = model.conditions(farm, wd, ws, yaw, st.prior_kw, st.prior_sigma0)
     terms = model.pair_terms(farm, cond)
-    from ..geometry import pair_index
+    from ..wake.geometry import pair_index
 
     i_p, _ = pair_index(farm.n_turbines)
     reaches = np.zeros(farm.n_turbines, bool)

@@ -65,7 +65,7 @@ def fit_pooled(model, farm, direction_deg_b, speed_ms_b, yaw_deg_bn, ref_b, obs_
                shared: bool = False, direction_sd_deg_b=None):
     """Least-squares ``(kw, sigma0)``, each (N,), over all bins: observed ratios ``obs_bn``
     (B, N; NaN ignored) weighted by the bins' sample counts ``n_b`` (B,); ``shared``: one pair
-    for the farm; ``direction_sd_deg_b`` as in :func:`reference_ratios`. Turbines whose wake reaches no other turbine in any bin keep the start
+    for the farm; ``direction_sd_deg_b`` as in ``reference_ratios``. Turbines whose wake reaches no other turbine in any bin keep the start
     values (0.08, 0.3)."""
     n = farm.n_turbines
     m = 1 if shared else n
@@ -90,8 +90,8 @@ def fit_pooled(model, farm, direction_deg_b, speed_ms_b, yaw_deg_bn, ref_b, obs_
 
 
 def at_bounds(kw, sigma0, rel: float = 1e-3) -> list[str]:
-    """Which fitted values sit at the fit's bounds (:data:`KW_BOUNDS`,
-    :data:`SIGMA0_BOUNDS`), in words (``"kw = 0.400 (upper bound)"``): such a fit says the data
+    """Which fitted values sit at the fit's bounds (``KW_BOUNDS``,
+    ``SIGMA0_BOUNDS``), in words (``"kw = 0.400 (upper bound)"``): such a fit says the data
     wanted a value the bounds refused, not that it found one."""
     out = []
     for name, vals, (lo, hi) in (("kw", kw, KW_BOUNDS), ("sigma0", sigma0, SIGMA0_BOUNDS)):

@@ -3,7 +3,7 @@ emcee).
 
 The data are binned power ratios ``y_bj`` (bin b, turbine j) with their sampling variances
 ``se2_bj`` (``std^2 / n``). The model is the lifting-line model at each bin's conditions
-(:func:`~casadi_wake.estimation.pooling.reference_ratios`, averaged over the bin's direction
+(``reference_ratios``, averaged over the bin's direction
 spread) with farm-wide ``kw``, ``sigma0``, and an explicit **model-inadequacy** standard
 deviation ``sigma_d``, so that
 
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..scenarios import ScenarioSet
+from ..wake.scenarios import ScenarioSet
 from .pooling import KW_BOUNDS, SIGMA0_BOUNDS, reference_ratios
 
 LOG_SD_BOUNDS = (np.log(1e-3), np.log(0.3))

@@ -11,15 +11,15 @@ misalignment and mean power. The plant is also run aligned on the same inflow, s
 block has its counterfactual: the **realised steering gain** of the block is the non-reference
 energy with steering over that without, on the same seconds.
 
-:func:`fit_steering` fits ``kw`` and the model's ``deflection_gain`` by least squares to the
+``fit_steering`` fits ``kw`` and the model's ``deflection_gain`` by least squares to the
 training blocks' power ratios (each waked turbine over the mean aligned-equivalent power of the
-turbines the model sees unwaked, the filter's observation of :mod:`casadi_wake.estimation.
-tracking`), at each block's direction nodes. :func:`steering_skill` scores a fit on blocks it
+turbines the model sees unwaked, the filter's observation of ``casadi_wake.estimation.
+tracking``), at each block's direction nodes. ``steering_skill`` scores a fit on blocks it
 did not see: the model-predicted gain of every steered block against the realised one, pooled
 and per direction bin, with a predictive interval from the fit's parameter uncertainty and a
-discrepancy fitted on the training blocks' gain residuals. :func:`replay_blocks` runs held-out
+discrepancy fitted on the training blocks' gain residuals. ``replay_blocks`` runs held-out
 blocks again on their own seconds at other set-points (those a fitted model's optimiser picks,
-:func:`casadi_wake.control.campaign.block_setpoints`), so the gain a controller built on the fit
+``casadi_wake.control.campaign.block_setpoints``), so the gain a controller built on the fit
 promises can be scored against the gain the plant gives.
 """
 
@@ -32,7 +32,7 @@ import pandas as pd
 from scipy import stats
 from scipy.optimize import least_squares
 
-from ..angles import circular_mean_deg, wrap180
+from .._util.angles import circular_mean_deg, wrap180
 
 N_NODES = 9
 OFFSETS_DEG = (10.0, 20.0, 25.0)   # a campaign's steering offsets (deg)
@@ -71,7 +71,7 @@ def steering_campaign(plant, farm, inflow, reference: int, offsets_deg=OFFSETS_D
         (mean power, plant units), ``aligned_power_<i>`` (the same seconds run aligned) for
         every turbine ``i``. Block ``b`` is steered when ``b`` is odd.
     """
-    from ..geometry import wind_frame
+    from ..wake.geometry import wind_frame
 
     rng = np.random.default_rng(seed)
     n = farm.n_turbines
@@ -135,9 +135,9 @@ def replay_blocks(plant, farm, inflow, blocks: pd.DataFrame, setpoint_bn,
     plant : FlorisPlant or ModelPlant
     farm : WindFarm
     inflow : Inflow
-        The campaign's 1-s inflow (the one :func:`steering_campaign` cut the blocks from).
+        The campaign's 1-s inflow (the one ``steering_campaign`` cut the blocks from).
     blocks : pandas.DataFrame
-        Steered campaign blocks (:func:`steering_campaign` rows with ``steered`` true).
+        Steered campaign blocks (``steering_campaign`` rows with ``steered`` true).
     setpoint_bn : array (B, N)
         Set-points of each block (deg, relative to the block's mean direction, nacelle held).
     block_min : float
@@ -196,7 +196,7 @@ def _ratios(p_bn, free_n, setpoint_bn, power_exponent):
 
 @dataclass
 class SteeringFit:
-    """A least-squares fit of a campaign's power ratios (:func:`fit_steering`).
+    """A least-squares fit of a campaign's power ratios (``fit_steering``).
 
     Attributes
     ----------
@@ -236,7 +236,7 @@ def fit_steering(model, farm, blocks: pd.DataFrame, reference: int, sigma0: floa
     model : LiftingLineModel
     farm : WindFarm
     blocks : pandas.DataFrame
-        Campaign blocks as :func:`steering_campaign` returns them.
+        Campaign blocks as ``steering_campaign`` returns them.
     reference : int
         Index of the reference turbine.
     sigma0 : float
@@ -297,7 +297,7 @@ def steering_gains(model, farm, blocks: pd.DataFrame, reference: int, fit: Steer
     model : LiftingLineModel
     farm : WindFarm
     blocks : pandas.DataFrame
-        Campaign blocks (:func:`steering_campaign`); only the steered ones are scored.
+        Campaign blocks (``steering_campaign``); only the steered ones are scored.
     reference : int
         Index of the reference turbine.
     fit : SteeringFit
@@ -348,8 +348,8 @@ def planning_sd(model, farm, blocks: pd.DataFrame, reference, fit: SteeringFit,
     ``blocks``' predicted gain to the response (% per unit, a forward difference of ``step``).
 
     ``model`` and ``farm`` are the fit's; ``blocks`` campaign blocks
-    (:func:`steering_campaign`); ``reference`` the index of the reference turbine (None: none);
-    ``fit`` a :class:`SteeringFit`. Returns ``(sd, sensitivity_pct)``."""
+    (``steering_campaign``); ``reference`` the index of the reference turbine (None: none);
+    ``fit`` a ``SteeringFit``. Returns ``(sd, sensitivity_pct)``."""
     n = farm.n_turbines
     st = blocks[blocks.steered]
     wd, ws, nodes, sp, _, _ = _block_arrays(st, n)
@@ -367,8 +367,8 @@ def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float 
     cancel in), and the coverage of the ``level`` predictive interval (parameter spread and the
     training discrepancy).
 
-    ``gains`` are :func:`steering_gains` rows; ``discrepancy_sd_pct`` the model-error sd
-    (% points, e.g. :attr:`SteeringFit.gain_discrepancy_sd`) added in quadrature to each
+    ``gains`` are ``steering_gains`` rows; ``discrepancy_sd_pct`` the model-error sd
+    (% points, e.g. ``SteeringFit.gain_discrepancy_sd``) added in quadrature to each
     block's ``predicted_sd_pct``; ``level`` the interval's probability (0-1)."""
     if gains.empty:
         return dict(n_blocks=0, ratio=np.nan, slope=np.nan, coverage=np.nan)

@@ -19,7 +19,7 @@ waked turbine's window-mean power over the window-mean power of the turbines the
 unwaked (several free-stream turbines, not one reference), with the variance of that
 window-mean ratio (from 1-min averages) plus a model-error floor. The forward model ``h`` is
 evaluated over the *same* direction distribution the optimiser plans with (no double
-smearing), see :mod:`casadi_wake.closedloop.controllers`.
+smearing), see ``casadi_wake.closedloop.controllers``.
 
 A parameter the window's observations cannot see (e.g. the steering response in a window
 without yaw) keeps its forecast: its prediction does not vary over the ensemble, so its gain
@@ -32,14 +32,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..scenarios import ScenarioSet
+from ..wake.scenarios import ScenarioSet
 
 STATE = ("kw", "sigma0", "deflection_gain")
 
 
 @dataclass(frozen=True)
 class TrackingSettings:
-    """Prior, drift and noise of :class:`ParameterFilter`.
+    """Prior, drift and noise of ``ParameterFilter``.
 
     Parameters
     ----------

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
-from ..angles import wrap180
+from .._util.angles import wrap180
 from ..data.binning import BinSpec, Bins, bin_scada
 from ..data.northing import aligned_pairs
 
@@ -105,7 +105,7 @@ def period_bins(clean: pd.DataFrame, farm, spec: BinSpec, direction_column: str,
     Parameters
     ----------
     clean : pandas.DataFrame
-        The prepared long SCADA table (:func:`~casadi_wake.data.prepare.prepare_scada`).
+        The prepared long SCADA table (``prepare_scada``).
     farm : WindFarm
     spec : BinSpec
         Speed and direction bins.

@@ -1,8 +1,8 @@
 """Predictors of a period's binned power ratios: baselines and candidate calibrations.
 
-Every method is fitted on a training period (:meth:`Method.fit`) and predicts the ratios
+Every method is fitted on a training period (``Method.fit``) and predicts the ratios
 ``P_j / P_ref`` (B, N) of another period's bins with *that* period's bin conditions (mean
-direction, mean speed, vane means) where it can (:meth:`Method.predict`):
+direction, mean speed, vane means) where it can (``Method.predict``):
 
 ``persistence``
     the training period's bin means (NaN for a bin the training period lacks).
@@ -38,9 +38,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..cache import model_key
+from ..runs.cache import model_key
 from ..estimation.pooling import at_bounds, fit_pooled, reference_ratios, shrink_weights
-from ..model import LiftingLineModel
+from ..wake.model import LiftingLineModel
 from .bintable import BinTable
 
 FLORIS_TI_GRID = (0.04, 0.06, 0.08, 0.10, 0.12, 0.15, 0.20, 0.25)
@@ -79,7 +79,7 @@ class Method:
 
     def predict_var(self, test: PeriodData, model, farm) -> np.ndarray:
         """(B, N) the method's own predictive variance of each test cell (0: a point fit; the
-        discrepancy and the test bin's noise are added by :mod:`casadi_wake.skill.predictive`)."""
+        discrepancy and the test bin's noise are added by ``casadi_wake.skill.predictive``)."""
         return np.zeros_like(test.all.obs)
 
 
@@ -173,7 +173,7 @@ class PerBinEnKF(Method):
     def fit(self, train, model, farm):
         from dataclasses import replace
 
-        from ..calibration import fit_bins
+        from ..estimation.calibration import fit_bins
         from ..estimation.pooling import shrink_power_table
 
         binned = train.all.bins
@@ -280,7 +280,7 @@ class Floris(Method):
 
 class PosteriorMethod(Method):
     """The MCMC posterior of farm-wide ``(kw, sigma0)`` with a model-inadequacy term
-    (:mod:`casadi_wake.estimation.posterior`): predicts the mean over posterior draws, with
+    (``casadi_wake.estimation.posterior``): predicts the mean over posterior draws, with
     their spread plus the inadequacy variance as its own predictive variance."""
 
     name = "posterior"
@@ -339,7 +339,7 @@ def make_method(name: str, seed: int = 0) -> Method:
     Parameters
     ----------
     name : str
-        One of :data:`METHODS` (``"persistence"``, ``"shrunk k=30"``, ``"posterior"``, ...).
+        One of ``METHODS`` (``"persistence"``, ``"shrunk k=30"``, ``"posterior"``, ...).
     seed : int
         Seed of the method's random draws (EnKF ensembles, posterior chains).
     """

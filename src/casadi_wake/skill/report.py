@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..mdtable import md_table
+from .._util.mdtable import md_table
 from .methods import make_method
 
 
@@ -163,13 +163,10 @@ def plot_pit(val, path: Path, methods=None) -> Path:
 
 
 def plot_predicted_vs_observed(val, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
-    from ..angles import wrap180
+    from .._util.angles import wrap180
 
     speed = val.config["eval_speeds_ms"][0]
     cells = val.cells[val.cells.wind_speed_ms == speed]

@@ -4,7 +4,7 @@
 2. Choose: split the training period into ``folds`` blocks of whole months; fit every
    candidate on the other blocks and predict each block in turn. The candidate calibration
    with the lowest pooled cross-validated **CRPS** of its predictive distribution
-   (:mod:`casadi_wake.skill.predictive`: point prediction, the method's own variance, a
+   (``casadi_wake.skill.predictive``: point prediction, the method's own variance, a
    discrepancy fitted on the other folds and the bin's sampling noise) is *chosen* (the test
    period is never looked at), and so is whether to apply the static yaw misalignment.
 3. Test: fit every method on the whole training period and score it on the test period.
@@ -33,7 +33,7 @@ from ..data.misalignment import static_misalignment
 from ..data.prepare import prepare_scada
 from ..data.scada import read_layout
 from ..data.stability import solar_elevation_deg
-from ..model import LiftingLineModel
+from ..wake.model import LiftingLineModel
 from .bintable import BinTable, evaluation_cells
 from .methods import METHODS, PeriodData, make_method
 from .predictive import discrepancy_var, gaussian_scores, pit
@@ -161,7 +161,7 @@ def validate(scada=None, layout=None, train=DEFAULT_TRAIN, test=DEFAULT_TEST,
 
     ``scada``: path or DataFrame (default: the shipped La Haute Borne 2014 file); ``layout``:
     turbine table with ``latitude``/``longitude`` (default: shipped); ``train``, ``test``:
-    ``(start, end)`` UTC; ``methods``: names from :data:`~casadi_wake.skill.METHODS` (FLORIS
+    ``(start, end)`` UTC; ``methods``: names from ``METHODS`` (FLORIS
     methods need the ``floris`` extra, ``day/night`` a layout with latitude/longitude), or
     None for every method the data and the installation support (the others are listed in
     ``config["not_run"]`` with the reason); ``speeds_ms``: bin centres (m/s) fitted;
@@ -327,7 +327,7 @@ def _fold_parts(cv_preds, cv_vars, name):
 def _discrepancy(cv_preds, cv_vars, name, leave_out=None) -> float:
     """A method's discrepancy variance from its cross-validated errors (all folds, or all but
     ``leave_out``); 0 for a method that was not cross-validated (the tables' realisation
-    takes its parent's, see :func:`validate`)."""
+    takes its parent's, see ``validate``)."""
     if name not in cv_preds or name not in cv_vars:
         return 0.0
     parts = [p for k, p in enumerate(_fold_parts(cv_preds, cv_vars, name)) if k != leave_out]
@@ -390,11 +390,11 @@ def write_validation(val: Validation, out) -> None:
     Parameters
     ----------
     val : Validation
-        The result of :func:`validate`.
+        The result of ``validate``.
     out : str or Path
         The folder (``casadi-wake validate`` passes the staged folder it owns).
     """
-    from ..metadata import write_metadata
+    from ..runs.metadata import write_metadata
     from .report import plot_pit, plot_predicted_vs_observed, summary_markdown
 
     out = Path(out)

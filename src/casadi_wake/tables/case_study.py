@@ -20,16 +20,16 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ..angles import wrap180
+from .._util.angles import wrap180
 from ..data.binning import bin_scada
 from ..data.northing import aligned_pairs
 from ..data.prepare import prepare_scada
-from ..metadata import write_metadata
-from ..outputs import OutputSet
-from ..statistics import block_bootstrap
+from ..runs.metadata import write_metadata
+from ..runs.outputs import OutputSet
+from .._util.statistics import block_bootstrap
 from ..estimation.enkf import fit_samples
-from ..farm import WindFarm
-from ..model import LiftingLineModel
+from ..wake.farm import WindFarm
+from ..wake.model import LiftingLineModel
 from .config import load_config
 from .lookup import LookupTable
 from .run import calibration_for, layout_source, synthesize_into
@@ -178,7 +178,7 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
     out = Path(out) / name
     out.mkdir(parents=True, exist_ok=True)
     scada = scada if scada is not None else cfg.data.scada
-    from ..progress import counter, log
+    from ..runs.progress import counter, log
 
     if calibration is None:
         log.info("case %s: calibrating on %s to %s", name, *cs.train)
@@ -221,7 +221,7 @@ def run_case(name, cfg, out, scada=None, scheduler="inprocess", progress=False,
         res.test_misalignment.to_csv(out / "test_misalignment.csv", index=False)
     res.samples.to_csv(out / "per_sample_powers.csv", index=False)
     res.summary.to_csv(out / "summary.csv", index=False)
-    from ..plotting import plot_case_powers
+    from ..plots.figures import plot_case_powers
 
     plot_case_powers(res, out / "time_averaged_power.png")
     return res
@@ -262,7 +262,7 @@ def table1_markdown(results: list[CaseResult], notes: dict | None = None) -> str
     Each cell: the change over all test samples (interpolated table; in brackets the
     nearest-bin reading and the change over waked samples), then, against ``a0_det``, the
     paired difference with its day-block bootstrap interval and sign-flip p, and the KS p on
-    waked samples (**higher**/**lower**: see :func:`significant`)."""
+    waked samples (**higher**/**lower**: see ``significant``)."""
     strategies = [s for s in results[0].summary.strategy]
     lines = ["| strategy | " + " | ".join(f"{r.name} (n={r.n_samples}, waked "
                                           f"{int(r.summary.n_waked.iloc[0])})" for r in results)

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from ..energy import WindRose, aep_table, setpoints_from_table
-from ..mdtable import md_table
+from .._util.mdtable import md_table
 from .synthesis import directions, speed_centres
 
 
@@ -28,7 +28,7 @@ def energy_speeds(cfg, farm) -> list[float]:
 
 
 def table_rose(cfg, farm) -> WindRose:
-    """The configured wind rose on the table's direction bins and :func:`energy_speeds`."""
+    """The configured wind rose on the table's direction bins and ``energy_speeds``."""
     b = cfg.bins
     dirs, speeds = directions(cfg), energy_speeds(cfg, farm)
     src = cfg.energy.wind_rose
@@ -102,8 +102,8 @@ def write_energy_report(cfg, table: pd.DataFrame, tasks: list[dict], work: Path,
 def floris_energy(cfg, farm, rose: WindRose, yaw: dict, missing: dict) -> pd.DataFrame:
     """The AEP of the table's set-points in FLORIS (``farm.floris``'s wake model and TI, or
     the rose's TI per bin), rows marked ``model = "FLORIS"``."""
-    from ..floris import evaluate_in_floris, floris_model_for, quiet
-    from .run import floris_turbulence_intensity
+    from ..bridges.floris import evaluate_in_floris, floris_model_for, quiet
+    from .synthesis import floris_turbulence_intensity
 
     ti, _ = floris_turbulence_intensity(cfg)
     with quiet():

@@ -10,7 +10,7 @@ import pandas as pd
 class LookupTable:
     """Yaw set-points of one strategy on a speed x direction grid.
 
-    Empty bins (NaN set-points) are treated as zero yaw by :meth:`setpoints` and counted in
+    Empty bins (NaN set-points) are treated as zero yaw by ``setpoints`` and counted in
     ``n_empty`` (a controller must answer; the table itself keeps them marked).
 
     Parameters

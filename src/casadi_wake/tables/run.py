@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..config import RunConfig, load_config
-from ..metadata import versions, write_metadata
-from ..outputs import OutputSet, data_digest
+from ..config.schema import RunConfig, load_config
+from ..runs.metadata import versions, write_metadata
+from ..runs.outputs import OutputSet, data_digest
 from .engine import BinStore, fingerprint_of, run_tasks
 from .synthesis import build_tasks, chain_tasks, rate_aware_rows, to_frame
 
@@ -41,8 +41,8 @@ def calibration_for(cfg: RunConfig, out: Path | None = None, scada=None, time_ra
                     progress=None):
     """Run the SCADA calibration a configuration asks for (its bins and time range).
     ``scada`` (path or DataFrame) and ``time_range`` override the configuration's."""
-    from ..calibration import calibrate, write_calibration
-    from ..model import LiftingLineModel
+    from ..estimation.calibration import calibrate, write_calibration
+    from ..wake.model import LiftingLineModel
 
     if cfg.farm.grid is not None or not isinstance(cfg.farm.layout, str):
         raise ValueError("data.source = 'calibration' needs farm.layout to name a turbine csv "
@@ -63,8 +63,8 @@ def calibration_for(cfg: RunConfig, out: Path | None = None, scada=None, time_ra
 
 def write_calibration_outputs(cal, out: Path) -> None:
     """The calibration's tables, ``alignment_rmse.csv`` and its pair figures in ``out``."""
-    from ..calibration import alignment_rmse, write_calibration
-    from ..plotting import plot_pair_fits
+    from ..estimation.calibration import alignment_rmse, write_calibration
+    from ..plots.figures import plot_pair_fits
 
     write_calibration(cal, Path(out))
     alignment_rmse(cal).to_csv(Path(out) / "alignment_rmse.csv", index=False)
@@ -89,7 +89,7 @@ def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=N
             "versions": {k: v.get(k) for k in ("casadi-wake", "casadi", "numpy", "scipy")},
             "bin_solver": BIN_SOLVER}
     if cfg.farm.floris is not None:     # the YAML's layout is not in the config's text
-        from ..outputs import file_digest
+        from ..runs.outputs import file_digest
 
         desc["farm_floris_sha256"] = file_digest(cfg.farm.floris)
     if cfg.data.source == "calibration":
@@ -107,26 +107,13 @@ def store_description(cfg: RunConfig, scada=None, time_range=None, calibration=N
     return desc
 
 
-def floris_turbulence_intensity(cfg) -> tuple[float, str]:
-    """The turbulence intensity a table's df_opt is labelled with, and where it came from:
-    the first of ``farm.floris``'s ``flow_field.turbulence_intensities``, else FLORIS's
-    default 0.06 (the lifting-line model itself has no turbulence intensity)."""
-    if cfg.farm.floris is not None:
-        from ..floris import floris_model
-
-        ti = np.atleast_1d(floris_model(cfg.farm.floris).core.flow_field.turbulence_intensities)
-        if ti.size and np.isfinite(ti[0]):
-            return float(ti[0]), f"farm.floris {Path(cfg.farm.floris).name}"
-    return 0.06, "FLORIS's default (the table was not built for a turbulence intensity)"
-
-
 def write_table_floris(cfg, table: pd.DataFrame, path: Path) -> Path:
     """``table_floris.csv``: every strategy's df_opt (FLORIS's and hycon's lookup-table
-    format; :func:`casadi_wake.floris.table_to_floris`) stacked with a leading ``strategy``
+    format; ``casadi_wake.bridges.floris.table_to_floris``) stacked with a leading ``strategy``
     column, each complete, ordered by direction then speed, in the farm's turbine order, with
     zero yaw and ``setpoints_solved = False`` where a bin has no set-point."""
-    from ..floris import df_opt_for_csv, table_to_floris
-    from .synthesis import farm_from_config
+    from ..bridges.floris import df_opt_for_csv, table_to_floris
+    from .synthesis import farm_from_config, floris_turbulence_intensity
 
     names = list(farm_from_config(cfg).names)
     ti, _ = floris_turbulence_intensity(cfg)
@@ -167,7 +154,7 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     write_metadata(work, config={**cfg.section_dump(ENERGY_SECTIONS), "store": desc},
                    seeds={"enkf": cfg.seed}, name="metadata.json", command="table")
     (work / "run.json").write_text(json.dumps(counts) + "\n")
-    from ..plotting import plot_table
+    from ..plots.figures import plot_table
 
     plot_table(table, work / "setpoints_vs_direction.png")
     if cfg.energy.wind_rose != "none":
@@ -213,12 +200,12 @@ def synthesize_table(cfg, out, calibration=None, scheduler="local", resume=False
     Writes ``table.csv``, ``table.parquet``, ``metadata.json`` and the set-point figure (and,
     with a wind rose and turbine curves, ``aep.csv`` / ``aep.md``; with ``farm.floris``,
     ``table_floris.csv``) to ``out``, an output folder the command owns
-    (:class:`~casadi_wake.outputs.OutputSet`: new, empty, or its own earlier result).
+    (``OutputSet``: new, empty, or its own earlier result).
 
     Parameters
     ----------
     cfg : str, Path, dict or RunConfig
-        The configuration (:func:`~casadi_wake.config.load_config`).
+        The configuration (``load_config``).
     out : str or Path
         The output folder.
     calibration : Calibration, optional
@@ -266,6 +253,6 @@ def table_summary(table: pd.DataFrame) -> pd.DataFrame:
         bins=("key", "size"), empty=("empty_bin", "sum"), failed=("failed_solve", "sum"),
         not_operating=("not_operating", "sum"),
         mean_expected_gain_pct=("expected_gain", lambda g: 100 * np.nanmean(g)))
-    from ..messages import strategy_order
+    from ..runs.messages import strategy_order
 
     return out.loc[strategy_order(out.index)]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..config import PRESETS
+from ..config.schema import PRESETS
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ DETERMINISTIC = "a0_det"
 
 
 def get_strategy(name: str) -> Strategy:
-    """A preset strategy by name (a key of :data:`STRATEGIES`).
+    """A preset strategy by name (a key of ``STRATEGIES``).
 
     Parameters
     ----------

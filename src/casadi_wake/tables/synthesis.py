@@ -1,7 +1,7 @@
 """Lookup-table tasks: one robust IPOPT solve per (speed, direction, strategy) bin.
 
-:func:`build_tasks` turns a configuration (and a calibration, if the bins come from SCADA) into
-plain, picklable task dicts; :func:`solve_task` solves one on any worker, keeping one model and
+``build_tasks`` turns a configuration (and a calibration, if the bins come from SCADA) into
+plain, picklable task dicts; ``solve_task`` solves one on any worker, keeping one model and
 its built solvers per process so thousands of bins do not rebuild anything.
 """
 
@@ -9,22 +9,24 @@ from __future__ import annotations
 
 import functools
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
-from ..cache import CACHE
+from ..runs.cache import CACHE
 from ..control.setpoints import solve_setpoints
 from ..data.scada import read_layout
-from ..farm import WindFarm
-from ..model import LiftingLineModel
-from ..scenarios import ScenarioSet
+from ..wake.farm import WindFarm
+from ..wake.model import LiftingLineModel
+from ..wake.scenarios import ScenarioSet
 from .config import strategy_list
 
 def farm_from_config(cfg) -> WindFarm:
     """The configured layout, with the configured turbine's curves (``farm.turbine``)."""
     f = cfg.farm
     if f.floris is not None:            # layout and turbines from a FLORIS input YAML
-        from ..floris import farm_from_floris
+        from ..bridges.floris import farm_from_floris
 
         return farm_from_floris(f.floris)
     if f.grid is not None:
@@ -52,7 +54,7 @@ def farm_from_config(cfg) -> WindFarm:
 
 
 def turbine_from_config(cfg):
-    """The :class:`~casadi_wake.turbine.Turbine` of ``farm.turbine`` (None for ``"none"``)."""
+    """The ``Turbine`` of ``farm.turbine`` (None for ``"none"``)."""
     src = cfg.farm.turbine
     if src == "none":
         return None
@@ -63,7 +65,7 @@ def turbine_from_config(cfg):
 
 @functools.lru_cache(maxsize=8)
 def _turbine(src, scada, time_range, layout):
-    from ..turbine import Turbine, floris_library_yaml
+    from ..wake.turbine import Turbine, floris_library_yaml
 
     if src == "empirical":
         from ..data.power_curve import scada_turbine
@@ -153,11 +155,11 @@ def _no_wake_scenarios(t: dict, n_scen: int) -> dict:
 
 def posterior_scenarios(cfg, calibration, farm, n_scen: int) -> dict:
     """The MCMC posterior of farm-wide ``(kw, sigma0)`` (with its model-inadequacy term,
-    :mod:`casadi_wake.estimation.posterior`) on the calibration's bins; ``n_scen`` of its
+    ``casadi_wake.estimation.posterior``) on the calibration's bins; ``n_scen`` of its
     draws as equally weighted parameter scenarios of every bin (seeded by the config's
     ``seed``)."""
     from ..estimation.posterior import sample_posterior
-    from ..model import LiftingLineModel
+    from ..wake.model import LiftingLineModel
     from ..skill.bintable import BinTable
 
     t = BinTable.from_bins(calibration.binned, list(farm.names))
@@ -269,7 +271,7 @@ def _model_farm(t):
            tuple(t["names"]), repr(turbines), tuple(t.get("turbine_index") or ()))
 
     def build():
-        from ..turbine import Turbine
+        from ..wake.turbine import Turbine
 
         types = [Turbine.from_dict(d) for d in turbines]
         per = [types[i] for i in t.get("turbine_index") or []]
@@ -297,8 +299,8 @@ def solve_task(t: dict, previous: list[dict] | None = None) -> list[dict]:
     correction beside its set-point. Never raises for a failed solve.
 
     ``previous``: the rows of the bin before it in its warm-start chain (the neighbouring
-    direction at the same speed and strategy, :func:`chain_tasks`). When that bin was solved
-    and steers (:func:`warm_start_of`), IPOPT is started from its set-points *and* from the
+    direction at the same speed and strategy, ``chain_tasks``). When that bin was solved
+    and steers (``warm_start_of``), IPOPT is started from its set-points *and* from the
     default start, and the better optimum is kept: a neighbour's start alone can hold the
     solve in the neighbour's local optimum (measured: -1.37 points of farm gain in the
     open-loop Cluster B low-turbulence case, where the optimum at 265 deg flips the second
@@ -435,3 +437,16 @@ def to_frame(rows: list[dict]) -> pd.DataFrame:
     df = pd.DataFrame(rows)
     return df.sort_values(["strategy", "wind_speed_ms", "wind_direction_deg", "turbine"],
                           ignore_index=True)
+
+
+def floris_turbulence_intensity(cfg) -> tuple[float, str]:
+    """The turbulence intensity a table's df_opt is labelled with, and where it came from:
+    the first of ``farm.floris``'s ``flow_field.turbulence_intensities``, else FLORIS's
+    default 0.06 (the lifting-line model itself has no turbulence intensity)."""
+    if cfg.farm.floris is not None:
+        from ..bridges.floris import floris_model
+
+        ti = np.atleast_1d(floris_model(cfg.farm.floris).core.flow_field.turbulence_intensities)
+        if ti.size and np.isfinite(ti[0]):
+            return float(ti[0]), f"farm.floris {Path(cfg.farm.floris).name}"
+    return 0.06, "FLORIS's default (the table was not built for a turbulence intensity)"
