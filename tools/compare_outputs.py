@@ -54,7 +54,9 @@ VOLATILE_COLUMNS = re.compile(r"(wall|solve_time|elapsed|seconds|_s_|time_s$|dur
                               r"created|started|utc|date)", re.I)
 VOLATILE_LINES = re.compile(r"(wall time|took|in \d+(\.\d+)? s\b|s per |git |revision|"
                             r"20\d\d-\d\d-\d\dT|timing|seconds|minutes on|min on|"
-                            r"\bms\b|CPU)", re.I)
+                            r"\bms\b|CPU|time: \d|run time|\(\d+(\.\d+)? s\))", re.I)
+#: Markdown table columns that time the run (their cells are left out of a row's numbers)
+VOLATILE_HEADERS = re.compile(r"(wall|time|seconds|\(s\)|_s$|per solve|speed-?up)", re.I)
 
 
 def _script(tree: Path, stem: str) -> Path:
@@ -118,7 +120,10 @@ def compare_csv(a: Path, b: Path) -> tuple[list[str], list[str]]:
             bad = [i for i, (u, v) in enumerate(zip(x.astype(float), y.astype(float)))
                    if not _close(u, v)]
         else:
-            bad = [i for i, (u, v) in enumerate(zip(x.astype(str), y.astype(str))) if u != v]
+            def text(col):
+                return ["<missing>" if pd.isna(u) else str(u) for u in col]
+
+            bad = [i for i, (u, v) in enumerate(zip(text(x), text(y))) if u != v]
         if bad:
             i = bad[0]
             problems.append(f"column {c}: {len(bad)} cells differ (row {i}: {x.iloc[i]} vs "
@@ -126,8 +131,25 @@ def compare_csv(a: Path, b: Path) -> tuple[list[str], list[str]]:
     return problems, skipped
 
 
+def _drop_timing_cells(lines: list[str]) -> list[str]:
+    """Markdown table rows without the cells of columns whose header times the run."""
+    out, drop = [], set()
+    for i, ln in enumerate(lines):
+        if ln.startswith("|") and i + 1 < len(lines) and lines[i + 1].startswith("|---"):
+            cells = [c.strip() for c in ln.strip().strip("|").split("|")]
+            drop = {j for j, c in enumerate(cells) if VOLATILE_HEADERS.search(c)}
+        elif not ln.startswith("|"):
+            drop = set()
+        if ln.startswith("|") and drop:
+            cells = ln.strip().strip("|").split("|")
+            ln = "|" + "|".join(c for j, c in enumerate(cells) if j not in drop) + "|"
+        out.append(ln)
+    return out
+
+
 def compare_md(a: Path, b: Path) -> tuple[list[str], int]:
-    la, lb = a.read_text().splitlines(), b.read_text().splitlines()
+    la = _drop_timing_cells(a.read_text().splitlines())
+    lb = _drop_timing_cells(b.read_text().splitlines())
     keep_a = [ln for ln in la if not VOLATILE_LINES.search(ln)]
     keep_b = [ln for ln in lb if not VOLATILE_LINES.search(ln)]
     if len(keep_a) != len(keep_b):
@@ -140,7 +162,7 @@ def compare_md(a: Path, b: Path) -> tuple[list[str], int]:
     return problems, len(la) - len(keep_a)
 
 
-def compare(a: Path, b: Path, report: Path | None = None) -> int:
+def compare(a: Path, b: Path, report: Path | None = None, names=("first", "second")) -> int:
     rows, n_files, n_bad = [], 0, 0
     for pa in sorted(a.rglob("*")):
         if pa.suffix not in (".csv", ".md") or "bins" in pa.parts or pa.name == "cases.json":
@@ -163,7 +185,10 @@ def compare(a: Path, b: Path, report: Path | None = None) -> int:
     extra = sorted(str(p.relative_to(b)) for p in b.rglob("*") if p.suffix in (".csv", ".md")
                    and "bins" not in p.parts and not (a / p.relative_to(b)).exists())
     lines = ["# Outputs before and after the layout change", "",
-             f"`python tools/compare_outputs.py compare {a} {b}`: {n_files} files compared "
+             f"The quick variant of every command and study (`tools/compare_outputs.py`, "
+             f"{len(CASES)} cases) run at {names[0]} into `{a}` and at {names[1]} into `{b}`, "
+             f"then compared: `python tools/compare_outputs.py compare {a} {b}`: {n_files} "
+             f"files compared "
              f"(every CSV cell to 1e-12, every summary's numbers line by line), "
              f"{n_bad} differ; {len(extra)} new files in the second run.", "",
              "| file | result | left out |", "|---|---|---|"]
@@ -189,11 +214,13 @@ def main(argv=None) -> int:
     c.add_argument("a", type=Path)
     c.add_argument("b", type=Path)
     c.add_argument("--report", type=Path, default=None)
+    c.add_argument("--names", nargs=2, default=("the first tree", "the second tree"),
+                   help="how the report names the two runs (e.g. their git revisions)")
     args = ap.parse_args(argv)
     if args.cmd == "run":
         run(args.tree, args.out, args.only)
         return 0
-    return compare(args.a, args.b, args.report)
+    return compare(args.a, args.b, args.report, tuple(args.names))
 
 
 if __name__ == "__main__":

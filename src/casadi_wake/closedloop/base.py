@@ -51,8 +51,8 @@ class BaseController:
     bounds_deg: tuple = (-30.0, 30.0)
     seed: int = 0
     history: list = field(default_factory=list)
-    _last_gamma: np.ndarray | None = None
-    _window_means: list = field(default_factory=list)
+    _last_gamma: np.ndarray | None = field(default=None, init=False, repr=False)
+    _window_means: list = field(default_factory=list, init=False, repr=False)
 
     def __post_init__(self):
         if self.rate_deg_s <= 0:

@@ -22,7 +22,7 @@ window-mean direction held.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -97,7 +97,7 @@ class ModelController(BaseController):
     persistence_prior_n: int = 3
     tracking: TrackingSettings | None = None
     risk_alpha: float | None = None     # CVaR level of the farm gain (None: the expected power)
-    _filter: ParameterFilter | None = None
+    _filter: ParameterFilter | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
         super().__post_init__()
