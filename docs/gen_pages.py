@@ -75,10 +75,15 @@ def _executed(path: Path, package: str) -> str:
     from jupyter_client.manager import KernelManager
     from nbclient import NotebookClient
 
+    class LocalSocketKernel(KernelManager):
+        """A kernel on a local socket (IPC), not TCP: nothing listens on the network."""
+
+        def __init__(self, **kw):
+            super().__init__(**{**kw, "transport": "ipc"})
+
     nb = jupytext.reads(text, fmt="py:percent")
-    # the kernel on a local socket (IPC), not TCP: nothing listens on the network
-    km = KernelManager(kernel_name="python3", transport="ipc")
-    NotebookClient(nb, km=km, timeout=1800, kernel_name="python3",
+    NotebookClient(nb, timeout=1800, kernel_name="python3",
+                   kernel_manager_class=LocalSocketKernel,
                    resources={"metadata": {"path": str(path.parent)}}).execute()
     drawn = len(re.findall(r"plt\.subplots\(|plt\.figure\(", text))
     shown = sum(1 for cell in nb.cells if cell.cell_type == "code"

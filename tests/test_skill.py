@@ -275,6 +275,7 @@ def test_validate_keeps_nothing_after_a_failure(stationary_world, tmp_path, caps
                "2014-01-01", "2014-05-01", "--test", "2014-05-01", "2014-07-01", "--folds", "2",
                "--no-northing", "--methods", "persistence,per-turbine", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()     # progress lines, then the error
-    assert rc == 2 and err[-1] == "casadi-wake validate: error: disk full"
+    assert rc == 2 and err[-1] == (f"casadi-wake validate: error: disk full (while writing in "
+                                   f"--out {out})")
     assert not any("Traceback" in line for line in err)
     assert not out.exists()

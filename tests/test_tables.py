@@ -125,7 +125,7 @@ def test_one_node_preset_is_the_deterministic_solve(tmp_path):
     ({"table": {"strategy": ["a0_det"]}}, ["table.strategy", "unknown key"]),
     ({"table": {"strategies": ["a7_det"]}}, ["unknown strategy preset", "a7_det"]),
     ({"bins": {"speeds_ms": [0.5]}}, ["speed bins must lie above 0"]),
-    ({"bins": {"direction_step_deg": 0.0}}, ["bins.direction_step_deg", "greater than 0"]),
+    ({"bins": {"direction_step_deg": 0.0}}, ["bins.direction_step_deg", "must lie in [0.01"]),
     ({"table": {"yaw_bounds_deg": [10.0, -10.0]}}, ["yaw_bounds_deg"]),
     ({"data": {"source": "prescribed"}, "table": {"strategies": ["a0_param"]}},
      ["parameter scenarios"]),
@@ -344,7 +344,9 @@ def test_scheduler_file_and_worker_version_check(tmp_path, monkeypatch):
         a = to_frame(BinStore(tmp_path / "a").rows())
         b = to_frame(BinStore(tmp_path / "b").rows())
         pd.testing.assert_frame_equal(a, b)
-        monkeypatch.setattr(casadi_wake, "__version__", "0.0.0-other")   # this client only
+        import casadi_wake._util.version as version
+
+        monkeypatch.setattr(version, "__version__", "0.0.0-other")   # this client only
         with pytest.raises(ValueError, match="workers run another casadi-wake"):
             run_tasks(tasks, tmp_path / "c", scheduler=f"file:{sched}", progress=False)
     assert not list((tmp_path / "c" / "bins").glob("*.json")) or \

@@ -98,7 +98,9 @@ sorted(p.name for p in out.iterdir())
 # gain can be read as a difference in the wake loss, not in the free stream.
 
 # %%
-print((out / "aep.md").read_text())
+from IPython.display import Markdown  # noqa: E402  (a notebook renders it as a page)
+
+Markdown((out / "aep.md").read_text())
 
 # %% [markdown]
 # ## The df_opt file
