@@ -131,12 +131,73 @@ def _table(args) -> int:
                              restart=args.restart, progress=not args.no_progress,
                              overwrite=args.overwrite, config_path=args.config)
     text = table_summary(table).to_string()
+    model_md = Path(args.out) / "model.md"
+    if model_md.exists():
+        text += "\n\n" + model_md.read_text()
     aep = Path(args.out) / "aep.md"
     if aep.exists():
         text += "\n\n" + aep.read_text()
     say(args, text)
     log.info("wrote %s and table.parquet (%d rows)%s", Path(args.out) / "table.csv", len(table),
              ", aep.csv, aep.md" if aep.exists() else "")
+    return 0
+
+
+def _fit(args) -> int:
+    from ..bridges.fit import FitDesign, fit_floris, write_fit
+    from ..bridges.floris import floris_model
+    from ..config.schema import load_config
+    from ..runs.outputs import OutputSet
+    from ..tables.synthesis import farm_from_config, floris_turbulence_intensity
+    from ..wake.model import LiftingLineModel
+
+    if not 0.5 <= args.direction_step <= 90.0:
+        raise ValueError(f"--direction-step must lie in [0.5, 90] deg, got "
+                         f"{args.direction_step:g}")
+    if not 0.0 < args.yaw <= 35.0:
+        raise ValueError(f"--yaw must lie in (0, 35] deg, got {args.yaw:g}")
+    tis = args.ti
+    for ti in tis or ():
+        if not 0.0 < ti < 1.0:
+            raise ValueError(f"--ti must be turbulence intensities in (0, 1), got {ti:g}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    floris = str(Path(args.floris).absolute())
+    raw = {"farm": {"floris": floris}, "data": {"source": "prescribed"},
+           "table": {"strategies": ["a0_det"]}, "model": {"fit": "floris"}}
+    if args.config is not None:          # its model section only
+        model = load_config(args.config).model
+        raw["model"] = {**model.model_dump(exclude_unset=True), "fit": "floris"}
+    try:
+        cfg = load_config(raw)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace("config: farm.floris", "--floris")) from None
+    if not tis:
+        tis = [floris_turbulence_intensity(cfg)[0]]
+    farm = farm_from_config(cfg)
+    model = LiftingLineModel(**cfg.model.options())
+    design = FitDesign(direction_step_deg=args.direction_step, yaw_deg=args.yaw,
+                       seed=args.seed)
+    from ..runs.metadata import write_metadata
+
+    with OutputSet(args.out, "fit", resumable=False, restart=args.restart,
+                   overwrite=args.overwrite,
+                   inputs={"--floris": floris, "--config": args.config}) as work:
+        fit = fit_floris(floris_model(floris), model, farm, tis, design)
+        write_fit(fit, work, source=f"FLORIS input {Path(args.floris).name}")
+        write_metadata(work, config={"model": cfg.model.model_dump(mode="json"),
+                                     "design": design.__dict__, "turbulence_intensities":
+                                     list(map(float, tis))},
+                       seeds={"yaw_draws": args.seed}, name="metadata.json", command="fit")
+    lines = []
+    for r in fit.table.itertuples():
+        lines.append(f"TI {r.turbulence_intensity:g}: kw {r.kw:.4f}, sigma0 {r.sigma0:.4f} D, "
+                     f"steering gain {r.deflection_gain:.3f}; held-out rms "
+                     f"{100 * r.rms_held_out:.2f} % of rated (default "
+                     f"{100 * r.rms_held_out_default:.2f} %), wake loss {r.wake_loss_model_pct:.2f} "
+                     f"% (FLORIS {r.wake_loss_floris_pct:.2f} %)")
+    say(args, "\n".join(lines))
+    log.info("wrote %s (fit.md, fit.json, fit.csv, steering_check.csv)", args.out)
     return 0
 
 
@@ -381,6 +442,29 @@ def build_parser() -> argparse.ArgumentParser:
     tab.add_argument("--no-progress", action="store_true", help="no progress bar")
     _timezone_flag(tab, config=True)
     tab.set_defaults(func=_table)
+    ft = sub.add_parser("fit", help="fit the wake model to a FLORIS farm",
+                        formatter_class=_Help,
+                        description="Fit kw, sigma0 and the steering response (deflection "
+                        "gain) to a FLORIS farm by least squares on FLORIS's own turbine "
+                        "powers, aligned and yawed, at each turbulence intensity; report the "
+                        "errors on held-out conditions. Writes fit.md, fit.json, fit.csv, "
+                        "steering_check.csv and metadata.json. A table with farm.floris runs "
+                        "the same fit by default (model.fit = 'floris').")
+    ft.add_argument("--floris", required=True, help="a FLORIS v4 input YAML (the farm)")
+    ft.add_argument("--config", default=None,
+                    help="a TOML/YAML config whose [model] section sets the model's options "
+                    "(default: the defaults, with the YAML's shear, rotor grid and yaw loss)")
+    ft.add_argument("--ti", type=float, nargs="+", default=None,
+                    help="turbulence intensities (fractions) to fit at (default: the YAML's)")
+    ft.add_argument("--direction-step", type=float, default=6.0,
+                    help="step of the fit's directions (deg); held-out ones halfway between")
+    ft.add_argument("--yaw", type=float, default=20.0,
+                    help="yaw angle of the single-turbine cases, bound of the multi-turbine "
+                    "draws (deg)")
+    ft.add_argument("--seed", type=int, default=0, help="seed of the multi-turbine yaw draws")
+    ft.add_argument("--out", required=True, help="output folder")
+    _resume_flags(ft, resumable=False)
+    ft.set_defaults(func=_fit)
     cs = sub.add_parser("case-study", help="open-loop case study (the paper's Table 1)",
                         formatter_class=_Help,
                         description="Train tables on one period, test every strategy on "

@@ -141,3 +141,33 @@ def floris_rotor_averaging(path: str) -> dict:
     if isinstance(points, int) and not isinstance(points, bool) and 1 <= points <= 20:
         out["rotor_points"] = int(points)
     return out
+
+
+def floris_yaw_exponent(path: str) -> float | None:
+    """The yaw-loss exponent (``power_thrust_table.cosine_loss_exponent_yaw``) of the first
+    turbine of a FLORIS input YAML's ``farm.turbine_type`` (a definition in the file, or a
+    name in FLORIS's turbine library), or None when the file does not state one (read with
+    pyyaml; a broken file is reported where FLORIS reads it)."""
+    import yaml
+
+    from .._util.safe_yaml import load_yaml
+
+    try:
+        d = load_yaml(path, "FLORIS input")
+    except (OSError, ValueError, yaml.YAMLError):
+        return None
+    farm = d.get("farm") if isinstance(d, dict) else None
+    types = farm.get("turbine_type") if isinstance(farm, dict) else None
+    first = types[0] if isinstance(types, list) and types else None
+    if isinstance(first, str):
+        from ..wake.turbine import floris_library_yaml
+
+        try:
+            first = load_yaml(floris_library_yaml(first), "FLORIS turbine")
+        except (OSError, ValueError, yaml.YAMLError, FileNotFoundError, ImportError):
+            return None
+    table = first.get("power_thrust_table") if isinstance(first, dict) else None
+    p = table.get("cosine_loss_exponent_yaw") if isinstance(table, dict) else None
+    if isinstance(p, (int, float)) and not isinstance(p, bool) and 0 < p < 10:
+        return float(p)
+    return None

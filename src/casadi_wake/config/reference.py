@@ -62,6 +62,13 @@ DESCRIPTIONS = {
                           "is cubic-averaged.",
     "model.deflection_gain": "Steering response: a factor on every yawed wake's deflection "
                              "(1 = the model of the paper).",
+    "model.fit": "`floris`: `kw`, `sigma0` and `deflection_gain` fitted to `farm.floris` by "
+                 "least squares on FLORIS's turbine powers, aligned and yawed, at the table's "
+                 "turbulence intensity (`fit.md` beside the table; the default with "
+                 "`farm.floris` unless `data.kw` or `data.sigma0` is given); `none`: the "
+                 "values given. With `farm.floris`, an unset `power_exponent` is the YAML "
+                 "turbine's `cosine_loss_exponent_yaw`; `model.md` says where each value "
+                 "came from.",
     "data": "Where the wake parameters come from: a calibration on SCADA or prescribed values.",
     "data.source": "`calibration` (SCADA -> QC -> northing -> bins -> EnKF scenarios) or "
                    "`prescribed` (`kw`, `sigma0` below).",

@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field,
-                      FiniteFloat, PlainSerializer, ValidationError, field_validator,
-                      model_validator)
+                      FiniteFloat, PlainSerializer, PrivateAttr, ValidationError,
+                      field_validator, model_validator)
 
 from ..runs.messages import not_found
 from .errors import ConfigError, format_errors, value_text
@@ -231,10 +231,14 @@ class ModelConfig(Section):
     shear_exponent: Annotated[FiniteFloat, Field(gt=-1.0, lt=1.0)] = 0.0
     rotor_points: Annotated[int, Field(ge=1, le=20)] = 1
     deflection_gain: Annotated[FiniteFloat, Field(ge=0.0, le=5.0)] = 1.0  # steering response
+    # "floris": kw, sigma0 and deflection_gain fitted to farm.floris by least squares on
+    # FLORIS's turbine powers (casadi_wake.bridges.fit; the default with farm.floris unless
+    # data.kw or data.sigma0 is given); "none": the values given
+    fit: Literal["floris", "none"] | None = None
 
     def options(self) -> dict:
         """Keyword arguments of ``LiftingLineModel``."""
-        return self.model_dump()
+        return self.model_dump(exclude={"fit"})
 
 
 class DataConfig(Section):
@@ -451,6 +455,9 @@ class RunConfig(Section):
     closed_loop: ClosedLoopConfig = ClosedLoopConfig()
     energy: EnergyConfig = EnergyConfig()
     seed: Annotated[int, Field(ge=0)] = 0
+    #: where the values the configuration did not state came from (key -> source), e.g.
+    #: ``{"model.power_exponent": "farm.floris farm.yaml (cosine_loss_exponent_yaw)"}``
+    _sources: dict = PrivateAttr(default_factory=dict)
 
     @model_validator(mode="after")
     def _cross(self):
@@ -458,12 +465,35 @@ class RunConfig(Section):
             # the free stream as FLORIS computes it: the YAML's shear and rotor grid, unless
             # the model section sets them
             unset = {"shear_exponent", "rotor_points"} - set(self.model.model_fields_set)
-            from .files import floris_rotor_averaging
+            from .files import floris_rotor_averaging, floris_yaw_exponent
 
             found = floris_rotor_averaging(self.farm.floris)
+            if "power_exponent" not in self.model.model_fields_set:
+                # the yaw loss of the YAML's turbine, unless the model section sets it
+                p = floris_yaw_exponent(self.farm.floris)
+                if p is not None:
+                    found["power_exponent"] = p
+                    unset = unset | {"power_exponent"}
+            given = {"kw", "sigma0"} & set(self.data.model_fields_set)
+            if self.model.fit is None:
+                found["fit"] = "none" if given else "floris"
+                unset = unset | {"fit"}
+            elif self.model.fit == "floris" and given:
+                raise ValueError(f"model.fit = 'floris' fits kw and sigma0 to farm.floris; "
+                                 f"leave out data.{' and data.'.join(sorted(given))} (or "
+                                 f"set model.fit = 'none' to use them)")
             update = {k: v for k, v in found.items() if k in unset}
+            name = Path(self.farm.floris).name
+            what = {"shear_exponent": "flow_field.wind_shear",
+                    "rotor_points": "solver.turbine_grid_points",
+                    "power_exponent": "its turbine's cosine_loss_exponent_yaw"}
+            self._sources.update({f"model.{k}": f"farm.floris {name} ({what[k]})"
+                                  for k in update if k in what})
             if update:
                 object.__setattr__(self, "model", self.model.model_copy(update=update))
+        if self.model.fit == "floris" and self.farm.floris is None:
+            raise ValueError("model.fit = 'floris' needs farm.floris (the FLORIS farm to fit "
+                             "the model to)")
         if self.farm.floris is not None and self.data.source == "calibration":
             raise ValueError("farm.floris needs data.source = 'prescribed' (with kw, sigma0): "
                              "a calibration needs SCADA of the farm's turbines, named in a "

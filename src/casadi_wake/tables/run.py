@@ -135,6 +135,12 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     work = Path(work)
     desc = store_description(cfg, scada, time_range, calibration)
     BinStore(work, desc).open(resume, restart)        # refuses a stale store up front
+    # the FLORIS fit (model.fit = "floris") is determined by the store's description (the
+    # configuration, the FLORIS YAML's digest, the versions): its values enter the tasks
+    from .fitted import resolve_fit, sources_markdown
+
+    cfg, sources = resolve_fit(cfg, work)
+    (work / "model.md").write_text(sources_markdown(sources))
     if cfg.data.source == "calibration" and calibration is None:
         calibration = calibration_for(cfg, work / "calibration", scada, time_range)
     tasks = build_tasks(cfg, calibration)
