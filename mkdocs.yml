@@ -109,3 +109,5 @@ nav:
       - casadi_wake.closedloop: reference/closedloop.md
       - casadi_wake.bridges: reference/bridges.md
       - casadi_wake.config: reference/config.md
+      - casadi_wake.runs: reference/runs.md
+      - casadi_wake.cli: reference/cli.md

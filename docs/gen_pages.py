@@ -75,16 +75,28 @@ def _executed(path: Path, package: str) -> str:
     from jupyter_client.manager import KernelManager
     from nbclient import NotebookClient
 
+    import tempfile
+
     class LocalSocketKernel(KernelManager):
-        """A kernel on a local socket (IPC), not TCP: nothing listens on the network."""
+        """A kernel on local sockets (IPC), not TCP: nothing listens on the network. The
+        sockets live in a short private folder (a socket path holds at most 107 bytes; the
+        default, the working folder, may be longer or read-only)."""
 
         def __init__(self, **kw):
-            super().__init__(**{**kw, "transport": "ipc"})
+            ip = str(Path(tempfile.mkdtemp(prefix="cwk-")) / "k")
+            super().__init__(**{**kw, "transport": "ipc", "ip": ip})
 
     nb = jupytext.reads(text, fmt="py:percent")
-    NotebookClient(nb, timeout=1800, kernel_name="python3",
-                   kernel_manager_class=LocalSocketKernel,
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    # the kernel draws inline, as a Jupyter user's does: a backend forced on the build (the
+    # test sets MPLBACKEND=Agg for mkdocs) is not passed on to it
+    forced = os.environ.pop("MPLBACKEND", None)
+    try:
+        NotebookClient(nb, timeout=1800, startup_timeout=300, kernel_name="python3",
+                       kernel_manager_class=LocalSocketKernel,
+                       resources={"metadata": {"path": str(path.parent)}}).execute()
+    finally:
+        if forced is not None:
+            os.environ["MPLBACKEND"] = forced
     drawn = len(re.findall(r"plt\.subplots\(|plt\.figure\(", text))
     shown = sum(1 for cell in nb.cells if cell.cell_type == "code"
                 for out in cell.get("outputs", []) if "image/png" in out.get("data", {}))

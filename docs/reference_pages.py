@@ -18,6 +18,8 @@ REFERENCE_PAGES = {
     "closedloop": "casadi_wake.closedloop",
     "bridges": "casadi_wake.bridges",
     "config": "casadi_wake.config",
+    "runs": "casadi_wake.runs",
+    "cli": "casadi_wake.cli",
 }
 
 

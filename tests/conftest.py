@@ -37,3 +37,19 @@ settings.register_profile("ci", derandomize=True, database=None, print_blob=True
 settings.register_profile("dev", print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE",
                                      "ci" if os.environ.get("CI") else "dev"))
+
+
+@pytest.fixture(autouse=True)
+def _package_logging_as_the_library_leaves_it():
+    """A CLI call in this process (``main([...])``) gives the ``casadi_wake`` logger its
+    stderr handler and stops propagation (``runs.progress.configure``): undone after each
+    test, so a later test's ``caplog`` sees the package's warnings whatever ran before."""
+    import logging
+
+    yield
+    root = logging.getLogger("casadi_wake")
+    for h in list(root.handlers):
+        if getattr(h, "_casadi_wake", False):
+            root.removeHandler(h)
+    root.propagate = True
+    root.setLevel(logging.NOTSET)

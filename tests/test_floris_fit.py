@@ -170,3 +170,52 @@ def test_the_fit_command_writes_its_report_and_refuses_bad_input(tmp_path, capsy
         err = capsys.readouterr().err.strip()
         assert rc == 2 and words in err and len(err.splitlines()) == 1
         assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.slow
+def test_the_floris_user_study_quick(tmp_path):
+    """studies/floris_user.py --quick: every table (ours, FLORIS SR and uncertain SR, each
+    with the static rate limits) judged in FLORIS, nominal and under noise, with build times;
+    the rate limits hold on the limited tables; a folder holding someone else's summary.md
+    is refused before any work."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, str(root / "studies" / "floris_user.py"), "--quick", "--out",
+           str(tmp_path / "out"), "--work", str(tmp_path / "work")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert set(res.table) == {"a0_det", "a5_det", "a5_det_rate", "floris_sr", "floris_usr",
+                              "floris_sr_rate", "floris_usr_rate"}
+    assert np.isfinite(res[["gain_nominal_pct", "gain_noise_pct", "build_s"]]).all().all()
+    sr = res.set_index("table").loc["floris_sr"]
+    assert sr.gain_nominal_pct > 0.5                  # FLORIS's optimiser earns in FLORIS
+    assert "Against the targets" in (tmp_path / "out" / "summary.md").read_text()
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "summary.md").write_text("my notes\n")
+    refused = subprocess.run(cmd[:3] + ["--out", str(mine), "--work", str(tmp_path / "w2")],
+                             capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and "not written by this study" in refused.stderr
+    assert (mine / "summary.md").read_text() == "my notes\n" and not (tmp_path / "w2").exists()
+
+
+def test_static_rate_limits_hold_and_leave_a_smooth_table_alone():
+    """hycon's two-pass limit, re-implemented in the study: every neighbouring change within
+    the limit after it, and a table already within it unchanged."""
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("floris_user", root / "studies" /
+                                                  "floris_user.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rng = np.random.default_rng(3)
+    yaw = rng.uniform(-25, 25, (72, 4, 5))
+    out = mod.static_rate_limits(yaw, 5.0, 2.0, ws_rate=2.0)
+    assert np.abs(np.diff(out, axis=0)).max() <= 5.0 + 1e-9
+    smooth = np.cumsum(rng.uniform(-1, 1, (72, 1, 5)), axis=0) * 0.5 + \
+        np.linspace(0, 1, 4)[None, :, None]
+    assert np.allclose(mod.static_rate_limits(smooth, 5.0, 2.0, ws_rate=2.0), smooth)

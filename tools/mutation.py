@@ -34,7 +34,14 @@ MODULES = {
     "tracking": ("casadi_wake/estimation/tracking.py", ["tests/test_filter_equations.py"]),
     "predictive": ("casadi_wake/skill/predictive.py", ["tests/test_scores_by_hand.py",
                                                        "tests/test_predictive.py"]),
-    "pooling": ("casadi_wake/estimation/pooling.py", ["tests/test_scores_by_hand.py"]),
+    "pooling": ("casadi_wake/estimation/pooling.py", ["tests/test_scores_by_hand.py",
+                                                     "tests/test_pooling_by_hand.py"]),
+    "turbine": ("casadi_wake/wake/turbine.py", ["tests/test_turbine.py"]),
+    "windrose": ("casadi_wake/energy/windrose.py", ["tests/test_energy.py"]),
+    "aep": ("casadi_wake/energy/aep.py", ["tests/test_energy.py",
+                                          "tests/test_independent_checks.py"]),
+    "posterior": ("casadi_wake/estimation/posterior.py", ["tests/test_intervals_by_hand.py",
+                                                          "tests/test_posterior.py"]),
 }
 
 #: mutant name -> why its change cannot alter any output (reviewed by hand)
@@ -99,6 +106,49 @@ EQUIVALENT.update({
        for i in (10, 35)},
 })
 
+_Q = "casadi_wake.estimation.pooling.x_"
+EQUIVALENT.update({
+    **{f"{_Q}at_bounds__mutmut_{i}": _DTYPE for i in (16, 18)},
+    **{f"{_Q}fit_pooled__mutmut_{i}": _DTYPE for i in (9, 11, 18, 20)},
+    **{f"{_Q}reference_ratios__mutmut_{i}": _DTYPE for i in (5, 7, 29, 31)},
+    **{f"{_Q}shrink_power_table__mutmut_{i}": _DTYPE for i in (25, 29, 37, 38, 40, 60, 87)},
+    **{f"{_Q}shrink_weights__mutmut_{i}": _DTYPE for i in (7, 9)},
+    f"{_Q}fit_pooled__mutmut_28": ("a missing observation's residual is multiplied by a "
+                                   "weight of 0, so the value filled in (0 or 1) never counts"),
+    f"{_Q}fit_pooled__mutmut_59": "np.nan_to_num's default nan is 0.0: the same call",
+    f"{_Q}reference_ratios__mutmut_56": _SYMMETRIC,
+    f"{_Q}reference_ratios__mutmut_96": ("numpy's einsum reads upper-case labels as it reads "
+                                         "lower-case ones: the same contraction"),
+    **{f"{_Q}shrink_power_table__mutmut_{i}": (
+        "pivot_table(values=None) pivots every numeric column; the two selected below are "
+        "the same") for i in (14, 17)},
+    f"{_Q}shrink_power_table__mutmut_11": (
+        "the pivot's index is sorted like the conditions' (both by speed, then direction) and "
+        "holds the same bins (the calibration bins both from the same samples), so the "
+        "reindex changes nothing"),
+    **{f"{_Q}shrink_power_table__mutmut_{i}": (
+        "a target is NaN only where the bin's own observation is NaN (the pooled prior is "
+        "finite), so falling back to the observation or to NaN gives the same NaN")
+       for i in (113, 115)},
+})
+
+#: mutant name -> why a surviving (not equivalent) mutant is accepted without a test
+ACCEPTED: dict[str, str] = {
+    **{f"{_Q}at_bounds__mutmut_{i}": (
+        "> for >= at the bound minus its tolerance: differs only for a fitted value exactly "
+        "on the tolerance edge, a set of measure zero for a least-squares result")
+       for i in (20, 23)},
+    f"{_Q}at_bounds__mutmut_19": ("rounding the fitted values to 7 digits instead of 6 "
+                                  "before naming them: two values within 1e-6 of each other "
+                                  "are named twice instead of once; no decision changes"),
+    **{f"{_Q}fit_pooled__mutmut_{i}": (
+        "a setting of scipy's least_squares path (finite-difference step, variable scale): "
+        "the fit converges to the same optimum, checked to 1e-4 on exact data")
+       for i in (98, 99, 103, 104, 105, 106)},
+    f"{_Q}fit_pooled__mutmut_60": ("a NaN prediction needs a reference turbine making no "
+                                   "power; the calibration keeps no such bin"),
+}
+
 KILLED = {1, 3}
 TIMEOUT = {36, -24, 24, 152, 255}
 
@@ -155,16 +205,18 @@ def summarise(rec: dict) -> dict:
     killed = sum(v in KILLED for v in counted.values())
     timeout = sum(v in TIMEOUT for v in counted.values())
     survived = sum(v == 0 for v in counted.values())
+    accepted = sum(v == 0 and k in ACCEPTED for k, v in counted.items())
     other = len(counted) - killed - timeout - survived
     score = (killed + timeout) / len(counted) if counted else float("nan")
     return dict(tried=len(codes), checked=len(counted) + len(equivalent), killed=killed,
-                timeout=timeout, survived=survived, other=other, equivalent=len(equivalent),
-                score=score)
+                timeout=timeout, survived=survived, accepted=accepted, other=other,
+                equivalent=len(equivalent), score=score)
 
 
 def report(work: Path, out: Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
-    rows, total = [], dict(tried=0, killed=0, timeout=0, survived=0, equivalent=0, other=0)
+    rows, total = [], dict(tried=0, killed=0, timeout=0, survived=0, accepted=0, equivalent=0,
+                           other=0)
     for name in MODULES:
         path = work / f"{name}.json"
         if not path.exists():
@@ -174,7 +226,8 @@ def report(work: Path, out: Path) -> str:
         for k in total:
             total[k] += s[k]
         rows.append(f"| `{rec['module']}` | {', '.join(f'`{t}`' for t in rec['tests'])} | "
-                    f"{s['tried']} | {s['killed']} | {s['timeout']} | {s['survived']} | "
+                    f"{s['tried']} | {s['killed']} | {s['timeout']} | {s['survived']} "
+                    f"({s['accepted']} accepted) | "
                     f"{s['equivalent']} | {s['other']} | {100 * s['score']:.0f} % | "
                     f"{rec['wall_s']:.0f} s |")
         lines = [f"# Mutants of `{rec['module']}`", "",
@@ -183,8 +236,11 @@ def report(work: Path, out: Path) -> str:
                  f"equivalent {s['equivalent']}.", ""]
         for k, diff in rec["diffs"].items():
             why = EQUIVALENT.get(k)
-            lines += [f"## `{k}`" + (" (equivalent)" if why else " (survived)"), "",
-                      why or "No test tells this mutant from the code.", "", "```diff",
+            accepted = ACCEPTED.get(k)
+            lines += [f"## `{k}`" + (" (equivalent)" if why else " (survived, accepted)"
+                                     if accepted else " (survived)"), "",
+                      why or (f"Accepted: {accepted}" if accepted
+                              else "No test tells this mutant from the code."), "", "```diff",
                       diff, "```", ""]
         (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     counted = total["killed"] + total["timeout"] + total["survived"] + total["other"]
@@ -201,7 +257,8 @@ def report(work: Path, out: Path) -> str:
         "no test reached | killed share | wall |", "|---|---|---|---|---|---|---|---|---|---|", *rows, "",
         f"All modules: {counted} non-equivalent mutants checked, "
         f"{total['killed'] + total['timeout']} killed ({100 * score:.0f} %), "
-        f"{total['survived']} survived, {total['equivalent']} equivalent.", ""])
+        f"{total['survived']} survived ({total['accepted']} of them accepted, each with its "
+        f"reason in its module's page), {total['equivalent']} equivalent.", ""])
     (out / "summary.md").write_text(text)
     return text
 

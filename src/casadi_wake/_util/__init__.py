@@ -1,2 +1,2 @@
 """Helpers with no package imports: angles, argument checks, Markdown tables, statistics,
-bounded YAML, the version and the layer list (:data:`.layers.LAYERS`)."""
+bounded YAML, the version and the layer list (``layers.LAYERS``)."""

@@ -154,7 +154,17 @@ def farm_from_floris(config="defaults", names=None) -> WindFarm:
     turbines = turbines_from_floris(fm)
     if len(turbines) == 1 and x.size > 1:
         turbines = turbines * x.size
-    return WindFarm(x, y, turbines[0].rotor_diameter_m, tuple(names or ()), turbines)
+    farm = WindFarm(x, y, turbines[0].rotor_diameter_m, tuple(names or ()), turbines)
+    ff = fm.core.flow_field
+    ref = float(ff.reference_wind_height)
+    if float(ff.wind_shear) != 0.0 and ref > 0 and abs(ref - farm.reference_height_m) > 0.5:
+        where = f"FLORIS input {Path(config).name}" if isinstance(config, (str, Path)) \
+            else "the FLORIS model"
+        raise ValueError(f"{where}: flow_field.reference_wind_height is {ref:g} m but the "
+                         f"turbines' hub height is {farm.reference_height_m:g} m; the model "
+                         f"gives the free stream at the hub height: set reference_wind_height "
+                         f"to {farm.reference_height_m:g} (or -1, FLORIS's hub height)")
+    return farm
 
 
 def floris_model_for(farm: WindFarm, config="defaults", turbulence_intensity: float = 0.06):

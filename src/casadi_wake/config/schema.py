@@ -526,7 +526,7 @@ class RunConfig(Section):
         ``cfg.replace(data={"time_range": [...]})``. ``labels``: how an error names a
         replaced key, ``{"closed_loop.periods_min": "--periods"}`` (the command-line flag
         that gave it), instead of ``config: closed_loop.periods_min``."""
-        raw = self.model_dump()
+        raw = self.model_dump(exclude_unset=True)   # what was stated (or derived), no more
         for key, val in sections.items():
             if isinstance(val, dict) and isinstance(raw.get(key), dict):
                 raw[key] = {**raw[key], **val}

@@ -1,5 +1,5 @@
 """Set-point solvers: IPOPT on the expected-power graph under yaw bounds and yaw-rate limits
-(:func:`solve_setpoints`, a problem built once and re-solved), the paper's unconstrained
+(``solve_setpoints``, a problem built once and re-solved), the paper's unconstrained
 gradient ascent, and the set-points of a yawed campaign's blocks. The closed loop's
 controllers are in ``casadi_wake.closedloop``."""
 

@@ -1,8 +1,8 @@
-"""SCADA in, bins out: reading a long or wide table (:func:`read_scada`, time stamps to UTC,
-power checked in kW), quality control (:func:`quality_filter`, every removed row with its
-reason), northing calibration (:func:`calibrate_northing`), static misalignment, bins with
-their conditions (:func:`bin_scada`), empirical power curves and synthetic SCADA from any
-plant. Ships La Haute Borne's 2014 record (:func:`shipped_path`; its README credits ENGIE)."""
+"""SCADA in, bins out: reading a long or wide table (``read_scada``, time stamps to UTC,
+power checked in kW), quality control (``quality_filter``, every removed row with its
+reason), northing calibration (``calibrate_northing``), static misalignment, bins with
+their conditions (``bin_scada``), empirical power curves and synthetic SCADA from any
+plant. Ships La Haute Borne's 2014 record (``shipped_path``; its README credits ENGIE)."""
 
 from .._util.lazy import lazy_exports
 

@@ -172,7 +172,7 @@ def bin_scada(table: pd.DataFrame, farm, spec: BinSpec | None = None,
     farm : WindFarm
         The layout whose turbines the table holds.
     spec : BinSpec, optional
-        Speed, direction and turbulence bins (default :class:`BinSpec`).
+        Speed, direction and turbulence bins (default ``BinSpec``).
     direction_column : str
         The direction column binned (deg; the calibrated one by default).
     level_correction : bool

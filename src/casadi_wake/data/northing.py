@@ -205,7 +205,7 @@ def mask_spells(w: pd.DataFrame, spells: pd.DataFrame) -> pd.DataFrame:
 
 def apply_northing(clean: pd.DataFrame, offsets: pd.DataFrame, spells: pd.DataFrame | None = None):
     """Add ``wind_direction_cal_deg`` (corrected) to ``clean`` (long SCADA) from the
-    ``offsets`` of :func:`calibrate_northing`, and drop rows inside its ``spells``.
+    ``offsets`` of ``calibrate_northing``, and drop rows inside its ``spells``.
 
     Returns ``(table, removed)`` where ``removed`` counts the spell rows per turbine."""
     df = clean.copy()

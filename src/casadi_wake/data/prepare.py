@@ -109,7 +109,7 @@ def prepare_scada(source, farm, layout_table: pd.DataFrame, time_range=None,
     """Read (``source``: path, DataFrame or None for the shipped file), select
     ``time_range`` ``(start, end)`` UTC, quality-filter and northing-correct (per
     ``period``, a pandas frequency). ``farm`` and ``layout_table``: the layout
-    (:func:`~casadi_wake.data.read_layout`); ``columns``: standard name -> source column;
+    (``read_layout``); ``columns``: standard name -> source column;
     ``rated_power``: overrides the layout's (kW); ``what``: how an error names the period.
 
     Results of file sources are kept per process (keyed by the file's path, size and

@@ -1,4 +1,4 @@
-"""The run plumbing every command shares: output folders it owns (:mod:`.outputs`: manifests,
+"""The run plumbing every command shares: output folders it owns (``outputs``: manifests,
 the journalled commit, paths read from files checked), a lock per folder, run metadata, the
 solver cache, clean interrupts, progress bars and messages, the Dask client and TLS."""
 

@@ -61,7 +61,7 @@ def run_metadata(config: dict | None = None, seeds: dict | None = None,
 
 def write_metadata(folder: Path, config: dict | None = None, seeds: dict | None = None,
                    name: str = "metadata.json", command: str | None = None) -> Path:
-    """:func:`run_metadata` (of ``config``, ``seeds``, ``command``) written to
+    """``run_metadata`` (of ``config``, ``seeds``, ``command``) written to
     ``folder/name``; returns the path."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
