@@ -241,7 +241,7 @@ def test_floris_farm_to_table_example_quick(tmp_path, capsys):
     spec.loader.exec_module(mod)
     assert mod.main(["--quick", "--out", str(tmp_path / "o")]) == 0
     aep = pd.read_csv(tmp_path / "o" / "aep.csv")
-    assert set(aep.model) == {"casadi-wake", "FLORIS"}
+    assert set(aep.model) == {"casadi-wake", "FLORIS", "FLORIS (bin centres)"}
     free = aep.groupby("model").aep_free_stream_mwh.first()
     assert abs(free["casadi-wake"] / free["FLORIS"] - 1) < 5e-4
     df_opt = mod.load_df_opt(tmp_path / "o" / "table_floris.csv", "a0_det")

@@ -269,6 +269,14 @@ def test_a_perfect_models_own_setpoints_earn_what_it_predicts_in_its_own_plant()
     gains, replay = own_setpoint_gains(MODEL, FARM, [(plant, inflow, st)], REF, fit, 20.0)
     assert len(gains) == len(replay) == len(st) == 12
     assert (replay[f"setpoint_{REF}"] == 0).all()
+    # planned with the fit's response (1.5), not the model's own (1.0)
+    from casadi_wake.control.campaign import block_setpoints
+
+    cols = [f"setpoint_{i}" for i in range(FARM.n_turbines)]
+    want = block_setpoints(MODEL.with_options(deflection_gain=1.5), FARM, st, REF, 0.07, 0.25,
+                           20.0)
+    np.testing.assert_allclose(replay[cols].to_numpy(float), want, atol=1e-6)
+    assert np.abs(want - block_setpoints(MODEL, FARM, st, REF, 0.07, 0.25, 20.0)).max() > 0.5
     assert gains.realised_pct.mean() > 1.0 and (gains.realised_pct > 0).mean() >= 0.9
     ratio = gains.predicted_pct.sum() / gains.realised_pct.sum()
     assert 0.9 <= ratio <= 1.2
@@ -315,3 +323,21 @@ def test_open_loop_cluster_steering_campaign_smoke(tmp_path):
     own = pd.read_csv(tmp_path / "steering" / "own_setpoint_gains.csv")
     assert set(own.fit) == {"before", "after"}
     assert table.loc["after", "own_n_blocks"] == (own.fit == "after").sum() > 0
+
+
+def test_the_planning_sd_is_a_difference_quotient_in_gain_units():
+    """planning_sd's sensitivity is the predicted gain's change per unit of response: about
+    the same for a step of 0.1 and of 0.05 (the gain is smooth in the response), and the sd
+    is the parameter sd and the discrepancy over that sensitivity added in quadrature."""
+    from casadi_wake.estimation.steering import SteeringFit, planning_sd, steering_campaign
+
+    plant = ModelPlant(FARM, MODEL.with_options(deflection_gain=1.5), kw=0.07, sigma0=0.25)
+    inflow = generate_inflow(FARM, InflowSpec(duration_s=2 * 3600, turbulence_intensity=0.06),
+                             6)
+    blocks = steering_campaign(plant, FARM, inflow, REF, seed=2)
+    fit = SteeringFit(0.07, 1.5, 0.25, np.array([[1e-4, 0.0], [0.0, 0.04]]), 0.0, 0.6,
+                      np.zeros(9, bool))
+    sd1, slope1 = planning_sd(MODEL, FARM, blocks, REF, fit, step=0.1)
+    sd2, slope2 = planning_sd(MODEL, FARM, blocks, REF, fit, step=0.05)
+    assert slope1 > 0.1 and slope2 == pytest.approx(slope1, rel=0.15)
+    assert sd1 == pytest.approx(np.hypot(0.2, 0.6 / slope1), rel=1e-12)

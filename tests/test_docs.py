@@ -191,3 +191,23 @@ def check_site_pages(site: Path) -> None:
     assert (site / "javascripts" / "mathjax" / "tex-mml-chtml.js").stat().st_size > 100_000
     eq = (site / "concepts" / "equations" / "index.html").read_text()
     assert 'javascripts/mathjax/tex-mml-chtml.js' in eq and 'class="arithmatex"' in eq
+
+
+def test_the_speed_claims_are_the_numbers_of_the_files_they_cite():
+    """Each speed number the README and the performance page state is in the benchmark file
+    they cite (written by its benchmark), so a rerun that moves it shows here."""
+    model = (ROOT / "results" / "benchmarks" / "model.md").read_text()
+    setpoints = (ROOT / "results" / "benchmarks" / "setpoints.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    perf = (ROOT / "docs" / "guide" / "performance.md").read_text()
+    claims = [(readme, "12.8× faster than PyWake", model, "| 12.8x |"),
+              (readme, "and 62× on a 10×10", model, "| 62.0x |"),
+              (readme, "re-solved in 0.06 s, 58×", setpoints, "| 0.061 s (11 it, 9 pairs)"),
+              (perf, "path 6.92 ms", model, "| 6.92 ms |"),
+              (perf, "(5.06 ms with `jit=True`)", model, "| 5.06 ms |"),
+              (perf, "re-solved in 0.061 s, 58×", setpoints, "| 58x |"),
+              (perf, "0.023 s with the JIT", setpoints, "| 0.023 s (compile"),
+              (perf, "10×10 deterministic solve 0.040 s", setpoints, "| 0.040 s (13 it")]
+    for text, claim, source, number in claims:
+        assert claim in text, claim
+        assert number in source, (claim, number)

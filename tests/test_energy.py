@@ -179,3 +179,41 @@ def test_whole_range_table_steers_below_rated_only(tmp_path):
     aep = pd.read_csv(tmp_path / "t" / "aep.csv")
     assert aep.aep_gain_mwh.iloc[0] > 0
     assert (tmp_path / "t" / "aep.md").read_text().count("a0_det") == 1
+
+
+def test_the_day_bootstrap_keeps_the_mass_outside_the_bins():
+    """Each day a quarter of the records blow at 30 m/s (outside every speed bin, which AEP
+    counts at zero power) and a varying share of the rest from 90 deg: every day-bootstrap
+    replicate holds 75 % of the record in the bins, never renormalised to 100 %; the
+    multinomial bootstrap keeps the outside share in expectation."""
+    t = pd.date_range("2014-01-01", periods=4 * 144, freq="10min", tz="UTC")
+    slot = np.arange(t.size) % 144
+    ws = np.where(slot % 4 == 0, 30.0, 8.0)
+    wd = np.where((slot < 36 * (1 + t.day.to_numpy() % 3)), 90.0, 270.0)
+    rose = WindRose.from_samples(wd, ws, [90.0, 270.0], [8.0], 2.5, 0.5, times=t)
+    assert rose.outside == pytest.approx(0.25)
+    b = rose.bootstrap(50, seed=3)
+    np.testing.assert_allclose(b.sum((1, 2)), 0.75, atol=1e-12)
+    assert b[:, 0, 0].std() > 0                           # the days differ
+    m = WindRose(rose.wind_direction_deg, rose.wind_speed_ms, rose.freq_dv, 2.5, 0.5,
+                 n_records=400).bootstrap(400, seed=4)          # freq sums to 0.75
+    assert m.sum((1, 2)).mean() == pytest.approx(0.75, abs=0.01)
+
+
+@pytest.mark.parametrize("src_step, dst_step, ok", [(10.0, 5.0, False), (5.0, 5.0, True),
+                                                     (5.0, 10.0, True)])
+def test_regrid_refuses_source_bins_wider_than_the_target_even_twice(src_step, dst_step, ok):
+    src = np.arange(0.0, 360.0, src_step)
+    rose = WindRose(src, np.array([6.0, 8.0]), np.full((src.size, 2), 0.5 / src.size),
+                    src_step / 2, 1.0, "csv r.csv")
+    dst = np.arange(0.0, 360.0, dst_step)
+    if ok:
+        back = rose.regrid(dst, np.array([6.0, 8.0]), dst_step / 2, 1.0)
+        assert back.freq_dv.sum() == pytest.approx(1.0)
+    else:
+        with pytest.raises(ValueError, match=f"direction bins {2 * src_step / 2:g} deg wide"):
+            rose.regrid(dst, np.array([6.0, 8.0]), dst_step / 2, 1.0)
+    speeds = WindRose(src, np.array([6.0, 8.0]), np.full((src.size, 2), 0.5 / src.size),
+                      src_step / 2, 1.0, "csv r.csv")
+    with pytest.raises(ValueError, match="speed bins 2 m/s wide, wider than the 1 m/s"):
+        speeds.regrid(src, np.arange(5.0, 10.0), src_step / 2, 0.5)

@@ -230,6 +230,10 @@ def test_floris_farm_yaml_to_table_and_df_opt_from_the_command_line(tmp_path):
                  str(out), "--scheduler", "inprocess", "--no-progress"]) == 0
     aep = pd.read_csv(out / "aep.csv")
     assert set(aep.strategy) == {"a0_det", "a5_det"} and (aep.aep_baseline_mwh > 0).all()
+    # both conventions, labelled: FLORIS at this model's bin quadrature and at bin centres
+    assert set(aep.model) == {"casadi-wake", "FLORIS", "FLORIS (bin centres)"}
+    md = (out / "aep.md").read_text()
+    assert "**Bin quadrature**" in md and "**Bin centres**" in md and "get_farm_AEP" in md
     flo = pd.read_csv(out / "table_floris.csv")
     fm = floris.FlorisModel(str(root / "floris_farm.yaml"))
     for strategy, df in flo.groupby("strategy"):

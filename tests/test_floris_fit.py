@@ -219,3 +219,14 @@ def test_static_rate_limits_hold_and_leave_a_smooth_table_alone():
     smooth = np.cumsum(rng.uniform(-1, 1, (72, 1, 5)), axis=0) * 0.5 + \
         np.linspace(0, 1, 4)[None, :, None]
     assert np.allclose(mod.static_rate_limits(smooth, 5.0, 2.0, ws_rate=2.0), smooth)
+
+
+def test_a_fit_at_several_turbulence_intensities_is_read_linearly_between_them():
+    from casadi_wake.bridges.fit import FlorisFit
+
+    t = pd.DataFrame(dict(turbulence_intensity=[0.10, 0.06], kw=[0.08, 0.04],
+                          sigma0=[0.30, 0.26], deflection_gain=[1.2, 1.6]))
+    fit = FlorisFit(t, pd.DataFrame(), FitDesign(), {})
+    assert fit.at(0.08) == pytest.approx(dict(kw=0.06, sigma0=0.28, deflection_gain=1.4))
+    assert fit.at(0.02) == pytest.approx(dict(kw=0.04, sigma0=0.26, deflection_gain=1.6))
+    assert fit.at(0.15)["kw"] == pytest.approx(0.08)

@@ -42,3 +42,22 @@ def test_the_steering_skill_by_hand():
     assert out["predicted_mean_pct"] == pytest.approx(1.375)
     assert out["realised_mean_pct"] == pytest.approx(5.67 / 4)
     assert np.isnan(steering_skill(g.iloc[:0], 0.4)["ratio"])
+
+
+def test_the_posterior_conditions_on_every_ratio_but_the_references_own():
+    """Three bins of a three-turbine row, a different reference in one, a NaN ratio in
+    another: the likelihood counts B x N - B - 1 ratios (each bin's reference ratio is 1 by
+    construction and tells nothing; its log-variance term would pull the discrepancy sd
+    down)."""
+    from casadi_wake import LiftingLineModel, WindFarm
+    from casadi_wake.estimation.posterior import sample_posterior
+
+    model, farm = LiftingLineModel(), WindFarm.grid(1, 3, spacing_d=6.0)
+    wd = np.array([270.0, 272.0, 90.0])
+    ref = np.array([0, 0, 2])
+    p = model.turbine_powers(farm, wd, 8.0, np.zeros((3, 3)), 0.05, 0.25)
+    obs = p / p[np.arange(3), ref][:, None]
+    obs[1, 2] = np.nan
+    post = sample_posterior(model, farm, wd, 8.0, np.zeros((3, 3)), ref, obs,
+                            np.full((3, 3), 1e-4), n_walkers=8, n_steps=12, burn=4, thin=1)
+    assert post.config["n_observations"] == 3 * 3 - 3 - 1

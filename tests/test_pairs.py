@@ -198,3 +198,21 @@ def test_a_small_farm_under_many_scenarios_is_pruned_with_equal_results():
     np.testing.assert_allclose(a.yaw_deg, d.yaw_deg, atol=1e-6)
     assert np.isclose(a.expected_power, d.expected_power, rtol=1e-12)
     assert not SetpointOptimizer(MODEL, farm, 9).pruned          # 9 x 36 pairs: dense
+
+
+def test_the_mixed_diameter_footprint_counts_the_downstream_rotor():
+    """A narrow wake (kw 1e-4: its diameter stays within 0.3 % of the rotor's over 5 D) 1.3
+    upstream diameters off axis: it misses a rotor of the same size (edge at (1 + 1) / 2 = 1
+    D) and reaches one twice as large (edge at (2 + 1) / 2 = 1.5 D); on axis both see it."""
+    from casadi_wake.wake.geometry import mixed_diameter_pairs
+
+    dx, dy = np.array([[5.0, 5.0]]), np.array([[1.3, 0.0]])
+    same = mixed_diameter_pairs(dx, dy, 1.0, 1.0, 1e-4, 0.25)
+    large = mixed_diameter_pairs(dx, dy, 1.0, 2.0, 1e-4, 0.25)
+    assert same[0][0, 0] == 0.0 and large[0][0, 0] > 0.0      # amp off axis
+    assert same[0][0, 1] > 0.0 and large[0][0, 1] > 0.0       # on axis
+    # lengths in the downstream rotor's diameters: the offset halves for the rotor twice
+    # the size, the wake's inverse width doubles, its amplitude halves
+    assert large[3][0, 0] == pytest.approx(0.65)
+    assert large[1][0, 1] == pytest.approx(2 * same[1][0, 1])
+    assert large[0][0, 1] == pytest.approx(0.5 * same[0][0, 1])

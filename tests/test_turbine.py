@@ -175,3 +175,36 @@ def test_zero_setpoints_above_rated_where_waked_turbines_reach_rated(nrel):
     assert lo.success and np.abs(lo.yaw_deg[:2]).min() > 10 and lo.gain > 0.05
     assert lo.expected_power == pytest.approx(
         m.turbine_powers(farm, 270.0, 8.0, lo.yaw_deg, 0.05, 0.25).sum(), rel=1e-9)
+
+
+def test_the_linear_reading_bends_only_within_its_corner_width():
+    """A table with corners at 1 and 2 m/s: the curve is the straight interpolation of the
+    table from ``corner_ms`` beyond a corner on (to 1e-12), bends inside that width (and is
+    exact at the corner itself); a wider corner bends where a narrow one is still straight.
+    PCHIP keeps a flat run flat, so the bend lies on the sloped side."""
+    from casadi_wake.wake.turbine import Curve
+
+    x, y = np.array([0.0, 1.0, 2.0, 3.0]), np.array([0.0, 1.0, 1.0, 0.0])
+    narrow, wide = Curve.linear(x, y, corner_ms=0.05), Curve.linear(x, y, corner_ms=0.2)
+    straight = np.array([0.5, 0.94, 1.06, 1.5, 1.94, 2.06, 2.5])
+    np.testing.assert_allclose(narrow(straight), np.interp(straight, x, y), atol=1e-12)
+    np.testing.assert_allclose(narrow(x), y, atol=1e-12)
+    inside = np.array([0.98, 2.02])              # the sloped side of each corner (PCHIP keeps
+    assert np.all(np.abs(narrow(inside) - np.interp(inside, x, y)) > 1e-6)   # flat runs flat)
+    between = np.array([0.9, 2.1])               # beyond 0.05, within 0.2
+    np.testing.assert_allclose(narrow(between), np.interp(between, x, y), atol=1e-12)
+    assert np.all(np.abs(wide(between) - np.interp(between, x, y)) > 1e-4)
+    # at most a quarter of a short interval: corners 0.1 apart bend within 0.025 of each
+    xs, ys = np.array([0.0, 1.0, 1.1, 2.0]), np.array([0.0, 1.0, 1.2, 1.2])
+    c = Curve.linear(xs, ys, corner_ms=0.05)
+    at = np.array([0.97, 1.05, 1.13])            # 0.03 from 1.0, mid-interval, 0.03 from 1.1
+    np.testing.assert_allclose(c(at), np.interp(at, xs, ys), atol=1e-12)
+
+
+def test_the_floris_export_takes_the_yaw_exponent_override(nrel):
+    d = nrel.to_floris_dict()
+    assert d["power_thrust_table"]["cosine_loss_exponent_yaw"] == nrel.cosine_loss_exponent_yaw
+    over = nrel.to_floris_dict(cosine_loss_exponent_yaw=2.5)
+    assert over["power_thrust_table"]["cosine_loss_exponent_yaw"] == 2.5
+    assert over["power_thrust_table"]["cosine_loss_exponent_tilt"] == \
+        nrel.cosine_loss_exponent_tilt

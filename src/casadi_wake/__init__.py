@@ -6,8 +6,6 @@ Howland (2021).
 """
 
 from ._util.version import __version__
-from .estimation import estimate_parameters
-from .control import SetpointOptimizer, SetpointResult, gradient_ascent, solve_setpoints
 from .wake.farm import WindFarm
 from .wake.model import LiftingLineModel
 from .wake.scenarios import ScenarioSet
@@ -15,7 +13,9 @@ from .wake.scenarios import ScenarioSet
 from ._util.lazy import lazy_exports
 
 # what a first script needs, imported when first used (the command line starts without them)
-_EXPORTS = {"Turbine": ".wake.turbine", "WindRose": ".energy.windrose",
+_EXPORTS = {"estimate_parameters": ".estimation.enkf", "SetpointOptimizer": ".control.setpoints",
+            "SetpointResult": ".control.result", "gradient_ascent": ".control.gradient_ascent",
+            "solve_setpoints": ".control.setpoints", "Turbine": ".wake.turbine", "WindRose": ".energy.windrose",
             "calibrate": ".estimation.calibration", "load_config": ".config.schema",
             "synthesize_table": ".tables.run", "simulate": ".closedloop.simulate",
             "Controller": ".closedloop.controllers", "InflowSpec": ".closedloop.inflow",

@@ -8,12 +8,13 @@ time, so intervals resample whole blocks (calendar days) rather than samples.
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
 
 
 def paired_summary(diff, confidence: float = 0.95) -> dict:
     """Mean of paired differences (one per seed, say) with a Student-t interval, the paired
     t-test p-value and the Wilcoxon signed-rank p-value (NaN where undefined)."""
+    from scipy import stats         # (kept out of the package's start-up)
+
     d = np.asarray(diff, float)
     d = d[np.isfinite(d)]
     out = dict(n=int(d.size), mean=float(d.mean()) if d.size else np.nan,

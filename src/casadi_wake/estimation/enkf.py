@@ -40,7 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
+from scipy.special import ndtr     # the normal cdf (scipy.stats costs a second to import)
 from scipy.optimize import least_squares
 
 from .._util import validate as v
@@ -154,7 +154,7 @@ def scenario_masses(z: np.ndarray, equal: bool = False, z_max: float = 1.0) -> n
         return np.full(z.size, 1.0 / z.size)
     h = z[1] - z[0]
     edges = np.concatenate([[-(z_max + h / 2)], 0.5 * (z[1:] + z[:-1]), [z_max + h / 2]])
-    mass = np.diff(stats.norm.cdf(edges))
+    mass = np.diff(ndtr(edges))
     return mass / mass.sum()
 
 

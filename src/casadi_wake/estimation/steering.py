@@ -29,7 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 from scipy.optimize import least_squares
 
 from .._util.angles import circular_mean_deg, wrap180
@@ -373,7 +372,9 @@ def steering_skill(gains: pd.DataFrame, discrepancy_sd_pct: float, level: float 
     if gains.empty:
         return dict(n_blocks=0, ratio=np.nan, slope=np.nan, coverage=np.nan)
     sd = np.sqrt(gains.predicted_sd_pct ** 2 + discrepancy_sd_pct ** 2)
-    half = stats.norm.ppf(0.5 + level / 2) * sd
+    from scipy.special import ndtri
+
+    half = ndtri(0.5 + level / 2) * sd
     inside = np.abs(gains.predicted_pct - gains.realised_pct) <= half
     real = gains.realised_pct.sum()
     return dict(n_blocks=int(len(gains)), predicted_mean_pct=float(gains.predicted_pct.mean()),

@@ -81,27 +81,40 @@ def write_energy_report(cfg, table: pd.DataFrame, tasks: list[dict], work: Path,
     lines = energy_markdown(res, rose, farm)
     if cfg.farm.floris is not None:
         fl = floris_energy(cfg, farm, rose, yaw, missing)
+        fc = floris_energy(cfg, farm, rose, yaw, missing, nodes=(1, 1)).assign(
+            model="FLORIS (bin centres)")
+        c = fc.set_index("strategy")
         lines += ["", f"The same set-points in FLORIS (its wake model from "
-                  f"{Path(cfg.farm.floris).name}, the rose's bins at the same 5 x 3 Gauss "
-                  f"nodes): zero-yaw AEP {fl.aep_baseline_mwh.iloc[0]:,.0f} MWh/yr, free "
+                  f"{Path(cfg.farm.floris).name}), in two conventions. **Bin quadrature**: "
+                  f"the rose's bins at the same 5 x 3 Gauss nodes as this model's AEP (like "
+                  f"for like): zero-yaw AEP {fl.aep_baseline_mwh.iloc[0]:,.0f} MWh/yr, free "
                   f"stream {fl.aep_free_stream_mwh.iloc[0]:,.0f} MWh/yr (here "
                   f"{res.aep_free_stream_mwh.iloc[0]:,.0f}), wake loss "
-                  f"{fl.wake_loss_pct.iloc[0]:.2f} % (here {res.wake_loss_pct.iloc[0]:.2f} %).",
+                  f"{fl.wake_loss_pct.iloc[0]:.2f} % (here {res.wake_loss_pct.iloc[0]:.2f} %). "
+                  f"**Bin centres**: FLORIS's `get_farm_AEP` with each bin's frequency at its "
+                  f"centre, the number FLORIS users quote: zero-yaw AEP "
+                  f"{fc.aep_baseline_mwh.iloc[0]:,.0f} MWh/yr, wake loss "
+                  f"{fc.wake_loss_pct.iloc[0]:.2f} %.",
                   "", md_table(pd.DataFrame(
                       [[r.strategy, f"{r.aep_mwh:,.0f}", f"{r.aep_gain_mwh:+,.1f}",
-                        f"{r.aep_gain_pct:+.2f} %"] for r in fl.itertuples()],
-                      columns=["strategy", "AEP in FLORIS (MWh/yr)", "gain (MWh/yr)",
-                               "gain"]))]
-        res = pd.concat([res, fl], ignore_index=True)
+                        f"{r.aep_gain_pct:+.2f} %", f"{c.loc[r.strategy, 'aep_mwh']:,.0f}",
+                        f"{c.loc[r.strategy, 'aep_gain_pct']:+.2f} %"]
+                       for r in fl.itertuples()],
+                      columns=["strategy", "AEP in FLORIS, bin quadrature (MWh/yr)",
+                               "gain (MWh/yr)", "gain", "AEP in FLORIS at bin centres "
+                               "(MWh/yr)", "gain at bin centres"]))]
+        res = pd.concat([res, fl, fc], ignore_index=True)
     res.to_csv(work / "aep.csv", index=False)
     rose.to_csv(work / "wind_rose.csv")
     (work / "aep.md").write_text("\n".join(lines) + "\n")
     return res
 
 
-def floris_energy(cfg, farm, rose: WindRose, yaw: dict, missing: dict) -> pd.DataFrame:
+def floris_energy(cfg, farm, rose: WindRose, yaw: dict, missing: dict,
+                  nodes: tuple[int, int] = (5, 3)) -> pd.DataFrame:
     """The AEP of the table's set-points in FLORIS (``farm.floris``'s wake model and TI, or
-    the rose's TI per bin), rows marked ``model = "FLORIS"``."""
+    the rose's TI per bin) at ``nodes`` Gauss nodes per bin (``(1, 1)``: the bin centres),
+    rows marked ``model = "FLORIS"``."""
     from ..bridges.floris import evaluate_in_floris, floris_model_for, quiet
     from .synthesis import floris_turbulence_intensity
 
@@ -109,7 +122,8 @@ def floris_energy(cfg, farm, rose: WindRose, yaw: dict, missing: dict) -> pd.Dat
     with quiet():
         fm = floris_model_for(farm, cfg.farm.floris, ti)
     res = evaluate_in_floris(yaw, fm, rose, names=list(farm.names),
-                             turbulence_intensity=None if rose.ti_dv is not None else ti)
+                             turbulence_intensity=None if rose.ti_dv is not None else ti,
+                             nodes=nodes)
     res["freq_without_setpoint"] = [missing.get(k, 0.0) for k in res.strategy]
     return res.assign(model="FLORIS")
 

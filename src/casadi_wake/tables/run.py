@@ -132,27 +132,48 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
                     n_workers=None) -> pd.DataFrame:
     """Write a table's files into the folder ``work`` (no atomic rename: the caller owns
     the output set). The bin store is checked against the fingerprint before any work."""
+    import logging
+    import time
+
+    log = logging.getLogger("casadi_wake.table")
+    clock = [time.perf_counter()]
+
+    def stage(what: str) -> None:
+        now = time.perf_counter()
+        log.debug("%s: %.2f s", what, now - clock[0])
+        clock[0] = now
+
     work = Path(work)
     desc = store_description(cfg, scada, time_range, calibration)
     BinStore(work, desc).open(resume, restart)        # refuses a stale store up front
+    stage("configuration and store checked")
     # the FLORIS fit (model.fit = "floris") is determined by the store's description (the
     # configuration, the FLORIS YAML's digest, the versions): its values enter the tasks
     from .fitted import resolve_fit, sources_markdown
 
+    fitting = cfg.model.fit == "floris"
     cfg, sources = resolve_fit(cfg, work)
     (work / "model.md").write_text(sources_markdown(sources))
+    if fitting:
+        stage("the model fitted to farm.floris")
     if cfg.data.source == "calibration" and calibration is None:
         calibration = calibration_for(cfg, work / "calibration", scada, time_range)
+        stage("calibration")
     tasks = build_tasks(cfg, calibration)
     if cfg.table.warm_start:
         tasks = chain_tasks(tasks)
+    stage(f"{len(tasks)} bins set up")
     counts = run_tasks(tasks, work, scheduler=scheduler, resume=True, progress=progress,
                        n_workers=n_workers, description=desc)
     keys = {t["key"] for t in tasks}
     rows = [r for r in BinStore(work, desc).rows() if r["key"] in keys]
+    solved = [r for r in rows if r.get("turbine") == rows[0].get("turbine")] if rows else []
+    stage(f"{counts.get('computed', 0)} bins solved, {counts.get('reused', 0)} reused "
+          f"(IPOPT iterations {sum(int(r.get('iterations') or 0) for r in solved)} in all)")
     limit = cfg.table.rate_aware_step_limit_deg
     if limit:
         rows += _rate_aware(cfg, tasks, work, fingerprint_of(desc), float(limit))
+        stage("rate-aware table")
     table = to_frame(rows)
     table.to_csv(work / "table.csv", index=False)
     write_table_floris(cfg, table, work / "table_floris.csv")
@@ -163,10 +184,13 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     from ..plots.figures import plot_table
 
     plot_table(table, work / "setpoints_vs_direction.png")
+    stage("tables, metadata and figure written")
     if cfg.energy.wind_rose != "none":
         from .energy import write_energy_report
 
         write_energy_report(cfg, table, tasks, work, seed=cfg.seed)
+        stage("energy report (AEP in this model" + (" and in FLORIS)" if cfg.farm.floris
+                                                     is not None else ")"))
     return table
 
 

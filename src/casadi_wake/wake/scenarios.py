@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from .._util import validate as v
 
@@ -141,6 +140,8 @@ class ScenarioSet:
             return cls(np.ones(1), wind_speed_ms=np.array([0.5 * (lo + hi)]))
         x, w = np.polynomial.legendre.leggauss(n)
         u = 0.5 * (lo + hi) + 0.5 * (hi - lo) * x
+        from scipy import stats      # (kept out of the package's start-up)
+
         pw = w * stats.weibull_min.pdf(u, k, scale=c)
         if pw.sum() <= 0:
             raise ValueError(f"the Weibull pdf (shape {k}, scale {c}) vanishes on "
@@ -171,6 +172,8 @@ class ScenarioSet:
             return cls(w / w.sum(), yaw_error_deg=(mu + sd * x)[:, None])
         if n_turbines is None or int(n_turbines) < 1:
             raise ValueError(f"independent yaw errors need n_turbines >= 1, got {n_turbines!r}")
+        from scipy import stats
+
         u = stats.qmc.Halton(d=int(n_turbines), scramble=True, seed=seed).random(n)
         return cls(np.full(n, 1.0 / n), yaw_error_deg=mu + sd * stats.norm.ppf(u))
 
