@@ -40,8 +40,9 @@ MODULES = {
     "windrose": ("casadi_wake/energy/windrose.py", ["tests/test_energy.py"]),
     "aep": ("casadi_wake/energy/aep.py", ["tests/test_energy.py",
                                           "tests/test_independent_checks.py"]),
-    "posterior": ("casadi_wake/estimation/posterior.py", ["tests/test_intervals_by_hand.py",
-                                                          "tests/test_posterior.py"]),
+    # test_posterior.py's coverage study (a minute of MCMC) is left out: run per mutant it
+    # would take hours; the intervals' tests check the sampler's bookkeeping by hand
+    "posterior": ("casadi_wake/estimation/posterior.py", ["tests/test_intervals_by_hand.py"]),
 }
 
 #: mutant name -> why its change cannot alter any output (reviewed by hand)

@@ -7,8 +7,8 @@ deflection), at each turbulence intensity asked for, minimise the squared differ
 turbine's power (as a fraction of its rated power) over a designed set of conditions:
 
 - **aligned** operation in every direction of a grid and at speeds across the thrust curve;
-- **single-turbine yaw**: in each direction, each turbine whose wake reaches another rotor
-  yawed to ``+yaw`` and ``-yaw`` alone;
+- **single-turbine yaw**: in each direction, up to ``max_single`` of the turbines whose wake
+  reaches another rotor (in turn across the directions) yawed to ``+yaw`` and ``-yaw`` alone;
 - **multi-turbine yaw**: every such turbine yawed at once, to angles drawn (seeded) in
   ``[-yaw, +yaw]``.
 
@@ -62,6 +62,10 @@ class FitDesign:
         within 1.5 D of its axis.
     seed : int
         Seed of the multi-turbine yaw draws.
+    max_single : int
+        Waking turbines yawed alone per direction (taken in turn across the directions, so
+        every waking turbine is yawed somewhere): the conditions grow with the directions,
+        not with the farm.
     """
 
     direction_step_deg: float = 6.0
@@ -69,11 +73,14 @@ class FitDesign:
     yaw_deg: float = 20.0
     reach_d: float = 20.0
     seed: int = 0
+    max_single: int = 3
 
     def __post_init__(self):
         if not 0.5 <= float(self.direction_step_deg) <= 90.0:
             raise ValueError(f"direction_step_deg must lie in [0.5, 90], got "
                              f"{self.direction_step_deg}")
+        if not (isinstance(self.max_single, int) and self.max_single >= 1):
+            raise ValueError(f"max_single must be a whole number >= 1, got {self.max_single}")
         if not 0.0 < float(self.yaw_deg) <= 35.0:
             raise ValueError(f"yaw_deg must lie in (0, 35], got {self.yaw_deg}")
         if self.speeds_ms is not None:
@@ -123,11 +130,13 @@ def design_conditions(farm, design: FitDesign, held_out: bool = False) -> pd.Dat
     rng = np.random.default_rng(design.seed + (1 if held_out else 0))
     n = farm.n_turbines
     rows = []
-    for wd in dirs:
+    for k, wd in enumerate(dirs):
         who = wakers(farm, wd, design.reach_d)
+        alone = who[(k * design.max_single + np.arange(min(design.max_single, who.size)))
+                    % max(who.size, 1)] if who.size else who
         for ws in speeds:
             rows.append(("aligned", wd, ws, np.zeros(n)))
-            for i in who:
+            for i in alone:
                 for sign in (1.0, -1.0):
                     y = np.zeros(n)
                     y[i] = sign * design.yaw_deg
