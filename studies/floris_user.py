@@ -227,14 +227,50 @@ def aep_in_floris(fm, yaws: dict, speeds, ti: float, freq_dv) -> pd.DataFrame:
     return df
 
 
-def run_case(name: str, ti: float, work: Path, quick: bool) -> tuple[pd.DataFrame, dict]:
-    from casadi_wake.bridges.floris import floris_model
+def case_key(yaml_path: Path, rose: Path, quick: bool) -> str:
+    """sha256 of everything that determines a case: its FLORIS YAML and wind rose, this
+    script, the package's sources and the versions of the numerical libraries."""
+    import hashlib
 
+    from casadi_wake.runs.metadata import versions
+
+    h = hashlib.sha256()
+    for path in [yaml_path, rose, Path(__file__)] + sorted(
+            (ROOT / "src" / "casadi_wake").rglob("*.py")):
+        h.update(path.read_bytes())
+    v = versions()
+    h.update(json.dumps({k: v.get(k) for k in ("casadi", "numpy", "scipy", "floris")},
+                        sort_keys=True).encode() + bytes([quick]))
+    return h.hexdigest()
+
+
+def run_case(name: str, ti: float, work: Path, quick: bool) -> tuple[pd.DataFrame, dict]:
+    """One farm at one TI: its tables, FLORIS's, and every table's AEP in FLORIS. A finished
+    case is kept in its work folder (``case.csv``, ``case_fit.json``, keyed by
+    ``case_key``) and reused by a later run; an interrupted one is never stored."""
     case = f"{name}_ti{int(round(100 * ti))}"
     folder = work / case
     folder.mkdir(parents=True, exist_ok=True)
     yaml_path = farm_yaml(name, ti, folder)
     rose = write_rose(folder)
+    key = case_key(yaml_path, rose, quick)
+    stored, stored_fit = folder / "case.csv", folder / "case_fit.json"
+    if stored.exists() and stored_fit.exists():
+        rec = json.loads(stored_fit.read_text())
+        if rec.get("key") == key:
+            print(f"{case}: reused from {stored}", flush=True)
+            return pd.read_csv(stored), rec["fit"]
+    res, fit_row = _compute_case(name, case, ti, folder, yaml_path, rose, quick)
+    tmp = stored.with_suffix(".tmp")
+    res.to_csv(tmp, index=False)
+    tmp.replace(stored)
+    stored_fit.write_text(json.dumps({"key": key, "fit": fit_row}, default=float))
+    return res, fit_row
+
+
+def _compute_case(name, case, ti, folder, yaml_path, rose, quick):
+    from casadi_wake.bridges.floris import floris_model
+
     speeds = np.array([8.0]) if quick else SPEEDS
     freq = rose_frequencies(DIRECTIONS, speeds)
     ours, our_s, fit = our_tables(yaml_path, rose, folder, quick)
@@ -289,6 +325,9 @@ def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool) 
     from casadi_wake._util.mdtable import md_table
 
     cols = ["case", "table", "gain_nominal_pct", "gain_noise_pct", "build_s"]
+    done = set(res.case)
+    missing = [f"`{n}` at TI {ti:g}" for n in FARMS for ti in TIS
+               if f"{n}_ti{int(round(100 * ti))}" not in done]
     lines = ["# A FLORIS user's tables, judged inside FLORIS", "",
              f"`python studies/floris_user.py{' --quick' if quick else ''}` ({elapsed / 60:.0f} "
              "min on this machine). Every table in FLORIS with FLORIS's `get_farm_AEP` at the "
@@ -298,6 +337,8 @@ def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool) 
              "in the same model. Build times on the same machine in the same run: this "
              "package's through `casadi-wake table` (the fit to the farm included, Dask's "
              "local cluster on the machine's cores), FLORIS's optimiser alone.", "",
+             *([f"Not in this run (`--cases`, `--tis`): {', '.join(missing)}.", ""]
+               if missing else []),
              "## Against the targets", "", *verdicts(res), "",
              "## Every table", "", md_table(res[cols], floatfmt="{:+.3f}"), "",
              "## The fits (held-out conditions; `fit.md` of each case)", "",
@@ -330,6 +371,8 @@ def main(argv=None) -> int:
                     help="where the tables are built (resumable; not a results folder)")
     ap.add_argument("--quick", action="store_true", help="one farm, one TI, 8 m/s only")
     ap.add_argument("--cases", default=None, help="comma-separated farm names")
+    ap.add_argument("--tis", type=float, nargs="+", default=list(TIS),
+                    help="turbulence intensities (fractions)")
     args = ap.parse_args(argv)
     out, work = Path(args.out), Path(args.work) / ("quick" if args.quick else "full")
     why = foreign_files(out)
@@ -342,7 +385,7 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in FARMS]
     if unknown:
         ap.error(f"unknown farm(s) {', '.join(unknown)}; known: {', '.join(FARMS)}")
-    cases = [(n, ti) for n in names for ti in TIS]
+    cases = [(n, ti) for n in names for ti in args.tis]
     if args.quick:
         cases = [("iea10_row6_5d", 0.06)]
     t0 = time.perf_counter()
@@ -360,7 +403,7 @@ def main(argv=None) -> int:
     from casadi_wake.runs.metadata import write_metadata
 
     write_metadata(out, config={"study": "floris_user", "quick": args.quick,
-                                "farms": {n: FARMS[n] for n in names}, "tis": list(TIS),
+                                "farms": {n: FARMS[n] for n in names}, "tis": args.tis,
                                 "noise_deg": NOISE_DEG, "bound_deg": BOUND_DEG,
                                 "rate_per_bin_deg": RATE_PER_BIN_DEG,
                                 "elapsed_s": elapsed}, name="metadata.json")
