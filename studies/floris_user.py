@@ -125,7 +125,11 @@ def our_tables(yaml_path: Path, rose: Path, work: Path, quick: bool) -> tuple[di
             cfg = cfg.replace(bins={"speeds_ms": [8.0]})
         out = work / ("_".join(strategies) + ("_rate" if rate else ""))
         t0 = time.perf_counter()
-        table = synthesize_table(cfg, out, resume=out.exists(), progress=False)
+        # built afresh every time (an earlier table of the case is replaced, its own files
+        # only): a resumed table's time would not be its build time
+        table = synthesize_table(cfg, out, overwrite=(out / "manifest.json").exists(),
+                                 restart=(out / ".casadi-wake-partial").exists(),
+                                 progress=False)
         seconds = time.perf_counter() - t0
         for s in table.strategy.unique():
             yaws[s] = table_yaw(table[table.strategy == s])

@@ -244,6 +244,7 @@ def report(work: Path, out: Path) -> str:
                               else "No test tells this mutant from the code."), "", "```diff",
                       diff, "```", ""]
         (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    not_run = [f"`{MODULES[n][0]}`" for n in MODULES if not (work / f"{n}.json").exists()]
     counted = total["killed"] + total["timeout"] + total["survived"] + total["other"]
     score = (total["killed"] + total["timeout"]) / counted if counted else float("nan")
     text = "\n".join([
@@ -259,7 +260,9 @@ def report(work: Path, out: Path) -> str:
         f"All modules: {counted} non-equivalent mutants checked, "
         f"{total['killed'] + total['timeout']} killed ({100 * score:.0f} %), "
         f"{total['survived']} survived ({total['accepted']} of them accepted, each with its "
-        f"reason in its module's page), {total['equivalent']} equivalent.", ""])
+        f"reason in its module's page), {total['equivalent']} equivalent.", "",
+        *([f"Configured but not run into this report: {', '.join(not_run)} "
+           f"(`python tools/mutation.py --only NAME` adds one).", ""] if not_run else [])])
     (out / "summary.md").write_text(text)
     return text
 
