@@ -325,7 +325,8 @@ def verdicts(res: pd.DataFrame) -> list[str]:
     return out
 
 
-def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool) -> str:
+def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool,
+            argv: list[str] | None = None) -> str:
     from casadi_wake._util.mdtable import md_table
 
     cols = ["case", "table", "gain_nominal_pct", "gain_noise_pct", "build_s"]
@@ -333,7 +334,8 @@ def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool) 
     missing = [f"`{n}` at TI {ti:g}" for n in FARMS for ti in TIS
                if f"{n}_ti{int(round(100 * ti))}" not in done]
     lines = ["# A FLORIS user's tables, judged inside FLORIS", "",
-             f"`python studies/floris_user.py{' --quick' if quick else ''}` ({elapsed / 60:.0f} "
+             f"`python studies/floris_user.py{''.join(' ' + a for a in (argv or []))}` "
+             f"({elapsed / 60:.0f} "
              "min on this machine). Every table in FLORIS with FLORIS's `get_farm_AEP` at the "
              "wind rose's bin centres (72 directions x "
              f"{res.n_bins.iloc[0] // 72} speeds), nominal and under {NOISE_DEG:g} deg "
@@ -377,7 +379,21 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", default=None, help="comma-separated farm names")
     ap.add_argument("--tis", type=float, nargs="+", default=list(TIS),
                     help="turbulence intensities (fractions)")
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite summary.md from the results.csv, fits.csv and metadata.json "
+                    "of an earlier run in --out")
     args = ap.parse_args(argv)
+    given = list(sys.argv[1:] if argv is None else argv)
+    shown = [a for i, a in enumerate(given) if a != "--report-only" and not a.startswith(
+        "--work") and not (i and given[i - 1] == "--work")]
+    if args.report_only:
+        out = Path(args.out)
+        meta = json.loads((out / "metadata.json").read_text())
+        cfg = meta["config"]
+        (out / "summary.md").write_text(summary(
+            pd.read_csv(out / "results.csv"), pd.read_csv(out / "fits.csv"),
+            cfg["elapsed_s"], cfg["quick"], cfg.get("argv", [])))
+        return 0
     out, work = Path(args.out), Path(args.work) / ("quick" if args.quick else "full")
     why = foreign_files(out)
     if why:
@@ -403,14 +419,14 @@ def main(argv=None) -> int:
     res.to_csv(out / "results.csv", index=False)
     fits.to_csv(out / "fits.csv", index=False)
     elapsed = time.perf_counter() - t0
-    (out / "summary.md").write_text(summary(res, fits, elapsed, args.quick))
+    (out / "summary.md").write_text(summary(res, fits, elapsed, args.quick, shown))
     from casadi_wake.runs.metadata import write_metadata
 
     write_metadata(out, config={"study": "floris_user", "quick": args.quick,
                                 "farms": {n: FARMS[n] for n in names}, "tis": args.tis,
                                 "noise_deg": NOISE_DEG, "bound_deg": BOUND_DEG,
                                 "rate_per_bin_deg": RATE_PER_BIN_DEG,
-                                "elapsed_s": elapsed}, name="metadata.json")
+                                "elapsed_s": elapsed, "argv": shown}, name="metadata.json")
     print(json.dumps({"cases": len(cases), "elapsed_s": round(elapsed)}))
     return 0
 
