@@ -21,13 +21,16 @@ REPORTED = ("data.kw", "data.sigma0", "model.deflection_gain", "model.power_expo
             "model.shear_exponent", "model.rotor_points")
 
 
-def resolve_fit(cfg: RunConfig, work: Path | None = None) -> tuple[RunConfig, dict]:
-    """``(cfg, sources)``: the configuration with a FLORIS fit's values in place of
-    ``model.fit = "floris"`` (unchanged otherwise), and ``{key: (value, source)}`` for the
-    keys of ``REPORTED``. With ``work``, the fit's report files are written there."""
+def resolve_fit(cfg: RunConfig) -> tuple[RunConfig, dict, object]:
+    """``(cfg, sources, write)``: the configuration with a FLORIS fit's values in place of
+    ``model.fit = "floris"`` (unchanged otherwise), ``{key: (value, source)}`` for the keys of
+    ``REPORTED``, and ``write(folder)``, which writes ``model.md`` and the fit's report
+    there (called with the table's other files, so that a run refused later, say by its
+    scheduler, leaves nothing behind)."""
     sources = dict(cfg._sources)
+    fit = None
     if cfg.model.fit == "floris":
-        from ..bridges.fit import FitDesign, fit_floris, write_fit
+        from ..bridges.fit import FitDesign, fit_floris
         from ..bridges.floris import floris_model
 
         t0 = time.perf_counter()
@@ -36,8 +39,6 @@ def resolve_fit(cfg: RunConfig, work: Path | None = None) -> tuple[RunConfig, di
         fit = fit_floris(floris_model(cfg.farm.floris), LiftingLineModel(**cfg.model.options()),
                          farm, [ti], FitDesign(seed=cfg.seed))
         name = Path(cfg.farm.floris).name
-        if work is not None:
-            write_fit(fit, work, source=f"farm.floris {name}")
         p = fit.at(ti)
         fitted = cfg.replace(model={"fit": "none", "deflection_gain": p["deflection_gain"]},
                              data={"kw": p["kw"], "sigma0": p["sigma0"]})
@@ -53,7 +54,16 @@ def resolve_fit(cfg: RunConfig, work: Path | None = None) -> tuple[RunConfig, di
               "model.rotor_points": cfg.model.rotor_points}
     out = {k: (values[k], sources.get(k, "the configuration" if k in _stated(cfg, k)
                                        else "the default")) for k in REPORTED}
-    return cfg, out
+    source = f"farm.floris {Path(cfg.farm.floris).name}" if fit is not None else None
+
+    def write(folder: Path) -> None:
+        (Path(folder) / "model.md").write_text(sources_markdown(out))
+        if fit is not None:
+            from ..bridges.fit import write_fit
+
+            write_fit(fit, folder, source=source)
+
+    return cfg, out, write
 
 
 def _stated(cfg: RunConfig, key: str) -> set:

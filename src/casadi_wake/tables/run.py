@@ -149,11 +149,10 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
     stage("configuration and store checked")
     # the FLORIS fit (model.fit = "floris") is determined by the store's description (the
     # configuration, the FLORIS YAML's digest, the versions): its values enter the tasks
-    from .fitted import resolve_fit, sources_markdown
+    from .fitted import resolve_fit
 
     fitting = cfg.model.fit == "floris"
-    cfg, sources = resolve_fit(cfg, work)
-    (work / "model.md").write_text(sources_markdown(sources))
+    cfg, _, write_model_report = resolve_fit(cfg)
     if fitting:
         stage("the model fitted to farm.floris")
     if cfg.data.source == "calibration" and calibration is None:
@@ -176,6 +175,7 @@ def synthesize_into(cfg: RunConfig, work: Path, calibration=None, scada=None, ti
         stage("rate-aware table")
     table = to_frame(rows)
     table.to_csv(work / "table.csv", index=False)
+    write_model_report(work)                # model.md (and the fit's report)
     write_table_floris(cfg, table, work / "table_floris.csv")
     table.to_parquet(work / "table.parquet", index=False)
     write_metadata(work, config={**cfg.section_dump(ENERGY_SECTIONS), "store": desc},
