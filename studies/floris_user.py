@@ -139,14 +139,13 @@ def our_tables(yaml_path: Path, rose: Path, work: Path, quick: bool) -> tuple[di
 
 
 def table_yaw(sub: pd.DataFrame) -> np.ndarray:
-    """(D, V, N) yaw (deg) of one strategy's tidy table on the study's bins (0 where a bin has
-    no solved set-point)."""
+    """(D, V, N) yaw (deg) of one strategy's tidy table on the study's bins: its df_opt
+    (``table_to_floris``: direction-major, 0 where a bin has no solved set-point)."""
+    from casadi_wake.bridges.floris import table_to_floris
+
     names = sorted(sub.turbine.unique(), key=lambda s: int(s[1:]))
-    grid = sub.pivot_table(index=["wind_direction_deg", "wind_speed_ms"], columns="turbine",
-                           values="yaw_deg", aggfunc="first")[names]
-    full = pd.MultiIndex.from_product([DIRECTIONS, np.sort(sub.wind_speed_ms.unique())])
-    return np.nan_to_num(grid.reindex(full).to_numpy(float)).reshape(
-        DIRECTIONS.size, -1, len(names))
+    df = table_to_floris(sub, names=names)
+    return np.vstack(df.yaw_angles_opt.to_numpy()).reshape(DIRECTIONS.size, -1, len(names))
 
 
 def floris_tables(fm, speeds, ti: float) -> tuple[dict, dict]:

@@ -289,21 +289,32 @@ def free_stream_farm(farm):
                     list(farm.turbines) if farm.has_turbines else None)
 
 
-def wake_losses(model, farm, fmodel, params: dict, cond: pd.DataFrame,
-                turbulence_intensity: float) -> dict:
+def model_wake_loss(model, farm, params: dict, cond: pd.DataFrame) -> float:
     """Zero-yaw wake loss (%, 1 - farm power / free-stream power, summed over ``cond``'s
-    aligned rows with equal weight) of the model with ``params`` and of FLORIS."""
-    from .floris import free_stream_floris
-
+    aligned rows with equal weight) of the model with ``params``."""
     c = cond[cond.kind == "aligned"]
     wd, ws, yaw = _arrays(c)
     p_model = model_powers(model, farm, c, params).sum()
-    p_free_model = model.turbine_powers(free_stream_farm(farm), np.full(wd.size, 270.0), ws,
-                                        yaw, params["kw"], params["sigma0"]).sum()
+    p_free = model.turbine_powers(free_stream_farm(farm), np.full(wd.size, 270.0), ws, yaw,
+                                  params["kw"], params["sigma0"]).sum()
+    return float(100.0 * (1.0 - p_model / p_free))
+
+
+def floris_wake_loss(fmodel, cond: pd.DataFrame, turbulence_intensity: float) -> float:
+    """The same wake loss (%) of FLORIS (``fmodel`` against its copy without wakes)."""
+    from .floris import free_stream_floris
+
+    wd, ws, yaw = _arrays(cond[cond.kind == "aligned"])
     p_fl = floris_truth(fmodel, turbulence_intensity)(wd, ws, yaw).sum()
-    p_free_fl = floris_truth(free_stream_floris(fmodel), turbulence_intensity)(wd, ws, yaw).sum()
-    return {"model": 100.0 * (1.0 - p_model / p_free_model),
-            "floris": 100.0 * (1.0 - p_fl / p_free_fl)}
+    p_free = floris_truth(free_stream_floris(fmodel), turbulence_intensity)(wd, ws, yaw).sum()
+    return float(100.0 * (1.0 - p_fl / p_free))
+
+
+def wake_losses(model, farm, fmodel, params: dict, cond: pd.DataFrame,
+                turbulence_intensity: float) -> dict:
+    """``{"model": model_wake_loss, "floris": floris_wake_loss}`` (%) over ``cond``."""
+    return {"model": model_wake_loss(model, farm, params, cond),
+            "floris": floris_wake_loss(fmodel, cond, turbulence_intensity)}
 
 
 def steering_check(model, farm, fmodel, params: dict, cond: pd.DataFrame,
@@ -326,10 +337,10 @@ def steering_check(model, farm, fmodel, params: dict, cond: pd.DataFrame,
     pick = pick[loss[pick] > 1e-3]
     rows = []
     ys = []
+    planner = model.with_options(deflection_gain=params["deflection_gain"])
     for i in pick:
-        res = solve_setpoints(model.with_options(deflection_gain=params["deflection_gain"]),
-                              farm, float(wd[i]), float(ws[i]), params["kw"], params["sigma0"],
-                              yaw_bounds_deg=yaw_bounds_deg)
+        res = solve_setpoints(planner, farm, float(wd[i]), float(ws[i]), params["kw"],
+                              params["sigma0"], yaw_bounds_deg=yaw_bounds_deg)
         ys.append(np.asarray(res.yaw_deg, float))
         p_opt = model.turbine_powers(farm, wd[i], ws[i], ys[-1], params["kw"], params["sigma0"],
                                      deflection_gain=params["deflection_gain"]).sum()
@@ -389,8 +400,9 @@ def fit_floris(fmodel, model, farm, turbulence_intensities, design: FitDesign = 
             raise ValueError(f"turbulence intensity must lie in (0, 1), got {ti}")
         t0 = time.perf_counter()
         res = fit_parameters(model, farm, floris_truth(fmodel, ti), design)
-        loss = wake_losses(model, farm, fmodel, res.params, held, ti)
-        loss0 = wake_losses(model, farm, fmodel, DEFAULT, held, ti)
+        loss = {"model": model_wake_loss(model, farm, res.params, held),
+                "floris": floris_wake_loss(fmodel, held, ti)}       # FLORIS's once per TI
+        loss0 = {"model": model_wake_loss(model, farm, DEFAULT, held)}
         sc = steering_check(model, farm, fmodel, res.params, held, ti,
                             max_conditions=steering_conditions)
         steer.append(sc.assign(turbulence_intensity=ti))
