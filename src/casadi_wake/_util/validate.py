@@ -27,13 +27,13 @@ def finite_array(name: str, value, *, ndim: tuple[int, ...] | None = None) -> np
                          f"got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = arr[~np.isfinite(arr)].ravel()[0]
-        raise ValueError(f"{name} must be finite, got {bad!r} in {_show(arr)}")
+        raise ValueError(f"{name} must be finite, got {bad:g} in {_show(arr)}")
     return arr
 
 
 def positive(name: str, arr: np.ndarray) -> np.ndarray:
     if np.any(arr <= 0):
-        raise ValueError(f"{name} must be positive, got {arr[arr <= 0].ravel()[0]!r} "
+        raise ValueError(f"{name} must be positive, got {arr[arr <= 0].ravel()[0]:g} "
                          f"in {_show(arr)}")
     return arr
 

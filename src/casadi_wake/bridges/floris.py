@@ -337,7 +337,7 @@ def floris_conditions(rose: WindRose, nodes: tuple[int, int] = (5, 3),
         ti = np.full(freq.size, 0.06 if turbulence_intensity is None
                      else float(turbulence_intensity))
     if not np.all((ti > 0) & (ti < 1)):
-        raise ValueError(f"turbulence_intensity must lie in (0, 1), got {ti[0]!r}")
+        raise ValueError(f"turbulence_intensity must lie in (0, 1), got {ti[0]:g}")
     ts = fl.TimeSeries(wind_directions=np.mod(wd.ravel(), 360.0), wind_speeds=ws.ravel(),
                        turbulence_intensities=ti)
     return ts, freq, (np.repeat(di, q), np.repeat(ui, q))

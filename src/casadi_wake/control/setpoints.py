@@ -159,7 +159,7 @@ def _bounds(yaw_bounds_deg, n, k, resolved):
         b = np.broadcast_to(b, (k, n, 2)) if b.ndim == 3 else np.broadcast_to(b, (n, 2))
         lo, hi = np.broadcast_to(b[..., 0], (k, n)), np.broadcast_to(b[..., 1], (k, n))
     if np.any(lo > hi):
-        raise ValueError(f"yaw_bounds_deg: min > max ({lo[lo > hi][0]!r} > {hi[lo > hi][0]!r})")
+        raise ValueError(f"yaw_bounds_deg: min > max ({lo[lo > hi][0]:g} > {hi[lo > hi][0]:g})")
     if np.any(np.abs(lo) >= 89.0) or np.any(np.abs(hi) >= 89.0):
         raise ValueError(f"yaw_bounds_deg must lie inside (-89, 89), got {b.tolist()}")
     worst_err = max(np.abs(r["yaw_error_deg"]).max() for r in resolved)

@@ -71,7 +71,8 @@ def bin_nodes(rose: WindRose, nodes: tuple[int, int] = (5, 3), mask_dv=None):
     ws = (rose.wind_speed_ms[ui][:, None, None]
           + rose.speed_half_width_ms * xs[None, None, :]) + 0 * xd[None, :, None]
     w = (wdw[:, None] * wsw[None, :]).ravel() / 4.0
-    return di, ui, wd.reshape(di.size, -1), np.maximum(ws, 0.05).reshape(di.size, -1), w
+    q = nd * ns             # explicit: a mask without bins gives (0, Q), not an error
+    return di, ui, wd.reshape(di.size, q), np.maximum(ws, 0.05).reshape(di.size, q), w
 
 
 def free_stream_power(model, farm, rose: WindRose, nodes: tuple[int, int] = (5, 3),
@@ -236,7 +237,9 @@ def aep_table(model, farm, rose: WindRose, setpoints: dict, kw=0.05, sigma0=0.25
             g = ((boots * (p_dv - base_dv)).sum((1, 2))) * to_mwh
             lo, hi = np.percentile(g, [5, 95])
         rows.append(dict(strategy=strategy, aep_mwh=a, aep_baseline_mwh=aep0,
-                         aep_gain_mwh=a - aep0, aep_gain_pct=100 * (a / aep0 - 1),
+                         aep_gain_mwh=a - aep0,
+                         # a rose with no energy (every bin below cut-in) has no relative gain
+                         aep_gain_pct=100 * (a / aep0 - 1) if aep0 > 0 else np.nan,
                          aep_gain_low_mwh=lo, aep_gain_high_mwh=hi,
                          aep_free_stream_mwh=free,
                          wake_loss_pct=100 * (1 - aep0 / free) if free > 0 else np.nan,

@@ -70,15 +70,15 @@ class WindRose:
         d = v.finite_array("wind_direction_deg", self.wind_direction_deg, ndim=(1,))
         u = v.finite_array("wind_speed_ms", self.wind_speed_ms, ndim=(1,))
         if np.any(u < 0):
-            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]!r}")
+            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]:g}")
         f = v.finite_array("freq_dv", self.freq_dv, ndim=(2,))
         if f.shape != (d.size, u.size):
             raise ValueError(f"freq_dv has shape {f.shape}, expected ({d.size}, {u.size}) "
                              f"(directions x speeds)")
         if np.any(f < 0):
-            raise ValueError(f"freq_dv must be >= 0, got {f[f < 0][0]!r}")
+            raise ValueError(f"freq_dv must be >= 0, got {f[f < 0][0]:g}")
         if f.sum() > 1 + 1e-9:
-            raise ValueError(f"freq_dv sums to {f.sum()!r} > 1")
+            raise ValueError(f"freq_dv sums to {f.sum():.12g} > 1")
         if np.any(np.diff(u) <= 0):
             raise ValueError(f"wind_speed_ms must increase strictly, got {u.tolist()}")
         for name, val in (("wind_direction_deg", np.mod(d, 360.0)), ("wind_speed_ms", u),

@@ -205,7 +205,7 @@ def estimate_parameters(model: LiftingLineModel, farm, wind_direction_deg: float
         if arr.shape != (n,):
             raise ValueError(f"{name} has {arr.shape[0]} entries, the farm has {n} turbines")
     if np.any(ps < 0):
-        raise ValueError(f"power_std must be >= 0, got {ps[ps < 0][0]!r}")
+        raise ValueError(f"power_std must be >= 0, got {ps[ps < 0][0]:g}")
     if not isinstance(n_scenarios, (int, np.integer)) or n_scenarios < 1:
         raise ValueError(f"n_scenarios must be a positive integer, got {n_scenarios!r}")
     m_eval = estimator_model(model)

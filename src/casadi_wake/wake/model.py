@@ -252,12 +252,12 @@ class LiftingLineModel:
         yaw = v.per_turbine("yaw_deg", yaw_deg, s, n)
         if np.any(np.abs(yaw) >= 90.0):
             bad = yaw[np.abs(yaw) >= 90.0][0]
-            raise ValueError(f"yaw_deg must satisfy |yaw| < 90, got {bad!r}")
+            raise ValueError(f"yaw_deg must satisfy |yaw| < 90, got {bad:g}")
         kw_sn = v.per_turbine("kw", kw, s, n)
         if np.any(kw_sn < 0):
             if self.negative_kw == "error":
                 raise ValueError(f"kw must be >= 0 (or set negative_kw='clip'/'allow'), got "
-                                 f"{kw_sn[kw_sn < 0][0]!r}")
+                                 f"{kw_sn[kw_sn < 0][0]:g}")
             if self.negative_kw == "clip":
                 kw_sn = np.maximum(kw_sn, 0.0)
         sig = v.positive("sigma0", v.per_turbine("sigma0", sigma0, s, n))
@@ -285,7 +285,7 @@ class LiftingLineModel:
             return self.deflection_gain
         g = v.per_scenario("deflection_gain", deflection_gain, n_scenarios)
         if np.any(g < 0):
-            raise ValueError(f"deflection_gain must be >= 0, got {g[g < 0][0]!r}")
+            raise ValueError(f"deflection_gain must be >= 0, got {g[g < 0][0]:g}")
         return g[:, None]
 
     # ------------------------------------------------------------------ evaluation

@@ -43,9 +43,9 @@ class ScenarioSet:
         if w.size == 0:
             raise ValueError("weights must hold at least one scenario, got an empty array")
         if np.any(w < 0):
-            raise ValueError(f"weights must be non-negative, got {w[w < 0][0]!r}")
+            raise ValueError(f"weights must be non-negative, got {w[w < 0][0]:g}")
         if abs(w.sum() - 1.0) > WEIGHT_TOL:
-            raise ValueError(f"weights must sum to one, got sum {w.sum()!r}")
+            raise ValueError(f"weights must sum to one, got sum {w.sum():.12g}")
         object.__setattr__(self, "weights", w)
         s = w.size
         for name in ("direction_offset_deg", "wind_speed_ms", "deflection_gain"):

@@ -174,14 +174,14 @@ class Turbine:
                              f"value per wind_speed_ms ({u.size})")
         if np.any(np.diff(u) <= 0):
             i = int(np.argmax(np.diff(u) <= 0))
-            raise ValueError(f"wind_speed_ms must increase strictly, got {u[i]!r} then "
-                             f"{u[i + 1]!r}")
+            raise ValueError(f"wind_speed_ms must increase strictly, got {u[i]:g} then "
+                             f"{u[i + 1]:g}")
         if np.any(u < 0):
-            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]!r}")
+            raise ValueError(f"wind_speed_ms must be >= 0, got {u[u < 0][0]:g}")
         if np.any(p < 0):
-            raise ValueError(f"power_kw must be >= 0, got {p[p < 0][0]!r}")
+            raise ValueError(f"power_kw must be >= 0, got {p[p < 0][0]:g}")
         if np.any(ct < 0):
-            raise ValueError(f"thrust_coefficient must be >= 0, got {ct[ct < 0][0]!r}")
+            raise ValueError(f"thrust_coefficient must be >= 0, got {ct[ct < 0][0]:g}")
         if not np.any(p > 0):
             raise ValueError(f"power_kw of turbine {self.name!r} is zero at every speed")
         notes = tuple(self.notes)
