@@ -126,6 +126,7 @@ def test_the_packing_helpers_by_hand():
     for n in range(0, 6):
         i_p, j_p = pair_index(n)
         assert n_pairs(n) == n * (n - 1) // 2 == i_p.size == j_p.size
+        assert type(n_pairs(n)) is int
         for j in range(n):
             for i in range(j):
                 p = j * (j - 1) // 2 + i

@@ -17,7 +17,9 @@ FARM = WindFarm.grid(1, 3, spacing_d=7.0)
 def test_plants_by_name():
     spec = InflowSpec(duration_s=600, turbulence_intensity=0.08)
     m = su.make_plant("model", FARM, spec, kw=0.05, sigma0=0.3)
-    assert isinstance(m, ModelPlant) and m.sigma0 == 0.3
+    assert isinstance(m, ModelPlant) and m.sigma0 == 0.3 and m.farm is FARM
+    from casadi_wake import LiftingLineModel
+    assert isinstance(m.model, LiftingLineModel)
     for t in (0.0, 1350.0, 2700.0, 4050.0):
         assert m.kw(t) == pytest.approx(0.05 * (1 + 0.2 * np.sin(2 * np.pi * t / 5400.0)))
     assert su.make_plant("model", FARM, spec).kw(1350.0) == pytest.approx(0.06 * 1.2)
@@ -79,6 +81,7 @@ def test_the_floris_users_table_is_set_up_from_the_inflow(monkeypatch):
     # half-width 2 ceil(2 hypot(6, 6)) = 2 ceil(16.97) = 34 deg, directions every 2 deg
     np.testing.assert_allclose(seen["dirs"], np.arange(236.0, 304.0 + 1e-9, 2.0))
     assert seen["ti"] == 0.08 and seen["ref"] == 1 and seen["config"] == "cfg"
+    assert seen["farm"] is FARM
     assert seen["wd_std"] == su.window_direction_sd(FARM, spec)
     # a calm inflow still gets +-20 deg
     calm = InflowSpec(duration_s=600, drift_sd_deg=1.0, direction_sd_deg=1.0)
@@ -94,9 +97,28 @@ def test_the_studys_parts():
     assert spec.duration_s == 5400 and spec.turbulence_intensity == 0.1
     assert isinstance(plant, ModelPlant) and model.negative_kw == "allow"
     assert pp == plant.yaw_loss_exponent == model.power_exponent
-    _, _, _, m2, _, p2 = su.study_parts(0.25, "model", "defaults", power_exponent=2.5)
-    assert p2 == 2.5 == m2.power_exponent
+    _, _, plant2, m2, _, p2 = su.study_parts(0.25, "model", "defaults", power_exponent=1.7)
+    assert p2 == 1.7 == m2.power_exponent and plant2.yaw_loss_exponent != 1.7
     pytest.importorskip("floris")
     farm_f, spec_f, plant_f, _, _, _ = su.study_parts(0.25, "floris", "defaults")
     assert farm_f.diameter_m == pytest.approx(125.88) and spec_f.turbulence_intensity == 0.15
     assert isinstance(plant_f, FlorisPlant)
+
+
+def test_the_plant_and_the_study_take_the_given_floris_configuration(monkeypatch):
+    import casadi_wake.closedloop.setup as setup_mod
+
+    seen = []
+
+    class Fake:
+        yaw_loss_exponent = 2.0
+
+        def __init__(self, farm, turbulence_intensity, config, velocity_model):
+            seen.append((config, velocity_model, turbulence_intensity))
+
+    monkeypatch.setattr(setup_mod, "FlorisPlant", Fake)
+    monkeypatch.setattr(setup_mod, "floris_rotor_diameter", lambda config: 126.0)
+    spec = InflowSpec(duration_s=600, turbulence_intensity=0.07)
+    su.make_plant("floris-cc", FARM, spec, floris_config="my.yaml")
+    su.study_parts(0.25, "floris", "other.yaml", turbulence_intensity=0.09)
+    assert seen == [("my.yaml", "cc", 0.07), ("other.yaml", None, 0.09)]

@@ -356,6 +356,20 @@ EQUIVALENT.update({
         "the caller's model to 20 deg first): they are zero"),
 })
 
+_SU = "casadi_wake.closedloop.setup.x_"
+EQUIVALENT.update({
+    f"{_F}_floris_error__mutmut_73": (
+        "a class not in the table is named by its own name lower-cased: Farm's entry and the "
+        "fallback both say \"in farm\""),
+    f"{_SU}window_direction_sd__mutmut_11": "generate_inflow's default seed is 0, the one given",
+    **{f"{_SU}make_plant__mutmut_{i}": ("ModelPlant's model defaults to LiftingLineModel() "
+                                         "with default options, the one given")
+       for i in (29, 33)},
+    f"{_SU}window_direction_sd__mutmut_40": (
+        "range's end one further: 3 h of 1-s samples (10,800) in 600-s windows start at the "
+        "same 18 offsets either way"),
+})
+
 #: mutant name -> why a surviving (not equivalent) mutant is accepted without a test
 ACCEPTED: dict[str, str] = {
     **{f"{_Q}at_bounds__mutmut_{i}": (
@@ -424,6 +438,14 @@ ACCEPTED.update({
         "log sd) from the maximum: they still start beside it, and the chain forgets its "
         "start within the burn-in; the test checks the ball's shape exactly, not the "
         "maximum's position to a fraction of its scale"),
+})
+
+EQUIVALENT.update({
+    f"{_SU}peer_options__mutmut_54": (
+        "the table's last direction: arange's end widened by 1 deg instead of 1e-9 adds the "
+        "next 2-deg direction only when the half-width is within 1 deg of a step, which "
+        "the half-width (20 or 2 ceil(...), an even number of degrees) never is: the same "
+        "directions"),
 })
 
 KILLED = {1, 3}
@@ -533,6 +555,10 @@ def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
     codes = dict(old["codes"])
     codes.update({k: new.get(k) for k in todo})
     diffs = {k: d for k, d in old["diffs"].items() if codes.get(k) == 0}
+    for k in todo:                      # a mutant no test reached before, surviving now
+        if codes.get(k) == 0 and k not in diffs:
+            diffs[k] = subprocess.run([sys.executable, "-m", "mutmut", "show", k], cwd=folder,
+                                      env=env, capture_output=True, text=True).stdout.strip()
     out = dict(old, codes=codes, diffs=diffs, source_sha256=ran, tests=tests,
                wall_s=round(old["wall_s"] + time.time() - t0, 1),
                reruns=old.get("reruns", 0) + 1, returncode=proc.returncode,
