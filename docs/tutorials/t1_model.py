@@ -127,7 +127,7 @@ frame.head(12)
 
 # %%
 steps = np.abs(np.diff(np.vstack([np.full(3, 260.0), hor.nacelle_deg]), axis=0))
-print("largest nacelle move per step (deg):", steps.max(1).round(3), "limit 18")
+print(f"largest nacelle move per step (deg): {steps.max(1).round(3)} limit 18")
 assert steps.max() <= 18.0 + 1e-6
 
 fig, ax = plt.subplots(figsize=(6, 3))

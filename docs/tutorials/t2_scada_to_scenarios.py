@@ -149,7 +149,7 @@ if FULL:
     methods += ["per-bin EnKF", "shrunk k=100"]
 val = validate(train=TRAIN, test=TEST, methods=methods, folds=2, floris=False,
                speeds_ms=SPEEDS_MS, seed=0)
-print("chosen by cross-validation:", val.chosen)
+print(f"chosen by cross-validation: {val.chosen}")
 pooled = val.scores[val.scores.up == "all"]
 pooled[["method", "n_cells", "rmse", "coverage_50", "coverage_80", "coverage_90", "crps"]]
 
