@@ -138,3 +138,78 @@ def test_the_peers_plans_on_a_hand_made_window():
         Oracle(ROW, model, 2)
     assert str(err.value) == "the oracle controller needs the plant it optimises in (plant=)"
     assert Oracle(ROW, model, 2, plant=PeakPlant(0.0)).oracle_stride_s == 30
+
+
+def test_the_floris_users_table_is_floris_srs_on_the_uncertain_model():
+    """A three-turbine row at 6 D, two directions, one speed: the table holds what FLORIS's
+    own YawOptimizationSR finds on UncertainFlorisModel(wd_std) of the same layout, the
+    reference held at zero, and the same arguments give the same (cached) table."""
+    pytest.importorskip("floris")
+    import warnings
+
+    from floris import FlorisModel, UncertainFlorisModel
+    from floris.optimization.yaw_optimization.yaw_optimizer_sr import YawOptimizationSR
+
+    from casadi_wake.closedloop import peers
+    from casadi_wake.closedloop.peers import floris_table
+
+    peers._TABLES.clear()           # a table cached by an earlier test would answer instead
+    d = 125.88
+    farm = WindFarm([0.0, 6 * d, 12 * d], [0.0, 0.0, 0.0], d)
+    table = floris_table(farm, 0.06, 3.0, 2, bounds_deg=(-25.0, 25.0),
+                         directions_deg=[266.0, 272.0], speeds_ms=(8.0,))
+    assert table.offsets_dsn.shape == (2, 1, 3)
+    np.testing.assert_array_equal(table.directions_deg, [266.0, 272.0])
+    np.testing.assert_array_equal(table.speeds_ms, [8.0])
+    fm = FlorisModel("defaults")
+    fm.set(layout_x=farm.x_m, layout_y=farm.y_m)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ufm = UncertainFlorisModel(fm.core.as_dict(), wd_std=3.0)
+        ufm.set(wind_directions=[266.0, 272.0], wind_speeds=[8.0, 8.0],
+                turbulence_intensities=[0.06, 0.06])
+        df = YawOptimizationSR(ufm, minimum_yaw_angle=np.array([-25.0, -25.0, 0.0]),
+                               maximum_yaw_angle=np.array([25.0, 25.0, 0.0])).optimize(
+                                   print_progress=False)
+    want = np.vstack(df["yaw_angles_opt"].to_numpy()).reshape(2, 1, 3)
+    np.testing.assert_allclose(table.offsets_dsn, want)
+    assert np.all(table.offsets_dsn[:, :, 2] == 0.0) and np.abs(want[:, :, :2]).max() > 5.0
+    assert floris_table(farm, 0.06, 3.0, 2, bounds_deg=(-25.0, 25.0),
+                        directions_deg=[266.0, 272.0], speeds_ms=(8.0,)) is table
+    other = floris_table(farm, 0.06, 3.0, 2, bounds_deg=(-20.0, 20.0),
+                         directions_deg=[266.0, 272.0], speeds_ms=(8.0,))
+    assert other is not table and np.abs(other.offsets_dsn).max() <= 20.0
+
+
+def test_the_floris_users_default_directions_and_speeds(monkeypatch):
+    """FLORIS's optimiser replaced by one that records the conditions it is given: the
+    default table spans 220-320 deg every 2 deg at 7, 8 and 9 m/s, direction-major."""
+    pytest.importorskip("floris")
+    import floris.optimization.yaw_optimization.yaw_optimizer_sr as sr
+
+    from casadi_wake.closedloop import peers
+
+    seen = {}
+
+    class Fake:
+        def __init__(self, ufm, minimum_yaw_angle, maximum_yaw_angle):
+            fs = ufm.core.flow_field
+            seen.update(wd=np.array(ufm.wind_directions if hasattr(ufm, "wind_directions")
+                                    else fs.wind_directions),
+                        lo=minimum_yaw_angle, hi=maximum_yaw_angle)
+            self.n = len(seen["wd"])
+
+        def optimize(self, print_progress=False):
+            import pandas as pd
+            return pd.DataFrame({"yaw_angles_opt": [np.array([1.0, 2.0, 0.0])] * self.n})
+
+    monkeypatch.setattr(sr, "YawOptimizationSR", Fake)
+    peers._TABLES.clear()
+    farm = WindFarm([0.0, 755.28, 1510.56], [0.0, 0.0, 0.0], 125.88)
+    table = peers.floris_table(farm, 0.08, 2.0, 1)
+    np.testing.assert_array_equal(table.directions_deg, np.arange(220.0, 320.0 + 1e-9, 2.0))
+    np.testing.assert_array_equal(table.speeds_ms, [7.0, 8.0, 9.0])
+    assert table.offsets_dsn.shape == (51, 3, 3)
+    np.testing.assert_array_equal(seen["lo"], [-30.0, 0.0, -30.0])
+    np.testing.assert_array_equal(seen["hi"], [30.0, 0.0, 30.0])
+    peers._TABLES.clear()
