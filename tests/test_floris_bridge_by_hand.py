@@ -16,6 +16,13 @@ from casadi_wake.energy import WindRose  # noqa: E402
 from casadi_wake.energy.aep import HOURS_PER_YEAR  # noqa: E402
 
 
+def _nrel5() -> dict:
+    """FLORIS's NREL 5 MW turbine definition, as a dict of its own."""
+    from casadi_wake.wake.turbine import Turbine, floris_library_yaml
+
+    return Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW")).to_floris_dict()
+
+
 def test_without_floris_the_bridge_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "floris", None)
     with pytest.raises(ImportError) as err:
@@ -73,13 +80,8 @@ def test_other_floris_complaints_are_quoted_or_named():
 
 
 def test_a_farm_of_two_rotor_sizes_takes_the_first_as_its_length():
-    fm = floris.FlorisModel("defaults")
-    d = fb.floris_input_dict(fm)
-    t5 = dict(d["farm"]["turbine_type"][0]) if isinstance(d["farm"]["turbine_type"][0], dict) \
-        else None
-    if t5 is None:
-        from casadi_wake.wake.turbine import Turbine, floris_library_yaml
-        t5 = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW")).to_floris_dict()
+    d = fb.floris_input_dict(floris.FlorisModel("defaults"))
+    t5 = _nrel5()
     big = dict(t5, turbine_type="big", rotor_diameter=2 * float(t5["rotor_diameter"]))
     d["farm"].update(layout_x=[0.0, 1000.0], layout_y=[0.0, 0.0], turbine_type=[t5, big])
     farm = fb.farm_from_floris(d)
@@ -108,12 +110,8 @@ def test_the_free_stream_copy_switches_every_wake_effect_off():
 
 
 def test_the_free_stream_copy_keeps_one_definition_per_turbine_type():
-    fm = floris.FlorisModel("defaults")
-    d = fb.floris_input_dict(fm)
-    t = d["farm"]["turbine_type"][0]
-    if not isinstance(t, dict):
-        from casadi_wake.wake.turbine import Turbine, floris_library_yaml
-        t = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW")).to_floris_dict()
+    d = fb.floris_input_dict(floris.FlorisModel("defaults"))
+    t = _nrel5()
     # one definition object for both turbines (what FLORIS accepts); the input dict of the
     # model copies it per turbine, which FLORIS would refuse as two different definitions
     d["farm"].update(layout_x=[0.0, 600.0], layout_y=[0.0, 0.0], turbine_type=[t, t])
@@ -163,9 +161,7 @@ def test_a_rose_with_its_own_ti_refuses_another_and_table_defaults(tmp_path):
 
 
 def test_the_free_stream_copy_keeps_two_turbine_types_apart():
-    from casadi_wake.wake.turbine import Turbine, floris_library_yaml
-
-    t5 = Turbine.from_floris_yaml(floris_library_yaml("nrel_5MW")).to_floris_dict()
+    t5 = _nrel5()
     table = dict(t5["power_thrust_table"], power=[2 * p for p in t5["power_thrust_table"]["power"]])
     big = dict(t5, turbine_type="twice", power_thrust_table=table)
     d = fb.floris_input_dict(floris.FlorisModel("defaults"))

@@ -93,21 +93,25 @@ def test_a_failed_refit_falls_back_to_the_prior(monkeypatch):
     assert scen is None and diag == {}
 
 
-def test_the_filters_observation_with_one_minute():
-    power = np.array([[0.5, 0.3, 0.25]])
-    c = Deterministic(FARM, MODEL, 0)
-    seen = {}
+@pytest.fixture()
+def seen(monkeypatch):
+    """What the filter's analysis is given: the observations, their variance and the
+    prediction of one member (kw 0.06, sigma0 0.25, gain 1)."""
+    record = {}
     real = pl.ParameterFilter.analyse
 
     def spy(self, y, var, predict):
-        seen.update(y=y, var=var, pred=predict(np.array([[0.06, 0.25, 1.0]])))
+        record.update(y=y, var=var, pred=predict(np.array([[0.06, 0.25, 1.0]])))
         return real(self, y, var, predict)
 
-    pl.ParameterFilter.analyse, restore = spy, real
-    try:
-        diag = c.observe(_window(power=power))
-    finally:
-        pl.ParameterFilter.analyse = restore
+    monkeypatch.setattr(pl.ParameterFilter, "analyse", spy)
+    return record
+
+
+def test_the_filters_observation_with_one_minute(seen):
+    power = np.array([[0.5, 0.3, 0.25]])
+    c = Deterministic(FARM, MODEL, 0)
+    diag = c.observe(_window(power=power))
     np.testing.assert_allclose(seen["y"], [0.6, 0.5])
     np.testing.assert_allclose(seen["var"], [0.05 ** 2, 0.05 ** 2])
     # the prediction: the waked turbines over the free one, over the direction nodes
@@ -153,7 +157,7 @@ def test_the_predicted_gain_over_held_nacelle_scenarios_by_hand():
     assert got == pytest.approx(on / off - 1.0, rel=1e-9)
 
 
-def test_the_filter_reads_its_free_turbines_with_its_own_kw_and_divides_by_them():
+def test_the_filter_reads_its_free_turbines_with_its_own_kw_and_divides_by_them(seen):
     """B sits 7 D behind A and 2.5 D to the side: outside A's wake at the filter's kw (0.06),
     inside a wake as wide as kw = 0.25 would make it; in kW (turbine curves) the free
     turbines' aligned-equivalent power is far from one, so the prediction's division shows."""
@@ -165,18 +169,7 @@ def test_the_filter_reads_its_free_turbines_with_its_own_kw_and_divides_by_them(
     model = LiftingLineModel(power_exponent=1.88)
     c = Deterministic(farm, model, 0)
     power = np.array([[1500.0, 1500.0, 900.0]])
-    seen = {}
-    real = pl.ParameterFilter.analyse
-
-    def spy(self, y, var, predict):
-        seen.update(pred=predict(np.array([[0.06, 0.25, 1.0]])))
-        return real(self, y, var, predict)
-
-    pl.ParameterFilter.analyse = spy
-    try:
-        diag = c.observe(_window(power=power))
-    finally:
-        pl.ParameterFilter.analyse = real
+    diag = c.observe(_window(power=power))
     assert list(diag["free"]) == [0, 1] and list(diag["observed_turbines"]) == [2]
     dn = pl.quantile_nodes(_window().direction_dev_deg, 9)
     p = model.turbine_powers(farm, 270.0 + dn, 8.0, np.zeros((9, 3)) + dn[:, None], 0.06, 0.25)

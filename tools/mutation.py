@@ -450,6 +450,8 @@ EQUIVALENT.update({
 })
 
 KILLED = {1, 3}
+#: mutmut's exit code of a mutant that no selected test reaches
+NO_TEST = 33
 TIMEOUT = {36, -24, 24, 152, 255}
 
 
@@ -466,7 +468,9 @@ def _pyproject(module: str, tests: list[str]) -> str:
     ]) + "\n"
 
 
-def run_module(name: str, work: Path, timeout_s: float) -> dict:
+def _scratch(name: str, work: Path) -> tuple[Path, dict]:
+    """A fresh scratch copy ``work/<name>/`` of the project for one module's run, and the
+    environment mutmut runs in there."""
     module, tests = MODULES[name]
     folder = work / name
     if folder.exists():
@@ -478,6 +482,18 @@ def run_module(name: str, work: Path, timeout_s: float) -> dict:
     (folder / "pyproject.toml").write_text(_pyproject(module, tests))
     env = {**os.environ, "MPLBACKEND": "Agg", "CI": "true"}
     env.pop("PYTHONPATH", None)
+    return folder, env
+
+
+def _show(folder: Path, env: dict, key: str) -> str:
+    """The diff of mutant ``key`` (``mutmut show``)."""
+    return subprocess.run([sys.executable, "-m", "mutmut", "show", key], cwd=folder, env=env,
+                          capture_output=True, text=True).stdout.strip()
+
+
+def run_module(name: str, work: Path, timeout_s: float) -> dict:
+    module, tests = MODULES[name]
+    folder, env = _scratch(name, work)
     t0 = time.time()
     run = [sys.executable, "-m", "mutmut", "run", "--max-children", "2"]
     meta = folder / "mutants" / "src" / (module + ".meta")
@@ -501,12 +517,7 @@ def run_module(name: str, work: Path, timeout_s: float) -> dict:
         codes = {k: codes.get(k) for k in drawn}
     else:
         population = len(codes)
-    survivors = sorted(k for k, v in codes.items() if v == 0)
-    diffs = {}
-    for k in survivors:
-        shown = subprocess.run([sys.executable, "-m", "mutmut", "show", k], cwd=folder,
-                               env=env, capture_output=True, text=True)
-        diffs[k] = shown.stdout.strip()
+    diffs = {k: _show(folder, env, k) for k in sorted(k for k, v in codes.items() if v == 0)}
     out = dict(name=name, module=module, tests=tests, wall_s=round(wall, 1),
                source_sha256=_sha(folder / "src" / module),
                returncode=proc.returncode, codes=codes, diffs=diffs, population=population,
@@ -525,8 +536,8 @@ def _sha(path: Path) -> str:
 def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
     """Run again only the survivors of the module's last run that are neither equivalent nor
     accepted, after tests were added: the module's source must be byte for byte the one that
-    run mutated (its scratch copy's sha256) and its test files the same list, so the mutant
-    names mean the same mutants; every other verdict stands."""
+    run mutated (its scratch copy's sha256) and its test files may only have grown, so the
+    mutant names mean the same mutants; every other verdict stands."""
     module, tests = MODULES[name]
     old = json.loads((work / f"{name}.json").read_text())
     ran = old.get("source_sha256") or _sha(work / name / "src" / module)
@@ -535,18 +546,10 @@ def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
                          f"last run; run it whole (--only {name})")
     # survivors, and mutants no selected test reached (a new test file may reach them)
     todo = [k for k, v in old["codes"].items()
-            if v in (0, 33) and k not in EQUIVALENT and k not in ACCEPTED]
+            if v in (0, NO_TEST) and k not in EQUIVALENT and k not in ACCEPTED]
     if not todo:
         return old
-    folder = work / name
-    shutil.rmtree(folder)
-    folder.mkdir(parents=True)
-    for part in COPIED:
-        shutil.copytree(ROOT / part, folder / part,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    (folder / "pyproject.toml").write_text(_pyproject(module, tests))
-    env = {**os.environ, "MPLBACKEND": "Agg", "CI": "true"}
-    env.pop("PYTHONPATH", None)
+    folder, env = _scratch(name, work)
     t0 = time.time()
     proc = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", "2", *todo],
                           cwd=folder, env=env, capture_output=True, text=True,
@@ -558,8 +561,7 @@ def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
     diffs = {k: d for k, d in old["diffs"].items() if codes.get(k) == 0}
     for k in todo:                      # a mutant no test reached before, surviving now
         if codes.get(k) == 0 and k not in diffs:
-            diffs[k] = subprocess.run([sys.executable, "-m", "mutmut", "show", k], cwd=folder,
-                                      env=env, capture_output=True, text=True).stdout.strip()
+            diffs[k] = _show(folder, env, k)
     out = dict(old, codes=codes, diffs=diffs, source_sha256=ran, tests=tests,
                wall_s=round(old["wall_s"] + time.time() - t0, 1),
                reruns=old.get("reruns", 0) + 1, returncode=proc.returncode,
