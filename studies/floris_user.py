@@ -58,6 +58,8 @@ SPEEDS = np.array([6.0, 8.0, 10.0, 12.0])
 BOUND_DEG = 25.0
 NOISE_DEG = 3.0
 RATE_PER_BIN_DEG = 5.0          # set-point change between neighbouring 5 deg bins
+#: the one case the package's FLORIS-farm choices were developed on (issue 37)
+DEVELOPMENT_CASE = "iea10_row6_5d_ti6"
 WS_RATE_DEG_PER_MS = 10.0       # hycon's default along the speed
 
 
@@ -320,7 +322,10 @@ def verdicts(res: pd.DataFrame) -> list[str]:
             f"a0_det {a0.build_s:.0f} s vs SR {sr.build_s:.0f} s "
             f"({sr.build_s / a0.build_s:.2f}x), a5 tables {t.loc['a5_det'].build_s:.0f} s vs "
             f"uncertain SR {t.loc['floris_usr'].build_s:.0f} s "
-            f"({t.loc['floris_usr'].build_s / t.loc['a5_det'].build_s:.2f}x)")
+            f"({t.loc['floris_usr'].build_s / t.loc['a5_det'].build_s:.2f}x); FLORIS's "
+            f"evaluation of every table (AEP, nominal and noise) "
+            f"{g.floris_evaluation_s.iloc[0]:.0f} s"
+            + (" (development case)" if case == DEVELOPMENT_CASE else ""))
     return out
 
 
@@ -344,6 +349,9 @@ def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool,
              "local cluster on the machine's cores), FLORIS's optimiser alone.", "",
              *([f"Not in this run (`--cases`, `--tis`): {', '.join(missing)}.", ""]
                if missing else []),
+             f"Development case: `{DEVELOPMENT_CASE}` (the fit's steering weight, the tie "
+             "rule of two equal optima and the wide second start were chosen looking at it "
+             "alone); every other case was judged only after those choices were fixed.", "",
              "## Against the targets", "", *verdicts(res), "",
              "## Every table", "", md_table(res[cols], floatfmt="{:+.3f}"), "",
              "## The fits (held-out conditions; `fit.md` of each case)", "",

@@ -14,6 +14,13 @@ reason, never given a test. A module with more mutants than a bounded run allows
 runs a seeded random draw of them, and its killed share is an estimate with a 95 % interval. Writes ``results/mutation/summary.md`` (per module: tried,
 killed, timed out, survived, equivalent, the score) and ``results/mutation/<name>.md`` (each
 survivor's diff and, for an equivalent one, why).
+
+Each module's verdicts are kept in ``results/mutation/records/<name>.json`` (mutant name ->
+mutmut exit code, the survivors' diffs, the sha256 of the source that was mutated, the test
+files), so that the report can be written again and ``--survivors`` rerun on another machine
+without running the whole module again; a record is reused only while its module's source
+still has that sha256. A module run before records were kept has its row carried over from
+the committed summary (said so in the report) until it is run again.
 """
 
 from __future__ import annotations
@@ -63,9 +70,13 @@ MODULES = {
     "methods": ("casadi_wake/skill/methods.py", ["tests/test_methods_by_hand.py",
                                                 "tests/test_independent_checks.py",
                                                 "tests/test_bounds_flag.py"]),
-    "study": ("casadi_wake/skill/study.py", ["tests/test_skill.py"]),
-    "report": ("casadi_wake/skill/report.py", ["tests/test_skill.py"]),
+    "study": ("casadi_wake/skill/study.py", ["tests/test_study_by_hand.py",
+                                            "tests/test_skill.py"]),
+    # the summary's sentences and the figures, checked in test_study_by_hand.py against the
+    # validation's numbers (test_skill.py reaches them only through a CLI smoke run)
+    "report": ("casadi_wake/skill/report.py", ["tests/test_study_by_hand.py"]),
     "outputs": ("casadi_wake/runs/outputs.py", ["tests/test_outputs_by_hand.py",
+                                               "tests/test_commit_journal_by_hand.py",
                                                "tests/test_crafted_folders.py",
                                                "tests/test_outputs.py"]),
     "floris": ("casadi_wake/bridges/floris.py", ["tests/test_floris_bridge_by_hand.py",
@@ -370,6 +381,30 @@ EQUIVALENT.update({
         "range's end one further: 3 h of 1-s samples (10,800) in 600-s windows start at the "
         "same 18 offsets either way"),
 })
+EQUIVALENT.update({
+    "casadi_wake.skill.study.x__month_blocks__mutmut_5": (
+        "tz_convert(None) converts to UTC and drops the zone, the same as tz_convert('UTC') "
+        "followed by tz_localize(None); the tz_localize(None) that follows is then a no-op "
+        "on naive times"),
+})
+_STUDY_ACCEPTED = {
+    "casadi_wake.skill.study.x_validate__mutmut_175": (
+        "the day/night split's threshold (solar elevation > 0 deg, here > 1 deg) reaches "
+        "only the day/night method's fits, which no test compares with numbers computed "
+        "by hand; the split itself is tested on _period_data"),
+}
+_O = "casadi_wake.runs.outputs.x"
+EQUIVALENT.update({
+    f"{_O}__shown__mutmut_5": (
+        "json.dumps's default is called only for a value JSON cannot encode; _shown is given "
+        "values read from a JSON file (a manifest's or journal's entries), which always encode"),
+    f"{_O}__write_json__mutmut_8": (
+        "json.dumps writes pure ASCII (ensure_ascii, its default): the file's bytes are the "
+        "same in UTF-8 and in any locale encoding Python runs with"),
+    f"{_O}ǁOutputSetǁ_discard__mutmut_2": (
+        "_discard runs only for a folder read as unfinished under the lock, whose staging "
+        "folder holds a readable run record: rmtree finds it and has no error to ignore"),
+})
 
 #: mutant name -> why a surviving (not equivalent) mutant is accepted without a test
 ACCEPTED: dict[str, str] = {
@@ -448,6 +483,7 @@ EQUIVALENT.update({
         "the half-width (20 or 2 ceil(...), an even number of degrees) never is: the same "
         "directions"),
 })
+ACCEPTED.update(_STUDY_ACCEPTED)
 
 KILLED = {1, 3}
 #: mutmut's exit code of a mutant that no selected test reaches
@@ -524,7 +560,33 @@ def run_module(name: str, work: Path, timeout_s: float) -> dict:
                sampled=drawn is not None, sample_seed=SAMPLE_SEED if drawn else None,
                stderr=proc.stderr[-2000:], stdout=proc.stdout[-2000:])
     (work / f"{name}.json").write_text(json.dumps(out, indent=1))
+    _keep_record(out)
     return out
+
+
+#: the committed verdicts, one file per module (see the module docstring)
+RECORDS = ROOT / "results" / "mutation" / "records"
+_RECORD_KEYS = ("name", "module", "tests", "wall_s", "source_sha256", "codes", "diffs",
+                "population", "sampled", "sample_seed", "reruns")
+
+
+def _keep_record(rec: dict, folder: Path = RECORDS) -> None:
+    """The verdicts of a module's run as a committed record (no logs)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{rec['name']}.json").write_text(
+        json.dumps({k: rec[k] for k in _RECORD_KEYS if k in rec}, indent=1, sort_keys=True)
+        + "\n")
+
+
+def _record(name: str, work: Path, records: Path = RECORDS) -> dict | None:
+    """A module's last verdicts: this machine's run (``work``) or the committed record,
+    either only while the module's source is the one that was mutated."""
+    for path in (work / f"{name}.json", records / f"{name}.json"):
+        if path.exists():
+            rec = json.loads(path.read_text())
+            if rec.get("source_sha256") == _sha(ROOT / "src" / MODULES[name][0]):
+                return rec
+    return None
 
 
 def _sha(path: Path) -> str:
@@ -539,9 +601,12 @@ def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
     run mutated (its scratch copy's sha256) and its test files may only have grown, so the
     mutant names mean the same mutants; every other verdict stands."""
     module, tests = MODULES[name]
-    old = json.loads((work / f"{name}.json").read_text())
-    ran = old.get("source_sha256") or _sha(work / name / "src" / module)
-    if ran != _sha(ROOT / "src" / module) or not set(old["tests"]) <= set(tests):
+    old = _record(name, work)
+    if old is None:
+        raise SystemExit(f"{name}: no record of a run of this source (the source changed, or "
+                         f"it never ran here); run it whole (--only {name})")
+    ran = old["source_sha256"]
+    if not set(old["tests"]) <= set(tests):
         raise SystemExit(f"{name}: the source changed or a test file left the list since its "
                          f"last run; run it whole (--only {name})")
     # survivors, and mutants no selected test reached (a new test file may reach them)
@@ -567,6 +632,7 @@ def rerun_survivors(name: str, work: Path, timeout_s: float) -> dict:
                reruns=old.get("reruns", 0) + 1, returncode=proc.returncode,
                stderr=proc.stderr[-2000:], stdout=proc.stdout[-2000:])
     (work / f"{name}.json").write_text(json.dumps(out, indent=1))
+    _keep_record(out)
     return out
 
 
@@ -602,11 +668,19 @@ def report(work: Path, out: Path) -> str:
     failed = []
     rows, total = [], dict(tried=0, killed=0, timeout=0, survived=0, accepted=0, equivalent=0,
                            other=0)
+    carried, kept = _committed_rows(out / "summary.md"), []
     for name in MODULES:
-        path = work / f"{name}.json"
-        if not path.exists():
+        rec = _record(name, work, out / "records")
+        if rec is not None and (work / f"{name}.json").exists():
+            _keep_record(rec, out / "records")        # this machine's run, kept with it
+        if rec is None:
+            row = carried.get(MODULES[name][0])
+            if row is not None and (out / f"{name}.md").exists():
+                rows.append(row["line"])
+                kept.append(f"`{MODULES[name][0]}`")
+                for k in total:
+                    total[k] += row[k]
             continue
-        rec = json.loads(path.read_text())
         if not any(v is not None for v in rec["codes"].values()):
             failed.append(f"`{rec['module']}` (mutmut ran no mutant: exit code "
                           f"{rec['returncode']}; its clean test run failed or was cut off)")
@@ -640,7 +714,8 @@ def report(work: Path, out: Path) -> str:
                               else "No test tells this mutant from the code."), "", "```diff",
                       diff, "```", ""]
         (out / f"{name}.md").write_text("\n".join(lines) + "\n")
-    not_run = [f"`{MODULES[n][0]}`" for n in MODULES if not (work / f"{n}.json").exists()]
+    listed = {r.split("`")[1] for r in rows}
+    not_run = [f"`{MODULES[n][0]}`" for n in MODULES if MODULES[n][0] not in listed]
     counted = total["killed"] + total["timeout"] + total["survived"] + total["other"]
     score = (total["killed"] + total["timeout"]) / counted if counted else float("nan")
     text = "\n".join([
@@ -662,10 +737,30 @@ def report(work: Path, out: Path) -> str:
         f"{total['survived']} survived ({total['accepted']} of them accepted, each with its "
         f"reason in its module's page), {total['equivalent']} equivalent.", "",
         *([f"Tried but without a verdict: {'; '.join(failed)}.", ""] if failed else []),
+        *([f"Carried over from the committed report (run before per-mutant records were "
+           f"kept in `records/`; its page is that run's): {', '.join(kept)}.", ""]
+          if kept else []),
         *([f"Configured but not run into this report: {', '.join(not_run)} "
            f"(`python tools/mutation.py --only NAME` adds one).", ""] if not_run else [])])
     (out / "summary.md").write_text(text)
     return text
+
+
+def _committed_rows(path: Path) -> dict:
+    """The rows of a committed summary, by module: the line as written and its counts."""
+    rows = {}
+    if not path.exists():
+        return rows
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 10 or not cells[0].startswith("`casadi_wake/"):
+            continue
+        survived, accepted = cells[5].split(" (")
+        rows[cells[0].strip("`")] = dict(
+            line=line, tried=int(cells[2].split()[0]), killed=int(cells[3]),
+            timeout=int(cells[4]), survived=int(survived),
+            accepted=int(accepted.split()[0]), equivalent=int(cells[6]), other=int(cells[7]))
+    return rows
 
 
 def main(argv=None) -> int:

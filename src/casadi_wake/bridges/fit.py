@@ -10,7 +10,12 @@ turbine's power (as a fraction of its rated power) over a designed set of condit
 - **single-turbine yaw**: in each direction, up to ``max_single`` of the turbines whose wake
   reaches another rotor (in turn across the directions) yawed to ``+yaw`` and ``-yaw`` alone;
 - **multi-turbine yaw**: every such turbine yawed at once, to angles drawn (seeded) in
-  ``[-yaw, +yaw]``.
+  ``[-yaw, +yaw]``;
+
+plus two farm-level terms: the aligned farm's mean error at each speed (so that the fitted
+wake loss is FLORIS's) and, in every yawed condition, the error of the farm's power change
+from the aligned condition in the same direction and speed (so that the fitted steering
+response earns what FLORIS's does: the gain a set-point is chosen for).
 
 The held-out conditions are the same kinds in the directions halfway between the fit's and
 at speeds halfway between its speeds: nothing of them enters the fit. Reported on them: the
@@ -190,8 +195,15 @@ class FitResult:
     by_kind: dict = field(default_factory=dict)
 
 
+#: weight of the steering term of the fit (see ``fit_parameters``): chosen on one development
+#: case (studies/floris_user.py, iea10_row6_5d at TI 6 %: 0 gave 13.6 % model vs 29.3 % FLORIS
+#: steering gain in the steering check, 3 gave 23.8 vs 29.4, 10 gave 29.2 vs 29.6)
+STEERING_WEIGHT = 10.0
+
+
 def fit_parameters(model, farm, truth, design: FitDesign = FitDesign(),
-                   fixed: dict | None = None, energy_weight: float = 10.0) -> FitResult:
+                   fixed: dict | None = None, energy_weight: float = 10.0,
+                   steering_weight: float | None = None) -> FitResult:
     """Least-squares fit of ``kw``, ``sigma0`` and ``deflection_gain`` to ``truth``.
 
     Parameters
@@ -202,6 +214,12 @@ def fit_parameters(model, farm, truth, design: FitDesign = FitDesign(),
     design : FitDesign
     fixed : dict, optional, parameters held at a value instead of fitted (e.g.
         ``{"deflection_gain": 1.0}``)
+    energy_weight : float
+        Weight of the aligned farm's mean error per speed (the wake loss).
+    steering_weight : float, optional (default ``STEERING_WEIGHT``)
+        Weight of the steering term: in every yawed condition, the error of the farm's power
+        change from the aligned condition in the same direction and speed (the gain a yaw
+        set-point earns), as a fraction of the farm's rated power.
 
     Returns
     -------
@@ -226,6 +244,13 @@ def fit_parameters(model, farm, truth, design: FitDesign = FitDesign(),
     speed_s = fit_c.wind_speed_ms.to_numpy(float)
     groups = [aligned & (speed_s == u) for u in np.unique(speed_s)]
     n_res = target.size
+    w_steer = STEERING_WEIGHT if steering_weight is None else float(steering_weight)
+    dir_s = fit_c.wind_direction_deg.to_numpy(float)
+    at = {(d, u): i for i, (d, u, a) in enumerate(zip(dir_s, speed_s, aligned)) if a}
+    yawed = np.flatnonzero(~aligned)
+    partner = np.array([at[(dir_s[i], speed_s[i])] for i in yawed], int)
+    gain_target = target[yawed].sum(1) - target[partner].sum(1)
+    n_farm = farm.n_turbines
 
     def resid(x):
         calls[0] += 1
@@ -233,7 +258,12 @@ def fit_parameters(model, farm, truth, design: FitDesign = FitDesign(),
         # the energy term: the mean error of the aligned farm's power, weighted as much as
         # all turbine residuals together, so that the fitted wake loss is FLORIS's
         energy = [energy_weight * np.sqrt(n_res / len(groups)) * err[g].mean() for g in groups]
-        return np.concatenate([err.ravel(), energy])
+        if w_steer <= 0.0 or not yawed.size:
+            return np.concatenate([err.ravel(), energy])
+        p = err + target
+        gain = p[yawed].sum(1) - p[partner].sum(1)
+        steer = w_steer * np.sqrt(n_res / yawed.size) * (gain - gain_target) / n_farm
+        return np.concatenate([err.ravel(), energy, steer])
 
     lo = [BOUNDS[k][0] for k in free]
     hi = [BOUNDS[k][1] for k in free]
@@ -434,7 +464,9 @@ def fit_markdown(fit: FlorisFit, source: str) -> str:
              f"across the thrust curve, each waking turbine yawed alone to "
              f"+-{fit.design.yaw_deg:g} deg, and all of them at once (seeded draws, seed "
              f"{fit.design.seed}); plus the mean aligned error at each speed, so that the "
-             "fitted wake loss is FLORIS's. Errors on "
+             "fitted wake loss is FLORIS's, and (weight "
+             f"{STEERING_WEIGHT:g}) the error of each yawed condition's farm power change "
+             "from aligned, so that the fitted steering earns what FLORIS's does. Errors on "
              f"{int(t.n_held_out.iloc[0])} held-out conditions (directions halfway between, "
              "speeds between the fit's): nothing of them entered the fit.", ""]
     cols = {"turbulence_intensity": "TI", "kw": "kw", "sigma0": "sigma0 (D)",
@@ -464,6 +496,7 @@ def write_fit(fit: FlorisFit, folder, source: str) -> None:
     fit.table.to_csv(folder / "fit.csv", index=False)
     fit.steering.to_csv(folder / "steering_check.csv", index=False)
     rec = {"source": source, "design": asdict(fit.design), "model": fit.model_options,
+           "steering_weight": STEERING_WEIGHT,
            "fits": fit.table.to_dict(orient="records")}
     (folder / "fit.json").write_text(json.dumps(rec, indent=2, default=float) + "\n")
     (folder / "fit.md").write_text(fit_markdown(fit, source))

@@ -62,6 +62,11 @@ DESCRIPTIONS = {
                           "is cubic-averaged.",
     "model.deflection_gain": "Steering response: a factor on every yawed wake's deflection "
                              "(1 = the model of the paper).",
+    "model.yaw_loss": "Where the yaw loss acts with turbine curves: `power`, `P(U) cos^p` "
+                      "(the paper's), or `rotor-speed`, `P(U cos^(p/3))` (FLORIS's cosine-loss "
+                      "operation model: above rated a yawed turbine keeps its power while "
+                      "`U cos^(p/3)` stays above rated); the same in the cubic stretch of the "
+                      "curve. With `farm.floris` the default is `rotor-speed`.",
     "model.fit": "`floris`: `kw`, `sigma0` and `deflection_gain` fitted to `farm.floris` by "
                  "least squares on FLORIS's turbine powers, aligned and yawed, at the table's "
                  "turbulence intensity (`fit.md` beside the table; the default with "

@@ -231,6 +231,9 @@ class ModelConfig(Section):
     shear_exponent: Annotated[FiniteFloat, Field(gt=-1.0, lt=1.0)] = 0.0
     rotor_points: Annotated[int, Field(ge=1, le=20)] = 1
     deflection_gain: Annotated[FiniteFloat, Field(ge=0.0, le=5.0)] = 1.0  # steering response
+    # where the yaw loss acts with turbine curves: "power" (P(U) cos^p, the paper's) or
+    # "rotor-speed" (P(U cos^(p/3)), FLORIS's cosine-loss model; the default with farm.floris)
+    yaw_loss: Literal["power", "rotor-speed"] = "power"
     # "floris": kw, sigma0 and deflection_gain fitted to farm.floris by least squares on
     # FLORIS's turbine powers (casadi_wake.bridges.fit; the default with farm.floris unless
     # data.kw or data.sigma0 is given); "none": the values given
@@ -468,6 +471,9 @@ class RunConfig(Section):
             from .files import floris_rotor_averaging, floris_yaw_exponent
 
             found = floris_rotor_averaging(self.farm.floris)
+            # FLORIS's cosine-loss operation model puts the yaw loss on the rotor speed
+            found["yaw_loss"] = "rotor-speed"
+            unset = unset | ({"yaw_loss"} - set(self.model.model_fields_set))
             if "power_exponent" not in self.model.model_fields_set:
                 # the yaw loss of the YAML's turbine, unless the model section sets it
                 p = floris_yaw_exponent(self.farm.floris)
@@ -486,7 +492,9 @@ class RunConfig(Section):
             name = Path(self.farm.floris).name
             what = {"shear_exponent": "flow_field.wind_shear",
                     "rotor_points": "solver.turbine_grid_points",
-                    "power_exponent": "its turbine's cosine_loss_exponent_yaw"}
+                    "power_exponent": "its turbine's cosine_loss_exponent_yaw",
+                    "yaw_loss": "FLORIS's cosine-loss operation model: the loss acts on the "
+                                "rotor-effective speed"}
             self._sources.update({f"model.{k}": f"farm.floris {name} ({what[k]})"
                                   for k in update if k in what})
             if update:

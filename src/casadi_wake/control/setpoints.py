@@ -35,6 +35,7 @@ PRUNE_MIN_PAIR_SCENARIOS = 10_000   # ... or from this many scenarios x dense pa
 MAX_SECTOR_DEG = 90.0      # wider problems (a horizon over many directions) use the dense graph
 DEFAULT_RATE_DEG_S = 0.5
 TIE_BREAK_DEG = 1.0  # default start: a symmetric aligned layout has zero gradient at gamma = 0
+TIE_RTOL = 1e-9     # two starts' optima closer than this (relative) tie: the default's is kept
 
 
 @dataclass(frozen=True)
@@ -325,8 +326,12 @@ class SetpointOptimizer:
         # from where the optimum flips (tests/test_tables.py)
         default = run(self._initial(None, None, k, n))
         warm = run(self._initial(yaw_init_deg, yaw_prev_deg, k, n))
-        keep_warm = warm.success and (not default.success
-                                      or warm.expected_power > default.expected_power)
+        # mirror optima of a symmetric bin (a row aligned with the wind) tie to round-off:
+        # the warm start is kept only where it is better beyond that, so that a tie goes to
+        # the default start's sign, not to the neighbour's round-off
+        keep_warm = warm.success and (
+            not default.success or warm.expected_power > default.expected_power
+            + TIE_RTOL * abs(default.expected_power))
         res = warm if keep_warm else default
         res.iterations = default.iterations + warm.iterations
         res.info["start"] = "warm" if keep_warm else "default"

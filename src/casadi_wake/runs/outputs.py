@@ -105,11 +105,11 @@ def check_out_path(out) -> Path:
     if out is None or str(out).strip() == "":
         raise OutputError("--out is empty: name a folder")
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out {out} exists and is not a folder")
     if len(out.name.encode(errors="surrogateescape")) > 255 or \
             len(str(out.absolute()).encode(errors="surrogateescape")) > 4000:
         raise OutputError(f"--out is too long a path ({len(str(out))} characters)")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out} exists and is not a folder")
     base = _nearest_existing(out.absolute())
     if not base.is_dir():
         raise OutputError(f"--out {out}: {base} is a file, not a folder")
@@ -448,7 +448,9 @@ class OutputSet:
             st = folder_state(self.out)                    # again, under the lock
             if st["kind"] == "unfinished" and st["run"].get("commit") is not None \
                     and st.get("command") == self.command:
+                self._journaled = True      # a refused recovery keeps journal and backup
                 self._recover(st)
+                self._journaled = False
                 st = folder_state(self.out)
             self.state = self._check_state(st)
             self._prepare()
@@ -466,7 +468,7 @@ class OutputSet:
             self.restart, self.overwrite = False, bool(journal.get("old"))
             self.recovered = "undone"
         else:
-            _finish(self.out, journal)
+            _finish(self.out, journal, self.command)
             self.recovered = "finished"
 
     def _prepare(self):
@@ -596,18 +598,19 @@ class OutputSet:
         _write_json(work / RUN, run)                                 # 2. the journal
         self._journaled = True
         _step("journal")
-        _finish(out, run["commit"])                                   # 3.-6.
+        _finish(out, run["commit"], cmd)                              # 3.-6.
 
 
 def _backup_path(out: Path, rel: str) -> Path:
     return stage_path(out) / BACKUP / rel
 
 
-def _finish(out: Path, journal: dict) -> None:
+def _finish(out: Path, journal: dict, command: str) -> None:
     """Steps 3-6 of a commit from its journal, from wherever an interruption left them:
     the old manifest and old files into the backup, the new files into place, the new
-    manifest, the staging folder removed. Idempotent; refuses (naming the file) a file that
-    matches neither its old nor its new sha256."""
+    manifest (the journal's, or one of ``command`` listing the journal's files), the staging
+    folder removed. Idempotent; refuses (naming the file) a file that matches neither its
+    old nor its new sha256, leaving the journal and the backup for the next run."""
     out, work = Path(out), stage_path(out)
     files, old = journal.get("files", {}), journal.get("old", {})
     previous = journal.get("old_manifest")
@@ -645,7 +648,7 @@ def _finish(out: Path, journal: dict) -> None:
                               f"is missing from the staging folder; pass --restart to undo it")
     _prune_empty_dirs(out, {str(Path(r).parent) for r in old if r not in files})
     manifest = journal.get("manifest") or dict(package=PACKAGE, version=_version(),
-                                               files=files)
+                                               command=command, files=files)
     _write_json(out / MANIFEST, manifest)                              # 5. new manifest
     _step("manifest")
     shutil.rmtree(work)                                                # 6. done

@@ -374,6 +374,21 @@ def _solve_bin(t: dict, yaw_init=None) -> list[dict]:
                           yaw_bounds_deg=tuple(t["yaw_bounds_deg"]), yaw_init_deg=yaw_init,
                           also_default_start=True)
     start = "neighbour" if res.info.get("start") == "warm" else "default"
+    if not (res.success and res.gain > NO_GAIN):
+        # no gain (or no convergence) from the small default start: a flat stretch (a power
+        # curve above rated, a wake just missing a rotor) can hold IPOPT there while
+        # steering pays further out; started halfway to either bound, the better of the
+        # two is kept if it converges and gains
+        lo, hi = (float(b) for b in t["yaw_bounds_deg"])
+        for x0 in (0.5 * hi, 0.5 * lo):
+            other = solve_setpoints(model, farm, t["wind_direction_deg"], t["wind_speed_ms"],
+                                    np.asarray(t["kw"]), np.asarray(t["sigma0"]),
+                                    scenarios=sc, yaw_bounds_deg=(lo, hi),
+                                    yaw_init_deg=np.full(farm.n_turbines, x0))
+            if other.success and other.gain > max(res.gain if res.success else 0.0,
+                                                   NO_GAIN):
+                other.iterations += res.iterations
+                res, start = other, "wide"
     yaw = np.asarray(res.yaw_deg, float)
     if res.success and not res.gain > NO_GAIN:
         # a flat objective (e.g. at cut-in, where no turbine makes power) leaves IPOPT at its

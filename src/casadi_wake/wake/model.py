@@ -19,6 +19,7 @@ from .pairs import PairStructure, cached_sector_structure, sector_key, structure
 
 SUPERPOSITIONS = ("modified-linear", "linear")
 YAW_MODES = ("ct", "ct-prime")
+YAW_LOSSES = ("power", "rotor-speed")
 QUADRATURES = ("accurate", "paper")
 NEGATIVE_KW = ("error", "clip", "allow")
 PRUNED_GRAPH_CACHE = 16   # pruned batch graphs kept per model
@@ -85,6 +86,12 @@ class LiftingLineModel:
         What to do with ``kw < 0`` (an EnKF can produce it): raise; clip to 0 (a wake that does
         not grow, ``d_w = 1``); or allow it (the wake contracts, ``d_w < 1``; where ``d_w`` would
         fall below 0.05 D it is floored there, so the model stays finite).
+    yaw_loss : {"power", "rotor-speed"}
+        Where the yaw loss ``cos^p`` acts with turbine curves: on the power, ``P(U) cos^p``
+        (the paper's model), or on the rotor-effective speed, ``P(U cos^(p/3))`` (FLORIS's
+        cosine-loss operation model, the default with ``farm.floris``). The two agree where
+        the power curve is cubic; above rated a yawed turbine keeps its power as long as
+        ``U cos^(p/3)`` stays above rated. Without curves (normalised power) they are the same.
     deflection_gain : float
         Steering response ``g`` >= 0: a factor on every yawed wake's lateral deflection
         ``y_c`` (1, the default, is the paper's model exactly). Calibrated offline by
@@ -98,7 +105,7 @@ class LiftingLineModel:
                  footprint: bool = True, yaw_mode: str = "ct", ct_prime: float | None = None,
                  quadrature: str = "accurate", negative_kw: str = "error", jit: bool = False,
                  shear_exponent: float = 0.0, rotor_points: int = 1,
-                 deflection_gain: float = 1.0):
+                 deflection_gain: float = 1.0, yaw_loss: str = "power"):
         ct = float(v.finite_array("ct", ct, ndim=(0,)))
         if not 0.0 < ct < 1.0:
             raise ValueError(f"ct must lie in (0, 1), got {ct!r}")
@@ -133,6 +140,8 @@ class LiftingLineModel:
         gain = float(v.finite_array("deflection_gain", deflection_gain, ndim=(0,)))
         if not 0.0 <= gain <= 5.0:
             raise ValueError(f"deflection_gain must lie in [0, 5], got {deflection_gain!r}")
+        v.choice("yaw_loss", yaw_loss, YAW_LOSSES)
+        self.yaw_loss = yaw_loss
         self.deflection_gain = gain
         self.shear_exponent = alpha
         self.rotor_points = int(rotor_points)
@@ -156,7 +165,7 @@ class LiftingLineModel:
                     footprint=self.footprint, yaw_mode=self.yaw_mode, ct_prime=self.ct_prime,
                     quadrature=self.quadrature, negative_kw=self.negative_kw, jit=self.jit,
                     shear_exponent=self.shear_exponent, rotor_points=self.rotor_points,
-                    deflection_gain=self.deflection_gain)
+                    deflection_gain=self.deflection_gain, yaw_loss=self.yaw_loss)
 
     def with_options(self, **changes) -> "LiftingLineModel":
         """A copy with some options changed; a copy that differs only in ``deflection_gain``
@@ -183,7 +192,7 @@ class LiftingLineModel:
                            for k, t in enumerate(farm.turbine_types))
         return GraphOptions(self.ct, self.ct_prime if self.yaw_mode == "ct-prime" else None,
                             self.power_exponent, self.superposition, self.secondary_steering,
-                            self.jit, curves)
+                            self.jit, curves, self.yaw_loss)
 
     def rotor_factors(self, farm: WindFarm) -> tuple:
         """Per turbine type of ``farm``, its rotor-averaged free-stream speed per unit ``U``

@@ -61,6 +61,10 @@ class GraphOptions:
     secondary_steering: bool
     jit: bool = False
     curves: tuple = ()           # TurbineCurves per type; empty: constant Ct, normalised power
+    #: where the yaw loss acts with turbine curves: "power" (``P(u) cos^p``, the paper's) or
+    #: "rotor-speed" (``P(u cos^(p/3))``, FLORIS's cosine-loss model: a yawed turbine above
+    #: rated keeps its power while ``u cos^(p/3)`` stays above rated); the same below rated
+    yaw_loss: str = "power"
 
     @property
     def n_types(self) -> int:
@@ -179,7 +183,12 @@ def farm_expressions(n: int, opts: GraphOptions, up_q=None, down_q=None) -> "Far
             onehot = None if kind is None else [kind[j * n_types + t] for t in range(n_types)]
             ct0, p0 = _curve_values(opts, ue_j * speed, onehot)
             ct = _thrust(opts, cos2, ct0)
-            power_j.append(p0 * cos_g**opts.power_exponent)
+            if opts.yaw_loss == "rotor-speed":
+                _, p_yawed = _curve_values(opts, ue_j * speed
+                                           * cos_g ** (opts.power_exponent / 3.0), onehot)
+                power_j.append(p_yawed)
+            else:
+                power_j.append(p0 * cos_g**opts.power_exponent)
         else:
             ct = _thrust(opts, cos2)
         a = 0.5 * (1.0 - ca.sqrt(1.0 - ct * cos2))
