@@ -360,6 +360,20 @@ def summary(res: pd.DataFrame, fits: pd.DataFrame, elapsed: float, quick: bool,
 
 
 OUTPUTS = ("summary.md", "results.csv", "fits.csv", "metadata.json")
+FIT_REPORTS = ("fit.md", "fit.csv", "steering_check.csv")
+
+
+def copy_fit_reports(work: Path, out: Path, cases) -> None:
+    """Each case's fit report (what ``casadi-wake table`` wrote beside its ``a0_det`` table
+    in the work folder) into ``out/<case>/``: the files this study writes there."""
+    import shutil
+
+    for name, ti in cases:
+        case = f"{name}_ti{int(round(100 * ti))}"
+        src, dst = work / case / "a0_det", out / case
+        dst.mkdir(parents=True, exist_ok=True)
+        for f in FIT_REPORTS:
+            shutil.copyfile(src / f, dst / f)
 
 
 def foreign_files(out: Path) -> str:
@@ -423,6 +437,7 @@ def main(argv=None) -> int:
         fits.append(fit)
         print(f"{name} TI {ti:g}: done ({time.perf_counter() - t0:.0f} s)", flush=True)
     res, fits = pd.concat(parts, ignore_index=True), pd.DataFrame(fits)
+    copy_fit_reports(work, out, cases)
     res.to_csv(out / "results.csv", index=False)
     fits.to_csv(out / "fits.csv", index=False)
     elapsed = time.perf_counter() - t0

@@ -503,3 +503,137 @@ def test_cells_carry_their_bin_and_predictive_distribution():
     np.testing.assert_allclose(cells.pit, phi(-np.array([0.1, -0.1]) / sd))
     bare = study._cells(preds, te, ok, pairs)          # no variances: the bins' noise only
     np.testing.assert_allclose(bare.predictive_sd, [0.1, 0.1])
+
+
+def _variant(val, **changes):
+    """A copy of a validation with some of its tables or config changed."""
+    import dataclasses
+
+    return dataclasses.replace(val, **changes)
+
+
+def test_the_summary_reads_as_written(world):
+    """The summary's sections, paragraphs and tables, each line written out here (the text a
+    user reads), with the verdict words following the numbers both ways."""
+    from casadi_wake.skill.report import summary_markdown
+
+    val = world[2]
+    text = summary_markdown(val)
+    c = val.config
+    assert text.startswith("# Out-of-sample validation of the calibration\n\n"
+                           f"Training {c['train'][0]} .. {c['train'][1]}, test "
+                           f"{c['test'][0]} .. {c['test'][1]} (UTC). Scored: ")
+    for para in [
+        "Predictive distributions (`coverage_*`, `crps`, `pit.png`): every method's "
+        "prediction with its own variance (persistence: the training bin's standard error), a "
+        "model-discrepancy term fitted on the training period's cross-validated errors by "
+        "minimum CRPS (`discrepancy_sd`) and the test bin's own sampling noise; coverage and "
+        "CRPS are weighted by the test samples like the RMSE.\n\n## Chosen by",
+        "The choice uses only the training period: each method is fitted on the other blocks "
+        "of months and scored on the held-out block (`cv_rmse_weighted`). Whether to apply the "
+        "static yaw misalignment is decided the same way (variant `... + static "
+        "misalignment`: every vane mean shifted by the training estimate of turbines whose "
+        "interval excludes 0).\n\n## All methods (sorted by the cross-validated score)\n\n"
+        "| method | kind | n_cells |",
+        "\n\n## Fitted on the whole training period\n\n- **",
+        "\n\n## Static yaw misalignment per turbine (deg, 95 % day-block bootstrap interval)"
+        "\n\n| turbine | training period | test period |\n|---|---|---|\n| M |",
+        "Figures: `predicted_vs_observed.png` (test bins at the first scored speed, per pair), "
+        "`pit.png` (PIT histograms of the test cells). Per-cell predictions of every method: "
+        "`validation.csv`; cross-validation per fold: `cross_validation.csv`.\n"]:
+        assert para in text, para[:60]
+    assert f"**{val.chosen}**\n\n- CRPS: " in text
+    # the methods' kinds; the tables' realisation is named as such
+    for m, kind in [("persistence", "baseline"), ("shrunk k=30", "calibration"),
+                    (val.realisation, "tables' realisation")]:
+        assert f"| {m} | {kind} |" in text, m
+    # the EnKF beside the MCMC: the realisation is an EnKF calibration
+    enkf = text.split("## EnKF and MCMC side by side")[1].split("## Per pair")[0]
+    allp = val.scores[val.scores.up == "all"].set_index("method")
+    r = allp.loc[val.realisation]
+    assert (f"| {val.realisation} | {r.coverage_50:.4f} | {r.coverage_80:.4f} | "
+            f"{r.coverage_90:.4f} | {r.crps:.4f} | {r.fit_time_s:.4f} |") in enkf
+    # the per-pair table: weighted RMSE with four decimals
+    pairs = text.split("## Per pair (weighted RMSE on the test period)\n\n")[1]
+    s = val.scores[(val.scores.up != "all") & (val.scores.method == "persistence")].iloc[0]
+    assert f"| {s.up} | {s.down} | {s.spacing_d:.4f} | {int(s.n_cells)} |" in pairs
+    assert f"{s.rmse_weighted:.4f} |" in pairs.split("\n\n")[0]
+    assert "Not run:" not in text
+    assert " |\n\n## EnKF and MCMC side by side" in text      # a blank line after the table
+    # the verdicts follow the numbers: persistence made worse, the chosen method beats it
+    worse = val.scores.copy()
+    sel = worse.method == "persistence"
+    worse.loc[sel, ["rmse_weighted", "rmse", "crps"]] *= 10.0
+    t2 = summary_markdown(_variant(val, scores=worse,
+                                   config={**c, "not_run": {"floris TI=6 %": "not asked for "
+                                                                            "(--no-floris)"}}))
+    assert "-> beats persistence (" in t2 and "does NOT beat" not in t2
+    assert f"vs persistence {10 * allp.loc['persistence', 'crps']:.4f} -> below persistence's" \
+        in t2
+    assert "Not run: floris TI=6 % (not asked for (--no-floris)).\n\n" in t2
+
+
+def _figure(monkeypatch, plot, val, tmp_path):
+    """The matplotlib figure a plot function saves (its savefig intercepted)."""
+    import matplotlib.figure
+
+    got = {}
+    real = matplotlib.figure.Figure.savefig
+
+    def keep(fig, path, **kw):
+        got["fig"] = fig
+        real(fig, path, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    plot(val, tmp_path / "f.png")
+    return got["fig"]
+
+
+def test_the_figures_show_the_cells(world, tmp_path, monkeypatch):
+    """The PIT histogram's bars are the sample-weighted PIT densities of 10 equal bins,
+    computed here; the predicted-vs-observed panels plot each pair's test bins at their
+    direction (unwrapped about the pair's bearing) and each method's predictions there."""
+    from casadi_wake.skill.report import plot_pit, plot_predicted_vs_observed
+
+    val = world[2]
+    fig = _figure(monkeypatch, plot_pit, val, tmp_path)
+    names = [val.chosen, "persistence"]
+    assert [ax.get_title() for ax in fig.axes] == names
+    for ax, name in zip(fig.axes, names):
+        c = val.cells[val.cells.method == name]
+        dens, _ = np.histogram(c.pit, bins=np.linspace(0.0, 1.0, 11), weights=c.n)
+        dens = dens / c.n.sum() * 10.0
+        np.testing.assert_allclose([p.get_height() for p in ax.patches], dens, rtol=1e-12)
+        assert [p.get_width() for p in ax.patches] == pytest.approx([0.1] * 10)
+    # this world's pairs lie north-south (bearings 0 and 180 deg, where unwrapping about the
+    # bearing or its opposite is the same): the figure is drawn for them and again as if
+    # every pair's bearing were 90 deg further round
+    turned = val.scores.copy()
+    turned.loc[turned.up != "all", "bearing_deg"] += 90.0
+    for v in (val, _variant(val, scores=turned)):
+        _check_panels(_figure(monkeypatch, plot_predicted_vs_observed, v, tmp_path), v)
+
+
+def _check_panels(fig, val):
+    shown = [a for a in fig.axes if a.get_visible()]
+    pairs = val.scores[(val.scores.up != "all")].drop_duplicates(["up", "down"])
+    pairs = pairs[pairs.n_cells > 0]
+    assert len(shown) == len(pairs)
+    cells = val.cells[val.cells.wind_speed_ms == val.config["eval_speeds_ms"][0]]
+    for ax, pr in zip(shown, pairs.itertuples()):
+        sel = cells[(cells.turbine == pr.down)
+                    & cells.upstream.map(lambda u, up=pr.up: up in u.split(";"))]
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        for name in (val.chosen, "persistence"):
+            s = sel[sel.method == name]
+            x = pr.bearing_deg + (s.wind_direction_deg - pr.bearing_deg + 180.0) % 360.0 - 180.0
+            o = np.argsort(x.to_numpy())
+            np.testing.assert_allclose(lines[name].get_xdata(), x.to_numpy()[o])
+            np.testing.assert_allclose(lines[name].get_ydata(), s.predicted.to_numpy()[o])
+        obs = sel[sel.method == "persistence"]
+        x = pr.bearing_deg + (obs.wind_direction_deg - pr.bearing_deg + 180.0) % 360.0 - 180.0
+        o = np.argsort(x.to_numpy())
+        bars = ax.containers[0].lines[0]                 # the test bins' error bars
+        np.testing.assert_allclose(bars.get_xdata(), x.to_numpy()[o])
+        np.testing.assert_allclose(bars.get_ydata(), obs.observed.to_numpy()[o])
+        assert ax.get_title() == f"{pr.up} → {pr.down}, {pr.spacing_d:.1f} D"

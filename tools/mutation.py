@@ -387,7 +387,15 @@ EQUIVALENT.update({
         "followed by tz_localize(None); the tz_localize(None) that follows is then a no-op "
         "on naive times"),
 })
+_R = "casadi_wake.skill.report.x_"
+EQUIVALENT.update({
+    f"{_R}plot_pit__mutmut_16": "plt.subplots tests squeeze for truth: None is False, the "
+                                "same 2-D array of axes",
+})
 _STUDY_ACCEPTED = {
+    **{f"{_R}plot_predicted_vs_observed__mutmut_{i}": (
+        "the figure's layout only (a font size or the figure's size): every plotted number "
+        "is the same and is tested") for i in (50, 52, 141, 145)},
     "casadi_wake.skill.study.x_validate__mutmut_175": (
         "the day/night split's threshold (solar elevation > 0 deg, here > 1 deg) reaches "
         "only the day/night method's fits, which no test compares with numbers computed "
