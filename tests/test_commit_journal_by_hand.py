@@ -476,3 +476,23 @@ def test_a_pre_manifest_result_is_not_replaced_without_overwrite(tmp_path):
     assert str(err.value) == (f"--out {out} already holds a finished casadi-wake calibrate "
                               f"result; pass --overwrite to replace it (only the files it "
                               f"wrote are removed), or choose another --out")
+
+
+def test_an_out_path_of_exactly_the_longest_length_is_accepted(tmp_path):
+    """4,000 bytes is the longest absolute --out accepted (the file system's own limit is
+    4,096): one byte more is refused."""
+    base = str(tmp_path.absolute())
+    need = 4000 - len(base) - 1                   # the bytes after "base/"
+    parts = []
+    while need > 0:
+        n = min(200, need)
+        if need - n == 1:                         # leave room for the next separator
+            n -= 2
+        parts.append("p" * n)
+        need -= n + (1 if need - n > 0 else 0)
+    out = tmp_path.joinpath(*parts)
+    assert len(str(out.absolute()).encode()) == 4000
+    assert o.check_out_path(out) == out
+    with pytest.raises(OutputError) as err:
+        o.check_out_path(Path(str(out) + "q"))
+    assert str(err.value) == f"--out is too long a path ({len(str(out)) + 1} characters)"

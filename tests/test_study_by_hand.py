@@ -137,6 +137,7 @@ def test_validate_by_hand(world, tmp_path):
                               "the layout")
 
 
+@pytest.mark.slow
 def test_the_default_methods_say_why_one_is_not_run(world, monkeypatch):
     """methods=None: every method the data and the installation support (the list cut to
     four here), the others named in ``not_run`` with the reason; FLORIS's baselines are in
@@ -156,6 +157,13 @@ def test_the_default_methods_say_why_one_is_not_run(world, monkeypatch):
         "day/night": "the layout has no latitude/longitude columns",
         "floris TI=6 %": "not asked for (--no-floris)"}
     assert val.config["methods"][:2] == ["persistence", "shrunk k=30"]
+    pytest.importorskip("floris")
+    monkeypatch.setattr(study, "METHODS", ["persistence", "floris TI=6 %"])
+    val = study.validate(scada, plain, **kw)                 # FLORIS's baselines by default
+    assert "floris TI=6 %" not in val.config["not_run"]
+    assert "floris TI=6 %" in val.config["methods"]
+    monkeypatch.setattr(study, "METHODS", ["persistence", "shrunk k=30", "day/night",
+                                           "floris TI=6 %"])
     monkeypatch.setitem(sys.modules, "floris", None)        # as if it were not installed
     val = study.validate(scada, plain, **kw)
     assert val.config["not_run"]["floris TI=6 %"] == "FLORIS is not installed (the floris extra)"
