@@ -65,8 +65,10 @@ def old_result(out: Path) -> dict:
     return json.loads((out / MANIFEST).read_text())
 
 
-def crash_at(monkeypatch, out: Path, step: str, new=NEW, **flags):
-    """Replace the result in ``out`` by ``new``; stop at ``step``. Returns the steps seen."""
+def crash_at(monkeypatch, out: Path, step: str, new=NEW, during=None, **flags):
+    """Write ``new`` into ``out`` (replacing its result: ``overwrite`` unless ``flags`` say
+    otherwise), calling ``during(work)`` first if given; stop at ``step``. Returns the steps
+    seen."""
     seen = []
 
     def stop(name):
@@ -76,7 +78,9 @@ def crash_at(monkeypatch, out: Path, step: str, new=NEW, **flags):
 
     monkeypatch.setattr(o, "_step", stop)
     with pytest.raises(Crash):
-        with OutputSet(out, "x", overwrite=True, **flags) as work:
+        with OutputSet(out, "x", **{"overwrite": True, **flags}) as work:
+            if during is not None:
+                during(work)
             write(work, new)
     monkeypatch.setattr(o, "_step", lambda name: None)
     return seen
@@ -161,18 +165,10 @@ def test_a_plain_run_recovers_nothing(tmp_path):
 def test_the_journal_keeps_the_run_record_it_was_written_into(tmp_path, monkeypatch):
     out = tmp_path / "o"
     old_result(out)
-    seen = []
-
-    def stop(name):
-        seen.append(name)
-        if name == "journal":
-            raise Crash(name)
-
-    monkeypatch.setattr(o, "_step", stop)
-    with pytest.raises(Crash):
-        with OutputSet(out, "x", overwrite=True, fingerprint="f2") as work:
-            before = json.loads((work / RUN).read_text())
-            write(work, NEW)
+    kept = {}
+    crash_at(monkeypatch, out, "journal", fingerprint="f2",
+             during=lambda work: kept.update(json.loads((work / RUN).read_text())))
+    before = kept
     rec = journal(out)
     assert set(rec) == set(before) | {"commit"}
     assert {k: rec[k] for k in before} == before         # started_utc, pid, ... as they were
@@ -183,12 +179,8 @@ def test_the_journal_keeps_the_run_record_it_was_written_into(tmp_path, monkeypa
 
 def test_a_run_record_lost_during_the_run_is_written_again_as_ours(tmp_path, monkeypatch):
     out = tmp_path / "o"
-    monkeypatch.setattr(o, "_step", lambda n: (_ for _ in ()).throw(Crash(n))
-                        if n == "journal" else None)
-    with pytest.raises(Crash):
-        with OutputSet(out, "x", fingerprint="f3") as work:
-            (work / RUN).unlink()
-            write(work, NEW)
+    crash_at(monkeypatch, out, "journal", overwrite=False, fingerprint="f3",
+             during=lambda work: (work / RUN).unlink())
     rec = journal(out)
     assert rec["package"] == "casadi-wake" and rec["command"] == "x"
     assert rec["fingerprint"] == "f3" and rec["pid"] == os.getpid()
@@ -276,12 +268,7 @@ def test_undo_writes_the_old_manifest_from_the_journal_when_its_backup_is_gone(
 
 def test_undo_of_a_first_run_leaves_a_manifest_that_is_not_its_own(tmp_path, monkeypatch):
     out = tmp_path / "o"
-    monkeypatch.setattr(o, "_step", lambda n: (_ for _ in ()).throw(Crash(n))
-                        if n == "journal" else None)
-    with pytest.raises(Crash):
-        with OutputSet(out, "x") as work:
-            write(work, NEW)
-    monkeypatch.setattr(o, "_step", lambda n: None)
+    crash_at(monkeypatch, out, "journal", overwrite=False)
     commit = journal(out)["commit"]
     foreign = b'{"tool": "another program"}\n'
     (out / MANIFEST).write_bytes(foreign)
@@ -290,24 +277,14 @@ def test_undo_of_a_first_run_leaves_a_manifest_that_is_not_its_own(tmp_path, mon
     assert results(out) == {}
     # ours, but listing other files than the journal's: not the step-5 manifest, kept too
     out2 = tmp_path / "p"
-    with pytest.raises(Crash):
-        monkeypatch.setattr(o, "_step", lambda n: (_ for _ in ()).throw(Crash(n))
-                            if n == "journal" else None)
-        with OutputSet(out2, "x") as work:
-            write(work, NEW)
-    monkeypatch.setattr(o, "_step", lambda n: None)
+    crash_at(monkeypatch, out2, "journal", overwrite=False)
     other = json.dumps({"package": "casadi-wake", "files": {"z.txt": "0" * 64}}).encode()
     (out2 / MANIFEST).write_bytes(other)
     o._undo(out2, journal(out2)["commit"])
     assert (out2 / MANIFEST).read_bytes() == other
     # and the step-5 manifest itself is removed: the folder is empty again
     out3 = tmp_path / "q"
-    monkeypatch.setattr(o, "_step", lambda n: (_ for _ in ()).throw(Crash(n))
-                        if n == "manifest" else None)
-    with pytest.raises(Crash):
-        with OutputSet(out3, "x") as work:
-            write(work, NEW)
-    monkeypatch.setattr(o, "_step", lambda n: None)
+    crash_at(monkeypatch, out3, "manifest", overwrite=False)
     o._undo(out3, journal(out3)["commit"])
     assert not (out3 / MANIFEST).exists() and results(out3) == {}
 
@@ -427,12 +404,7 @@ def test_data_digest_of_no_source_and_of_frames(tmp_path):
 
 def test_a_first_run_journal_without_old_files_is_finished(tmp_path, monkeypatch):
     out = tmp_path / "o"
-    monkeypatch.setattr(o, "_step", lambda n: (_ for _ in ()).throw(Crash(n))
-                        if n == "journal" else None)
-    with pytest.raises(Crash):
-        with OutputSet(out, "x") as work:
-            write(work, NEW)
-    monkeypatch.setattr(o, "_step", lambda n: None)
+    crash_at(monkeypatch, out, "journal", overwrite=False)
     rec = journal(out)
     for key in ("old", "old_manifest"):
         del rec["commit"][key]
