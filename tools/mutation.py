@@ -392,7 +392,7 @@ EQUIVALENT.update({
     f"{_R}plot_pit__mutmut_16": "plt.subplots tests squeeze for truth: None is False, the "
                                 "same 2-D array of axes",
 })
-_STUDY_ACCEPTED = {
+_SKILL_ACCEPTED = {
     **{f"{_R}plot_predicted_vs_observed__mutmut_{i}": (
         "the figure's layout only (a font size or the figure's size): every plotted number "
         "is the same and is tested") for i in (50, 52, 141, 145)},
@@ -491,7 +491,7 @@ EQUIVALENT.update({
         "the half-width (20 or 2 ceil(...), an even number of degrees) never is: the same "
         "directions"),
 })
-ACCEPTED.update(_STUDY_ACCEPTED)
+ACCEPTED.update(_SKILL_ACCEPTED)   # (written above, before ACCEPTED exists)
 
 KILLED = {1, 3}
 #: mutmut's exit code of a mutant that no selected test reaches
